@@ -1,0 +1,351 @@
+"""Shared pythonfmu base class for every FMU of the component set (FMI 2.0 Co-Simulation).
+
+Written once here, used by every thin FMU script in ``components/``:
+
+- variables declared as :class:`Var` records (name, causality, start, unit, range, description,
+  source); ``unit``/``displayUnit`` on every Real and a ``<UnitDefinitions>`` block (pythonfmu's
+  ``Real`` has neither);
+- ``ModelStructure`` with ``Outputs`` dependencies (empty = no direct feedthrough) and
+  ``InitialUnknowns``, so ``fmpy validate`` reports no problem; explicit variability for
+  Integer/Boolean variables;
+- parameter checks when initialization ends (value against its declared range, then the core's own
+  validation), non-finite or out-of-range inputs rejected at every step;
+- a fixed-step guard: a communication step must be a positive integer multiple of the internal step
+  (within 1e-9 relative) and start where the last one ended; time is t0 + n h_int with integer n;
+- errors never escape to the host. pythonfmu turns any exception into fmi2Fatal, and a ``False``
+  from ``do_step`` into fmi2Discard, so: every failure is logged with status Error (naming the
+  component, the variable, the value and the allowed range), ``do_step`` returns ``False``
+  (fmi2Discard, the only non-fatal failure status pythonfmu can return) and the instance stays
+  failed: every later ``do_step`` is refused with the same message. A bad parameter is reported at
+  exitInitializationMode in the log and refuses the first ``do_step``;
+- complete FMU state: registered variables + the core's evolving state (fractional memories,
+  integrators) + the base's own bookkeeping (time index, failure), JSON-serialisable, bit-exact.
+
+FMUs must be built with ``--handle-state --serialize-state --no-external-tool`` (``make fmus``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import traceback
+from dataclasses import dataclass
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+STEP_TOLERANCE = 1e-9
+"""Relative tolerance of the fixed-step guard (issue 3): step/internal_step must be an integer
+within this, and a step must start where the last one ended within this times the time scale."""
+
+STATE_FORMAT = 1
+
+# Unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes).
+BASE_UNITS = {
+    "1": {},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "m/s": {"m": 1, "s": -1},
+    "rad/s": {"rad": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "1/m": {"m": -1},
+}
+# Display units: unit -> (display unit, factor) with display = factor * value.
+DISPLAY_UNITS = {
+    "rad": ("deg", 180.0 / math.pi),
+    "rad/s": ("deg/s", 180.0 / math.pi),
+}
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMU variable, declared once.
+
+    causality: 'parameter', 'input' or 'output'. The Python type of ``start`` selects the FMI type
+    (float -> Real, bool -> Boolean, int -> Integer). ``low``/``high``: allowed closed range,
+    checked for parameters at exitInitializationMode and for inputs at every step (None = open).
+    ``depends``: for outputs, the inputs they depend on directly (direct feedthrough); () = none.
+    ``source``: where the default comes from (paper equation, DESIGN section), shown in the
+    description.
+    """
+
+    name: str
+    causality: str
+    start: float | int | bool
+    unit: str = "1"
+    description: str = ""
+    low: float | None = None
+    high: float | None = None
+    depends: tuple[str, ...] = ()
+    source: str = ""
+
+    @property
+    def fmi_type(self) -> str:
+        if isinstance(self.start, bool):
+            return "Boolean"
+        if isinstance(self.start, int):
+            return "Integer"
+        return "Real"
+
+    def range_text(self) -> str:
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        return f"[{lo}, {hi}]"
+
+    def check(self, value, component: str) -> None:
+        """Raise ValueError naming component, variable, value and range when out of range."""
+        what = f"{component}: {self.causality} {self.name} = {value!r}"
+        if self.fmi_type == "Real":
+            if not math.isfinite(value):
+                raise ValueError(f"{what} is not finite (allowed range {self.range_text()})")
+        if self.fmi_type in ("Real", "Integer"):
+            if (self.low is not None and value < self.low) or (
+                self.high is not None and value > self.high
+            ):
+                raise ValueError(f"{what} is outside the allowed range {self.range_text()}")
+
+
+class _UnitReal(Real):
+    """pythonfmu Real with unit, displayUnit, min and max attributes."""
+
+    def __init__(self, name, unit, low, high, **kwargs):
+        super().__init__(name, **kwargs)
+        self._unit = unit
+        self._low = low
+        self._high = high
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        real = node.find("Real")
+        if self._unit != "1":
+            real.set("unit", self._unit)
+            if self._unit in DISPLAY_UNITS:
+                real.set("displayUnit", DISPLAY_UNITS[self._unit][0])
+        if self._low is not None and math.isfinite(self._low):
+            real.set("min", f"{self._low:.16g}")
+        if self._high is not None and math.isfinite(self._high):
+            real.set("max", f"{self._high:.16g}")
+        return node
+
+
+_CAUSALITY = {
+    "parameter": Fmi2Causality.parameter,
+    "input": Fmi2Causality.input,
+    "output": Fmi2Causality.output,
+}
+
+
+class FoilSlave(Fmi2Slave):
+    """Base of every FMU: declare ``VARIABLES`` and implement the hooks below.
+
+    Hooks (subclasses):
+    - ``build()``: create the core objects from the parameters (after range checks); raise
+      ValueError for invalid combinations. Must also set the outputs at the start time.
+    - ``advance(time, n_sub)``: one communication step = ``n_sub`` internal steps of
+      ``self.internal_step_size`` starting at ``time``; set the outputs at its end.
+    - ``core_state()`` / ``restore_core_state(state)``: the core's evolving state (JSON).
+    - ``live_output(name)``: value of a direct-feedthrough output (declared with ``depends``)
+      computed from the current inputs; the default returns the stored attribute.
+
+    ``INTERNAL_STEP`` names the parameter holding the internal step [s]; a value of 0 (or no such
+    parameter) means "the first communication step", fixed from then on.
+    """
+
+    VARIABLES: tuple[Var, ...] = ()
+    DESCRIPTION = ""
+    DEFAULT_EXPERIMENT = (0.0, 10.0, 0.005)  # start, stop, step [s]
+    INTERNAL_STEP: str | None = None
+
+    author = "foilcosim developers"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.description = self.DESCRIPTION
+        start, stop, step = self.DEFAULT_EXPERIMENT
+        self.default_experiment = DefaultExperiment(
+            start_time=start, stop_time=stop, step_size=step
+        )
+        self._by_name = {v.name: v for v in self.VARIABLES}
+        for var in self.VARIABLES:
+            setattr(self, var.name, var.start)
+            self.register_variable(self._make_variable(var))
+        self._inputs = tuple(v for v in self.VARIABLES if v.causality == "input")
+        self._params = tuple(v for v in self.VARIABLES if v.causality == "parameter")
+        self._run = self._fresh_run(0.0)
+        self._core_built = False
+
+    # -- variable declaration --------------------------------------------------------------------
+    def _make_variable(self, var: Var):
+        causality = _CAUSALITY[var.causality]
+        desc = var.description + (f" [source: {var.source}]" if var.source else "")
+        kwargs = {"causality": causality, "description": desc or None}
+        if var.causality == "parameter":
+            kwargs["variability"] = Fmi2Variability.fixed
+            kwargs["initial"] = Fmi2Initial.exact
+        elif var.fmi_type != "Real":
+            kwargs["variability"] = Fmi2Variability.discrete
+        if var.causality == "output" and var.depends:
+            kwargs["getter"] = lambda name=var.name: self.live_output(name)
+        if var.fmi_type == "Real":
+            return _UnitReal(var.name, var.unit, var.low, var.high, **kwargs)
+        cls = Boolean if var.fmi_type == "Boolean" else Integer
+        return cls(var.name, **kwargs)
+
+    def live_output(self, name: str):
+        return getattr(self, name)
+
+    # -- model description -----------------------------------------------------------------------
+    def to_xml(self, model_options=None) -> Element:
+        root = super().to_xml(model_options or {})
+        self._add_unit_definitions(root)
+        self._rewrite_model_structure(root)
+        return root
+
+    def _add_unit_definitions(self, root: Element) -> None:
+        used = sorted({v.unit for v in self.VARIABLES if v.fmi_type == "Real" and v.unit != "1"})
+        if not used:
+            return
+        units = Element("UnitDefinitions")
+        for name in used:
+            unit = SubElement(units, "Unit", {"name": name})
+            SubElement(unit, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[name].items()})
+            if name in DISPLAY_UNITS:
+                display, factor = DISPLAY_UNITS[name]
+                SubElement(unit, "DisplayUnit", {"name": display, "factor": f"{factor:.16g}"})
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, units)
+
+    def _rewrite_model_structure(self, root: Element) -> None:
+        index = {var.name: i + 1 for i, var in enumerate(self.vars.values())}
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [v for v in self.VARIABLES if v.causality == "output"]
+        if not outputs:
+            return
+        out_node = SubElement(structure, "Outputs")
+        init_node = SubElement(structure, "InitialUnknowns")
+        for var in outputs:
+            deps = " ".join(str(index[d]) for d in var.depends)
+            attrib = {"index": str(index[var.name]), "dependencies": deps}
+            if deps:
+                attrib["dependenciesKind"] = " ".join("dependent" for _ in var.depends)
+            SubElement(out_node, "Unknown", attrib)
+            SubElement(init_node, "Unknown", {"index": str(index[var.name])})
+
+    # -- FMI state machine -----------------------------------------------------------------------
+    @staticmethod
+    def _fresh_run(start_time: float) -> dict:
+        return {"t0": start_time, "h_int": None, "n": 0, "error": None, "built": False}
+
+    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        self._run = self._fresh_run(float(start_time))
+
+    def exit_initialization_mode(self):
+        try:
+            for var in self._params:
+                var.check(getattr(self, var.name), self.modelName)
+            step_param = getattr(self, self.INTERNAL_STEP) if self.INTERNAL_STEP else 0.0
+            self._run["h_int"] = float(step_param) if step_param > 0.0 else None
+            self.build()
+            self._core_built = True
+            self._run["built"] = True
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach the host
+            self._fail(exc, "exitInitializationMode")
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        run = self._run
+        if run["error"] is not None:
+            self.log(f"{self.modelName}: refused, instance failed earlier: {run['error']}",
+                     Fmi2Status.error)
+            return False
+        try:
+            n_sub = self._check_step(current_time, step_size)
+            for var in self._inputs:
+                var.check(getattr(self, var.name), self.modelName)
+            self.advance(run["t0"] + run["n"] * run["h_int"], n_sub)
+            run["n"] += n_sub
+            return True
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach the host
+            self._fail(exc, f"doStep(t = {current_time!r}, h = {step_size!r})")
+            return False
+
+    def _check_step(self, current_time: float, step_size: float) -> int:
+        run = self._run
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            raise ValueError(f"communication step {step_size!r} s must be finite and > 0")
+        if run["h_int"] is None:
+            run["h_int"] = float(step_size)
+        h_int = run["h_int"]
+        ratio = step_size / h_int
+        n_sub = round(ratio)
+        if n_sub < 1 or abs(ratio - n_sub) > STEP_TOLERANCE * max(n_sub, 1):
+            raise ValueError(
+                f"communication step {step_size!r} s is not a positive integer multiple of the "
+                f"internal step {h_int!r} s (ratio {ratio!r}; tolerance {STEP_TOLERANCE:g} relative)"
+            )
+        expected = run["t0"] + run["n"] * h_int
+        if abs(current_time - expected) > STEP_TOLERANCE * max(abs(expected), h_int):
+            raise ValueError(
+                f"doStep starts at t = {current_time!r} s but the last step ended at "
+                f"t = {expected!r} s (expected vs actual differ by {current_time - expected:.3g} s)"
+            )
+        return n_sub
+
+    def _fail(self, exc: Exception, where: str) -> None:
+        if isinstance(exc, ValueError | ArithmeticError) or type(exc).__name__ == "PlantDiverged":
+            message = f"{self.modelName} [{where}]: {exc}"
+        else:
+            tb = traceback.format_exc(limit=6)
+            message = f"{self.modelName} [{where}]: internal error {type(exc).__name__}: {exc}\n{tb}"
+        self._run["error"] = message
+        self.log(message, Fmi2Status.error)
+
+    @property
+    def internal_step_size(self) -> float:
+        """The resolved internal step h_int [s] (known from the first doStep at the latest)."""
+        return self._run["h_int"]
+
+    # -- FMU state -------------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict:
+        values = {v.name: getattr(self, v.name) for v in self.VARIABLES}
+        core = self.core_state() if self._run["built"] else None
+        return copy.deepcopy(
+            {"format": STATE_FORMAT, "vars": values, "run": self._run, "core": core}
+        )
+
+    def _set_fmu_state(self, state: dict) -> None:
+        state = copy.deepcopy(state)
+        if state.get("format") != STATE_FORMAT:
+            self._fail(ValueError(f"FMU state format {state.get('format')!r} unsupported"),
+                       "setFMUstate")
+            return
+        for name, value in state["vars"].items():
+            setattr(self, name, value)
+        self._run = state["run"]
+        if state["core"] is not None:
+            if not self._core_built:
+                self.build()
+                self._core_built = True
+            self.restore_core_state(state["core"])
+
+    # -- hooks -----------------------------------------------------------------------------------
+    def build(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def advance(self, time: float, n_sub: int) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def core_state(self) -> dict:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def restore_core_state(self, state: dict) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError

@@ -1,0 +1,405 @@
+"""Longitudinal dynamics of the fully submerged hydrofoil craft (FSHC): heave and pitch.
+
+Paper: Niu et al. (2025), eqs (7)-(12); coefficients from Liu et al. (2019b), paper Sec. 4.
+DESIGN.md section 3 gives the normalized form used here.
+
+Axes and signs (DESIGN section 2): body x forward, z DOWN, theta positive BOW UP, q = theta_dot,
+w = body heave velocity (down), U = forward speed. Flaps u = [flap_fore, flap_aft] in rad, positive
+flap = more lift (so it accelerates the craft UP, i.e. negative w_dot).
+
+Equations (paper eqs (8)-(9) divided by (Z_wdot - m) and (M_qdot - Iy)):
+
+    w_dot + a3 q_dot = -a1 w - a2 z - a4 q - a5 theta - a6 d_f - a7 d_a + dZ
+    b1 w_dot + q_dot = -b2 w - b3 z - b4 q - b5 theta - b6 d_f - b7 d_a + dM
+
+with the 2x2 mass matrix M = [[1, a3], [b1, 1]] (det 1 - a3 b1 = 0.950 nominal). dZ [m/s^2] and
+dM [rad/s^2] are the wave forcing terms (see ``foilsim.waves``). Kinematics (paper eq 7):
+
+    z_dot = w cos(theta) - U sin(theta),   theta_dot = q.
+
+State x = [z, theta, w, q]; fixed-step RK4 on an internal grid t = t0 + k h_int (integer k), the
+flaps held constant over each call of :meth:`PlantModel.advance` (zero-order hold).
+
+State-space form of the paper (eq 10), x1 = [z, theta], x2 = [z_dot, theta_dot]:
+
+    x2_dot = f_bar(x1, x2) + B(x1) u + d_w,
+
+where f_bar and B follow from the NOMINAL coefficients (:func:`nominal_model`); the plant, the
+observer and the controllers all call that one function. d_w is the lumped disturbance (waves and
+parameter perturbation); :meth:`PlantModel.outputs` evaluates the true d_w = (actual x2_dot) - f_bar
+- B u so observer errors can be measured (paper Figs 3-6).
+
+b2 and b7 are missing from the paper: b2 = 0 (trimmed two-foil craft) and b7 = +1.95 1/s^2 (aft flap
+lift 4.62 m behind the CG pitches the bow down), both documented in docs/decisions.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+
+__all__ = [
+    "Coefficients",
+    "NOMINAL",
+    "PlantDiverged",
+    "PlantLimits",
+    "PlantModel",
+    "PlantOutputs",
+    "nominal_model",
+    "linearize",
+    "perturbed_coefficients",
+]
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Normalized hydrodynamic coefficients of the FSHC (paper Sec. 4; DESIGN section 3).
+
+    Units: a1, a4, b2, b4 [1/s]; a2, a5, a6, a7, b5, b6, b7 [1/s^2]; a3 [m]; b1 [1/m];
+    b3 [1/(m s^2)]; speed U [m/s]. Defaults are the paper's values (Liu et al. 2019b) with the two
+    coefficients the paper omits: b2 = 0 and b7 = 1.95 (DESIGN section 3, assumptions).
+    """
+
+    speed: float = 22.9
+    a1: float = 6.06
+    a2: float = 0.338
+    a3: float = 3.14
+    a4: float = 42.4
+    a5: float = 454.0
+    a6: float = 51.5
+    a7: float = 62.9
+    b1: float = 0.016
+    b2: float = 0.0
+    b3: float = 0.069
+    b4: float = 8.45
+    b5: float = 0.654
+    b6: float = -4.58
+    b7: float = 1.95
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value):
+                raise ValueError(f"Coefficients.{f.name} = {value!r}: must be finite")
+        if not self.speed > 0.0:
+            raise ValueError(f"Coefficients.speed = {self.speed!r} m/s: must be > 0")
+        det = 1.0 - self.a3 * self.b1
+        if abs(det) < 1e-6:
+            raise ValueError(
+                f"Coefficients: mass matrix singular (1 - a3*b1 = {det:.3g}); a3, b1 out of range"
+            )
+
+    def mass_matrix_inverse(self) -> np.ndarray:
+        """Inverse of M = [[1, a3], [b1, 1]] (2x2)."""
+        det = 1.0 - self.a3 * self.b1
+        return np.array([[1.0, -self.a3], [-self.b1, 1.0]]) / det
+
+
+NOMINAL = Coefficients()
+
+# Coefficients subject to the +-10 % model uncertainty of paper Sec. 4.1 (speed is not perturbed).
+PERTURBED_FIELDS = tuple(f.name for f in fields(Coefficients) if f.name != "speed")
+
+
+def perturbed_coefficients(
+    nominal: Coefficients, fraction: float, seed: int
+) -> Coefficients:
+    """Each coefficient multiplied by (1 + fraction * r), r ~ U(-1, 1), from a seeded generator.
+
+    Paper Sec. 4.1: perturbations within +-10 % of nominal (``fraction`` = 0.10). The stream is a
+    child of ``SeedSequence(seed)`` (spawn key 1) so it is independent of the wave phases drawn
+    from the same seed. ``fraction`` = 0 returns ``nominal`` unchanged.
+    """
+    if not (math.isfinite(fraction) and 0.0 <= fraction < 1.0):
+        raise ValueError(f"perturbation = {fraction!r}: allowed range is [0, 1)")
+    if fraction == 0.0:
+        return nominal
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(1,)))
+    r = rng.uniform(-1.0, 1.0, size=len(PERTURBED_FIELDS))
+    values = {
+        name: float(getattr(nominal, name) * (1.0 + fraction * ri))
+        for name, ri in zip(PERTURBED_FIELDS, r, strict=True)
+    }
+    return replace(nominal, **values)
+
+
+def _body_accelerations(c: Coefficients, z, theta, w, q, d_f, d_a, dz, dm):
+    """(w_dot, q_dot) from the normalized eqs (8)-(9) solved with the 2x2 mass matrix."""
+    rz = -c.a1 * w - c.a2 * z - c.a4 * q - c.a5 * theta - c.a6 * d_f - c.a7 * d_a + dz
+    rm = -c.b2 * w - c.b3 * z - c.b4 * q - c.b5 * theta - c.b6 * d_f - c.b7 * d_a + dm
+    det = 1.0 - c.a3 * c.b1
+    return (rz - c.a3 * rm) / det, (rm - c.b1 * rz) / det
+
+
+def nominal_model(x1, x2, coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
+    """Nominal state-space model x2_dot = f(x1, x2) + B(x1) u (paper eqs 10-12).
+
+    Parameters
+    ----------
+    x1 : array_like, shape (2,)
+        [z (m, down), theta (rad, bow up)].
+    x2 : array_like, shape (2,)
+        [z_dot (m/s), theta_dot (rad/s)].
+    coeffs : Coefficients
+        Model coefficients (the observer and controllers use :data:`NOMINAL`).
+
+    Returns
+    -------
+    f : ndarray, shape (2,)
+        Drift [m/s^2, rad/s^2].
+    B : ndarray, shape (2, 2)
+        Input matrix for u = [flap_fore, flap_aft] (rad) [m/s^2/rad, 1/s^2].
+
+    Notes
+    -----
+    From the kinematics z_dot = w cos(theta) - U sin(theta): w = (z_dot + U sin theta)/cos theta,
+    q = theta_dot and z_ddot = w_dot cos(theta) - q (w sin(theta) + U cos(theta)). This is the
+    paper's f_bar_1 + f_bar_2 (eqs 11-12) written without its 1/cos and tan factors.
+    """
+    z, theta = float(x1[0]), float(x1[1])
+    z_dot, q = float(x2[0]), float(x2[1])
+    c, s = math.cos(theta), math.sin(theta)
+    w = (z_dot + coeffs.speed * s) / c
+    wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
+    f = np.array([wd0 * c - q * (w * s + coeffs.speed * c), qd0])
+    minv = coeffs.mass_matrix_inverse()
+    bf = minv @ np.array([[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]])
+    bmat = np.array([bf[0] * c, bf[1]])
+    return f, bmat
+
+
+def linearize(coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
+    """Linearization at the trim x = 0, u = 0: x_dot = A x + B u, x = [z, theta, w, q].
+
+    With b2 = 0 the nominal A has eigenvalues about -9.86, -4.31, -1.22, +0.825 1/s (DESIGN
+    section 3): the heave/depth mode diverges, so the open-loop plant is unstable.
+    """
+    minv = coeffs.mass_matrix_inverse()
+    k = np.array(
+        [
+            [-coeffs.a2, -coeffs.a5, -coeffs.a1, -coeffs.a4],
+            [-coeffs.b3, -coeffs.b5, -coeffs.b2, -coeffs.b4],
+        ]
+    )
+    a = np.zeros((4, 4))
+    a[0] = [0.0, -coeffs.speed, 1.0, 0.0]
+    a[1] = [0.0, 0.0, 0.0, 1.0]
+    a[2:] = minv @ k
+    b = np.zeros((4, 2))
+    b[2:] = minv @ np.array([[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]])
+    return a, b
+
+
+@dataclass(frozen=True)
+class PlantLimits:
+    """Physical envelope; leaving it stops the simulation with :class:`PlantDiverged`.
+
+    foil_depth [m]: foils broach (leave the water) when z < -foil_depth (z is down).
+    max_pitch [rad]: |theta| beyond it is outside the small-angle model (default 30 deg).
+    max_heave [m]: |z| beyond it is hull-borne / outside the model (default 10 m).
+    """
+
+    foil_depth: float = 2.5
+    max_pitch: float = math.radians(30.0)
+    max_heave: float = 10.0
+
+
+class PlantDiverged(RuntimeError):
+    """The state left the physical envelope (foils out of the water, pitch beyond the model)."""
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """Outputs at a communication point (SI units, DESIGN section 2)."""
+
+    z: float
+    theta: float
+    z_dot: float
+    theta_dot: float
+    w: float
+    q: float
+    dist_z: float
+    dist_theta: float
+    wave_elevation: float
+
+
+Forcing = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""Wave forcing: times (s, array) -> (dZ [m/s^2], dM [rad/s^2]) arrays of the same shape."""
+
+
+class PlantModel:
+    """Perturbed FSHC plant integrated with fixed-step RK4 (DESIGN section 3).
+
+    Parameters
+    ----------
+    coeffs : Coefficients
+        TRUE (possibly perturbed) coefficients used to integrate.
+    forcing : callable or None
+        Wave forcing times -> (dZ, dM); None = calm water.
+    elevation : callable or None
+        times -> wave elevation at the CG (m), for output only.
+    internal_step : float
+        RK4 step h_int [s] (default 1 ms, DESIGN section 8).
+    x0 : sequence of 4 floats
+        Initial [z (m), theta (rad), w (m/s), q (rad/s)].
+    start_time : float
+        t0 [s]; internal time is t0 + k h_int.
+    limits : PlantLimits
+        Envelope checked after every internal step.
+    nominal : Coefficients
+        Nominal model used to define the lumped disturbance output.
+    """
+
+    def __init__(
+        self,
+        coeffs: Coefficients = NOMINAL,
+        forcing: Forcing | None = None,
+        elevation: Callable[[np.ndarray], np.ndarray] | None = None,
+        internal_step: float = 1e-3,
+        x0=(0.0, 0.0, 0.0, 0.0),
+        start_time: float = 0.0,
+        limits: PlantLimits = PlantLimits(),
+        nominal: Coefficients = NOMINAL,
+    ):
+        if not (math.isfinite(internal_step) and internal_step > 0.0):
+            raise ValueError(f"internal_step = {internal_step!r} s: must be finite and > 0")
+        x0 = [float(v) for v in x0]
+        if len(x0) != 4 or not all(math.isfinite(v) for v in x0):
+            raise ValueError(f"x0 = {x0!r}: need 4 finite values [z, theta, w, q]")
+        self.coeffs = coeffs
+        self.nominal = nominal
+        self.forcing = forcing
+        self.elevation = elevation
+        self.h = float(internal_step)
+        self.t0 = float(start_time)
+        self.limits = limits
+        self.x0 = tuple(x0)
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to x0 at t0 (k = 0)."""
+        self.x = list(self.x0)
+        self.k = 0
+
+    @property
+    def time(self) -> float:
+        """Current internal time t0 + k h_int [s]."""
+        return self.t0 + self.k * self.h
+
+    def get_state(self) -> dict:
+        """Complete evolving state (JSON-serialisable, bit-exact)."""
+        return {"x": [float(v) for v in self.x], "k": int(self.k)}
+
+    def set_state(self, state: dict) -> None:
+        x = [float(v) for v in state["x"]]
+        if len(x) != 4:
+            raise ValueError(f"PlantModel.set_state: x needs 4 values, got {len(x)}")
+        self.x = x
+        self.k = int(state["k"])
+
+    # -- dynamics --------------------------------------------------------------------------------
+    def _rhs(self, x, d_f, d_a, dz, dm):
+        c = self.coeffs
+        z, theta, w, q = x
+        w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
+        return (w * math.cos(theta) - c.speed * math.sin(theta), q, w_dot, q_dot)
+
+    def _forcing_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.forcing is None:
+            zeros = np.zeros_like(times)
+            return zeros, zeros
+        return self.forcing(times)
+
+    def advance(self, u, n_sub: int) -> None:
+        """Integrate n_sub internal RK4 steps with flaps u = [fore, aft] (rad) held.
+
+        Raises
+        ------
+        PlantDiverged
+            When the state leaves :class:`PlantLimits` (the state is left at the last valid step).
+        """
+        d_f, d_a = float(u[0]), float(u[1])
+        h = self.h
+        # Forcing at all RK stage times of this call in one vectorized evaluation:
+        # t0 + (k + j/2) h for j = 0 .. 2 n_sub.
+        stage_times = self.t0 + (2 * self.k + np.arange(2 * n_sub + 1)) * (0.5 * h)
+        dz_all, dm_all = self._forcing_at(stage_times)
+        dz_all, dm_all = dz_all.tolist(), dm_all.tolist()
+        x = self.x
+        rhs = self._rhs
+        for i in range(n_sub):
+            j = 2 * i
+            k1 = rhs(x, d_f, d_a, dz_all[j], dm_all[j])
+            xa = [xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)]
+            k2 = rhs(xa, d_f, d_a, dz_all[j + 1], dm_all[j + 1])
+            xb = [xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)]
+            k3 = rhs(xb, d_f, d_a, dz_all[j + 1], dm_all[j + 1])
+            xc = [xi + h * ki for xi, ki in zip(x, k3, strict=True)]
+            k4 = rhs(xc, d_f, d_a, dz_all[j + 2], dm_all[j + 2])
+            x_new = [
+                xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
+                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
+            ]
+            self._check(x_new, self.t0 + (self.k + 1) * h)
+            x = x_new
+            self.x = x
+            self.k += 1
+
+    def _check(self, x, t) -> None:
+        z, theta = x[0], x[1]
+        lim = self.limits
+        if not all(math.isfinite(v) for v in x):
+            raise PlantDiverged(f"state became non-finite at t = {t:.6g} s: {x}")
+        if z < -lim.foil_depth:
+            raise PlantDiverged(
+                f"foils left the water at t = {t:.6g} s: z = {z:.4g} m < -foil_depth = "
+                f"{-lim.foil_depth:.4g} m"
+            )
+        if abs(z) > lim.max_heave:
+            raise PlantDiverged(
+                f"heave z = {z:.4g} m beyond +-{lim.max_heave:.4g} m at t = {t:.6g} s"
+            )
+        if abs(theta) > lim.max_pitch:
+            raise PlantDiverged(
+                f"pitch theta = {math.degrees(theta):.4g} deg beyond +-"
+                f"{math.degrees(lim.max_pitch):.4g} deg at t = {t:.6g} s"
+            )
+
+    def outputs(self, u) -> PlantOutputs:
+        """Outputs at the current time with flaps u applied (for the lumped disturbance).
+
+        dist = (actual x2_dot with true coefficients and waves) - f_bar - B u (nominal).
+        """
+        z, theta, w, q = self.x
+        t = np.array([self.time])
+        dz, dm = self._forcing_at(t)
+        dz, dm = float(dz[0]), float(dm[0])
+        d_f, d_a = float(u[0]), float(u[1])
+        c = self.coeffs
+        w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
+        ct, st = math.cos(theta), math.sin(theta)
+        z_dot = w * ct - c.speed * st
+        z_ddot = w_dot * ct - q * (w * st + c.speed * ct)
+        f, bmat = nominal_model((z, theta), (z_dot, q), self.nominal)
+        dist = np.array([z_ddot, q_dot]) - f - bmat @ np.array([d_f, d_a])
+        eta = 0.0 if self.elevation is None else float(np.asarray(self.elevation(t))[0])
+        return PlantOutputs(
+            z=z,
+            theta=theta,
+            z_dot=z_dot,
+            theta_dot=q,
+            w=w,
+            q=q,
+            dist_z=float(dist[0]),
+            dist_theta=float(dist[1]),
+            wave_elevation=eta,
+        )
+
+
+def coefficients_dict(c: Coefficients) -> dict:
+    """Plain dict of the coefficients (for logs and reports)."""
+    return asdict(c)

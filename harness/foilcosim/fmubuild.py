@@ -1,0 +1,101 @@
+"""Build every FMU script in ``components/`` into ``fmus/`` (``make fmus``).
+
+Mechanical naming: ``components/hydrofoil_plant.py`` -> class ``HydrofoilPlant`` ->
+``fmus/HydrofoilPlant.fmu``. Every FMU carries the same support files, byte-identical (all
+pythonfmu FMUs in one process share one interpreter and one ``sys.modules``): ``fmu_base.py``
+and the core package ``foilsim/``. Each FMU is built in its own subprocess
+(``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``), and only
+when the FMU is older than its script, a support file or any file of the core package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+COMPONENTS = ROOT / "components"
+CORE_PACKAGE = COMPONENTS / "foilsim"
+SUPPORT_MODULES = ("fmu_base.py",)
+BUILD_OPTIONS = ("--no-external-tool", "--handle-state", "--serialize-state")
+
+
+def model_identifier(script: Path) -> str:
+    """``hydrofoil_plant.py`` -> ``HydrofoilPlant`` (the class name and FMU file name)."""
+    return "".join(part.capitalize() for part in script.stem.split("_"))
+
+
+def fmu_scripts(components: Path = COMPONENTS) -> list[Path]:
+    """All FMU scripts: every ``components/*.py`` except the support modules."""
+    return sorted(
+        p for p in components.glob("*.py")
+        if p.name not in SUPPORT_MODULES and not p.name.startswith("_")
+    )
+
+
+def support_files(components: Path = COMPONENTS) -> list[Path]:
+    return [components / name for name in SUPPORT_MODULES] + [components / "foilsim"]
+
+
+def _newest_mtime(paths) -> float:
+    newest = 0.0
+    for path in paths:
+        files = [path] if path.is_file() else [
+            f for f in path.rglob("*.py") if "__pycache__" not in f.parts
+        ]
+        newest = max([newest] + [f.stat().st_mtime for f in files])
+    return newest
+
+
+def is_stale(script: Path, fmu: Path) -> bool:
+    """True when ``fmu`` is missing or older than the script or any support file."""
+    if not fmu.exists():
+        return True
+    return fmu.stat().st_mtime < _newest_mtime([script, *support_files(script.parent)])
+
+
+def build_fmu(script: Path, dest: Path) -> Path:
+    """Build one FMU in a subprocess; raise RuntimeError with the builder's output on failure."""
+    dest.mkdir(parents=True, exist_ok=True)
+    cmd = [
+        sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(dest),
+        *BUILD_OPTIONS, *(str(p) for p in support_files(script.parent)),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=script.parent)
+    fmu = dest / f"{model_identifier(script)}.fmu"
+    if proc.returncode != 0 or not fmu.exists():
+        raise RuntimeError(
+            f"building {script.name} failed (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+        )
+    return fmu
+
+
+def build_all(dest: Path, force: bool = False, jobs: int = 2) -> list[Path]:
+    """Build the stale FMUs (all with ``force``) in parallel; return the FMUs rebuilt."""
+    todo = [
+        s for s in fmu_scripts()
+        if force or is_stale(s, dest / f"{model_identifier(s)}.fmu")
+    ]
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        return list(pool.map(lambda s: build_fmu(s, dest), todo))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dest", type=Path, default=ROOT / "fmus", help="output folder")
+    parser.add_argument("--force", action="store_true", help="rebuild every FMU")
+    parser.add_argument("-j", "--jobs", type=int, default=2, help="parallel builds")
+    args = parser.parse_args(argv)
+    built = build_all(args.dest, force=args.force, jobs=args.jobs)
+    for fmu in built:
+        print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}")
+    if not built:
+        print("all FMUs up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
