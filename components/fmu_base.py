@@ -290,7 +290,8 @@ class FoilSlave(Fmi2Slave):
         if n_sub < 1 or abs(ratio - n_sub) > STEP_TOLERANCE * max(n_sub, 1):
             raise ValueError(
                 f"communication step {step_size!r} s is not a positive integer multiple of the "
-                f"internal step {h_int!r} s (ratio {ratio!r}; tolerance {STEP_TOLERANCE:g} relative)"
+                f"internal step {h_int!r} s (ratio {ratio!r}; "
+                f"tolerance {STEP_TOLERANCE:g} relative)"
             )
         expected = run["t0"] + run["n"] * h_int
         if abs(current_time - expected) > STEP_TOLERANCE * max(abs(expected), h_int):
@@ -305,7 +306,9 @@ class FoilSlave(Fmi2Slave):
             message = f"{self.modelName} [{where}]: {exc}"
         else:
             tb = traceback.format_exc(limit=6)
-            message = f"{self.modelName} [{where}]: internal error {type(exc).__name__}: {exc}\n{tb}"
+            message = (
+                f"{self.modelName} [{where}]: internal error {type(exc).__name__}: {exc}\n{tb}"
+            )
         self._run["error"] = message
         self.log(message, Fmi2Status.error)
 

@@ -110,12 +110,12 @@ def ittc_spectrum(omega, hs):
     hs = _check_hs(hs, "ittc_spectrum")
     w = np.asarray(omega, dtype=float)
     if not np.all(np.isfinite(w)) or np.any(w < 0.0):
-        bad = w[~(np.isfinite(w) & (w >= 0.0))].ravel()[0]
+        bad = float(w[~(np.isfinite(w) & (w >= 0.0))].ravel()[0])
         raise ValueError(f"ittc_spectrum: omega = {bad!r} rad/s; allowed range [0, inf)")
     if hs == 0.0:
         s = np.zeros_like(w)
     else:
-        with np.errstate(divide="ignore", over="ignore"):
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
             inv = 1.0 / w
             x = (_ITTC_B / hs**2) * inv**4
             s = np.where(x > _EXP_UNDERFLOW, 0.0, _ITTC_A * inv**5 * np.exp(-np.minimum(x, 745.0)))
@@ -149,7 +149,9 @@ def _real(obj, name: str, value, lo=-math.inf, hi=math.inf, lo_open=False, hi_op
         and (value < hi if hi_open else value <= hi)
     )
     if not ok:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        left = "(" if lo_open or math.isinf(lo) else "["
+        right = ")" if hi_open or math.isinf(hi) else "]"
+        rng = f"{left}{lo:g}, {hi:g}{right}"
         raise ValueError(f"{obj}.{name} = {value!r} {unit}; allowed range {rng} (finite)")
 
 
@@ -296,14 +298,17 @@ class WaveField:
         self.calm = hs == 0.0
         self._cos_chi = cos_chi
         # Foil phase offsets psi[i, j] = eps_j - k_j x_i cos(chi), rows [fore, aft].
-        x = np.array([sea.x_fore, sea.x_aft])
-        self._psi = self.phase[None, :] - np.outer(x, self.wave_number) * cos_chi
+        # Same operations as _phase_args, so foil_velocities == orbital_velocity bit for bit.
+        self._psi = np.array(
+            [self.phase - self.wave_number * (float(x) * cos_chi) for x in (sea.x_fore, sea.x_aft)]
+        )
         self._vel_amp = self.amplitude * self.omega * np.exp(-self.wave_number * sea.foil_depth)
         # [dZ, dM] = G @ [w_f, w_a]
         pf, pa = float(sea.phi_fore), float(sea.phi_aft)
         self._gain = np.array(
             [[-a1 * pf, -a1 * pa], [a1 * pf * self.rho_fore, -a1 * pa * self.rho_aft]]
         )
+        self._gain_floats = tuple(tuple(float(v) for v in row) for row in self._gain)
 
     # -- helpers ---------------------------------------------------------------------------------
     # Scalars go through the same array code as arrays (a 1-element batch), so a value at time t
@@ -312,13 +317,15 @@ class WaveField:
     def _times(t) -> tuple[np.ndarray, bool]:
         """(validated times as a float ndarray of at least 1 dimension, t was a scalar)."""
         if isinstance(t, (float, int, np.floating, np.integer)) and not isinstance(t, bool):
+            if math.isfinite(t):  # fast path for the common single-time call
+                return np.array([float(t)]), True
             tt, scalar = np.array([float(t)]), True
         else:
             tt, scalar = np.asarray(t, dtype=float), False
             if tt.ndim == 0:
                 tt, scalar = tt.reshape(1), True
         if not np.isfinite(tt).all():
-            bad = tt[~np.isfinite(tt)].ravel()[0]
+            bad = float(tt[~np.isfinite(tt)].ravel()[0])
             raise ValueError(f"WaveField: time t = {bad!r} s; allowed: finite")
         return tt, scalar
 
@@ -411,7 +418,7 @@ class WaveField:
         if self.calm:
             return np.zeros(tt.shape + (2,))
         arg = np.multiply.outer(tt, self.omega_e)[..., None, :] + self._psi
-        return -(np.sin(arg) @ self._vel_amp)  # batched (2, N) @ (N,): row-wise reproducible
+        return -_row_dot(np.sin(arg), self._vel_amp)
 
     def disturbance(self, t):
         """Wave forcing (dZ [m/s^2], dM [rad/s^2]) of the normalized equations (DESIGN section 4).
@@ -432,13 +439,12 @@ class WaveField:
         """
         tt, scalar = self._times(t)
         w = self._foil_velocities(tt)
+        (gzf, gza), (gmf, gma) = self._gain_floats
+        if scalar:  # same IEEE operations as the array branch, on Python floats
+            w_f, w_a = w[0].tolist()
+            return gzf * w_f + gza * w_a, gmf * w_f + gma * w_a
         w_f, w_a = w[..., 0], w[..., 1]
-        (gzf, gza), (gmf, gma) = self._gain
-        dz = gzf * w_f + gza * w_a
-        dm = gmf * w_f + gma * w_a
-        if scalar:
-            return float(dz[0]), float(dm[0])
-        return dz, dm
+        return gzf * w_f + gza * w_a, gmf * w_f + gma * w_a
 
     def disturbance_rms(self) -> tuple[float, float]:
         """Long-time RMS of (dZ, dM) of this realization, from the components [m/s^2, rad/s^2].

@@ -1,0 +1,287 @@
+"""Fore/aft flap servo with position limit, optional rate limit and first-order lag (paper eq 17).
+
+Paper eq (17): the applied flap angle is the saturated command,
+
+    delta_i = sat(u_i) = min(max(u_i, -limit_i), +limit_i),   i in {fore, aft},
+
+with symmetric limits (paper Sec. 4.1: +-45 deg on both flaps). Beyond the paper (DESIGN section
+4: scenarios where saturation really bites) the servo may also have
+
+- a first-order lag  T delta_dot = u - delta  (``time_constant`` T > 0), and
+- a slew-rate limit  |delta_dot| <= r  (``rate_limit`` r > 0).
+
+Per macro step h, with the command u held (zero-order hold), the update is, in this order:
+
+    1. lag (exact discretisation):  y = u + (delta_k - u) exp(-h/T)      (y = u when T = 0)
+    2. rate limit:                  y = delta_k + clip(y - delta_k, -r h, +r h)   (skipped if r = 0)
+    3. position limit:              delta_{k+1} = clip(y, -limit, +limit)
+
+Why this order: it follows the signal path of an electro-hydraulic servo. The lag is the closed
+position loop's bandwidth, the rate limit is the valve flow limit acting on the piston velocity the
+loop asks for, and the mechanical stop acts last on the piston position. Applying the position
+limit last guarantees |delta| <= limit whatever the other two do, and it cannot break the rate
+bound: delta_k is already inside the limits, so clipping y towards the interval only shortens the
+move. The lag is driven by the raw command (a proportional servo commanded beyond its stop drives
+into the stop), but its state is the applied (clipped) angle, so the actuator itself holds no
+hidden wound-up state. With both a lag and a rate limit the per-step composition is a macro-step
+approximation of the rate-limited lag (exact when only one of the two is active).
+
+Outputs: the applied angles delta [rad], the excess delta_u = delta - u [rad] (the paper's
+Delta u of eq 18, fed to the anti-windup compensator; it includes the lag error when T > 0) and a
+saturation flag per flap (position limit or rate limit active during the step).
+
+Signs (DESIGN section 2): u = [flap_fore, flap_aft] in rad, positive flap = more lift.
+
+Ideal servo (T = 0 and r = 0, the defaults): delta = sat(u) at the same instant, i.e. direct
+feedthrough (:attr:`FlapServo.feedthrough`, :meth:`FlapServo.evaluate`). Otherwise the applied
+angle depends only on the state, and the command acts over the following step.
+
+The servo is time-invariant: it keeps no clock. Its evolving state is the applied angles and the
+saturation flags of the last step (:meth:`FlapServo.get_state`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = ["ActuatorOutputs", "ActuatorParameters", "FlapServo", "FLAP_NAMES"]
+
+FLAP_NAMES = ("fore", "aft")
+"""Order of the two flaps in every array of this module (DESIGN section 2)."""
+
+_MAX_LIMIT = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class ActuatorParameters:
+    """Parameters of the flap servo (each declared once: unit, default, source).
+
+    Attributes
+    ----------
+    limit_fore : float
+        Position limit of the fore flap, symmetric +-limit [rad]. Default 45 deg (paper Sec. 4.1,
+        eq 17). Allowed (0, pi/2].
+    limit_aft : float
+        Position limit of the aft flap [rad]. Default 45 deg (paper Sec. 4.1). Allowed (0, pi/2].
+    rate_limit : float
+        Slew-rate limit of both flaps [rad/s]. Default 0 = off (paper: none); > 0 enables it
+        (DESIGN section 4, saturation scenarios). Allowed [0, inf).
+    time_constant : float
+        First-order servo lag T [s]. Default 0 = ideal servo (paper: none). Allowed [0, inf).
+    """
+
+    limit_fore: float = math.radians(45.0)
+    limit_aft: float = math.radians(45.0)
+    rate_limit: float = 0.0
+    time_constant: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"ActuatorParameters.{f.name} = {value!r}: must be a real number")
+            if not math.isfinite(value):
+                raise ValueError(f"ActuatorParameters.{f.name} = {value!r}: must be finite")
+        for name in ("limit_fore", "limit_aft"):
+            value = getattr(self, name)
+            if not 0.0 < value <= _MAX_LIMIT:
+                raise ValueError(
+                    f"ActuatorParameters.{name} = {value!r} rad: allowed range is (0, pi/2] rad"
+                )
+        if self.rate_limit < 0.0:
+            raise ValueError(
+                f"ActuatorParameters.rate_limit = {self.rate_limit!r} rad/s: allowed range is "
+                "[0, inf) (0 = no rate limit)"
+            )
+        if self.time_constant < 0.0:
+            raise ValueError(
+                f"ActuatorParameters.time_constant = {self.time_constant!r} s: allowed range is "
+                "[0, inf) (0 = ideal servo)"
+            )
+
+    @property
+    def limits(self) -> np.ndarray:
+        """[limit_fore, limit_aft] [rad]."""
+        return np.array([self.limit_fore, self.limit_aft])
+
+    @property
+    def feedthrough(self) -> bool:
+        """True for the ideal servo (no lag, no rate limit): applied = sat(cmd) instantly."""
+        return self.time_constant == 0.0 and self.rate_limit == 0.0
+
+
+@dataclass(frozen=True)
+class ActuatorOutputs:
+    """Servo outputs (arrays ordered [fore, aft]).
+
+    Attributes
+    ----------
+    flap : ndarray, shape (2,)
+        Applied flap angles delta [rad].
+    excess : ndarray, shape (2,)
+        delta - u, applied minus commanded [rad] (paper's Delta u, eq 18).
+    saturated : tuple of 2 bool
+        Position limit or rate limit active, per flap.
+    position_limited : tuple of 2 bool
+        Position limit active (the angle is held at the stop), per flap.
+    rate_limited : tuple of 2 bool
+        Rate limit active, per flap.
+    """
+
+    flap: np.ndarray
+    excess: np.ndarray
+    saturated: tuple[bool, bool]
+    position_limited: tuple[bool, bool]
+    rate_limited: tuple[bool, bool]
+
+
+def _check_cmd(cmd) -> np.ndarray:
+    c = np.asarray(cmd, dtype=float).reshape(-1)
+    if c.shape != (2,):
+        raise ValueError(
+            f"FlapServo: cmd must hold 2 values [cmd_fore, cmd_aft] (rad), got shape "
+            f"{np.shape(cmd)}"
+        )
+    for i, name in enumerate(FLAP_NAMES):
+        if not math.isfinite(c[i]):
+            raise ValueError(f"FlapServo: cmd_{name} = {c[i]!r} rad: must be finite")
+    return c
+
+
+class FlapServo:
+    """Saturating fore/aft flap servo (paper eq 17, plus optional rate limit and lag).
+
+    Parameters
+    ----------
+    params : ActuatorParameters
+        Limits, rate limit and time constant.
+    initial : sequence of 2 floats
+        Initial applied angles [fore, aft] [rad], within the limits (default 0, 0).
+
+    Notes
+    -----
+    State (:meth:`get_state`): applied angles and the saturation flags of the last step. Call
+    :meth:`step` once per macro step with the command held over it.
+    """
+
+    def __init__(self, params: ActuatorParameters = ActuatorParameters(), initial=(0.0, 0.0)):
+        if not isinstance(params, ActuatorParameters):
+            raise ValueError(f"FlapServo: params must be ActuatorParameters, got {params!r}")
+        self.params = params
+        self._limits = params.limits
+        init = np.asarray(initial, dtype=float).reshape(-1)
+        if init.shape != (2,):
+            raise ValueError(f"FlapServo: initial needs 2 values [fore, aft], got {initial!r}")
+        for i, name in enumerate(FLAP_NAMES):
+            if not (math.isfinite(init[i]) and abs(init[i]) <= self._limits[i]):
+                raise ValueError(
+                    f"FlapServo: initial flap_{name} = {init[i]!r} rad: allowed range is "
+                    f"[-{self._limits[i]!r}, {self._limits[i]!r}] rad"
+                )
+        self._initial = init.copy()
+        self.reset()
+
+    # -- state -----------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the initial angles, flags cleared."""
+        self._flap = self._initial.copy()
+        self._pos = [False, False]
+        self._rate = [False, False]
+
+    def get_state(self) -> dict:
+        """Complete evolving state (JSON-serialisable; floats round-trip exactly)."""
+        return {
+            "flap": [float(v) for v in self._flap],
+            "position_limited": [bool(v) for v in self._pos],
+            "rate_limited": [bool(v) for v in self._rate],
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` bit-exactly."""
+        flap = np.array([float(v) for v in state["flap"]])
+        if flap.shape != (2,) or not np.all(np.abs(flap) <= self._limits):
+            raise ValueError(
+                f"FlapServo.set_state: flap = {state['flap']!r} must hold 2 angles within "
+                f"+-{self._limits.tolist()} rad"
+            )
+        self._flap = flap
+        self._pos = [bool(v) for v in state["position_limited"]]
+        self._rate = [bool(v) for v in state["rate_limited"]]
+
+    @property
+    def feedthrough(self) -> bool:
+        """True when ideal (time_constant == 0 and rate_limit == 0): applied = sat(cmd) now."""
+        return self.params.feedthrough
+
+    @property
+    def flap(self) -> np.ndarray:
+        """Applied angles [fore, aft] [rad] (a copy)."""
+        return self._flap.copy()
+
+    # -- evaluation --------------------------------------------------------------------------------
+    def _outputs(self, flap, cmd, pos, rate) -> ActuatorOutputs:
+        return ActuatorOutputs(
+            flap=flap.copy(),
+            excess=flap - cmd,
+            saturated=(bool(pos[0] or rate[0]), bool(pos[1] or rate[1])),
+            position_limited=(bool(pos[0]), bool(pos[1])),
+            rate_limited=(bool(rate[0]), bool(rate[1])),
+        )
+
+    def evaluate(self, cmd) -> ActuatorOutputs:
+        """Outputs at the current instant for command ``cmd``, without changing the state.
+
+        Ideal servo: flap = sat(cmd) (eq 17), flags = position limit active. Otherwise the flap
+        is the current state (no feedthrough), excess = flap - cmd, and the flags are those of
+        the last step.
+
+        Parameters
+        ----------
+        cmd : array_like, shape (2,)
+            Commanded angles [cmd_fore, cmd_aft] [rad], finite.
+        """
+        c = _check_cmd(cmd)
+        if self.feedthrough:
+            flap = np.clip(c, -self._limits, self._limits)
+            pos = np.abs(c) > self._limits
+            return self._outputs(flap, c, pos, (False, False))
+        return self._outputs(self._flap, c, self._pos, self._rate)
+
+    def step(self, cmd, h: float) -> ActuatorOutputs:
+        """Advance over a macro step of length h [s] with ``cmd`` held; return the new outputs.
+
+        Parameters
+        ----------
+        cmd : array_like, shape (2,)
+            Commanded angles [cmd_fore, cmd_aft] [rad], finite.
+        h : float
+            Step length [s], finite and > 0.
+
+        Returns
+        -------
+        ActuatorOutputs
+            At the end of the step (excess relative to ``cmd``).
+        """
+        c = _check_cmd(cmd)
+        if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise ValueError(f"FlapServo.step: h = {h!r} s: must be finite and > 0")
+        p = self.params
+        if p.time_constant > 0.0:
+            decay = math.exp(-h / p.time_constant)
+            y = c + (self._flap - c) * decay
+        else:
+            y = c.copy()
+        rate = np.zeros(2, dtype=bool)
+        if p.rate_limit > 0.0:
+            max_move = p.rate_limit * h
+            move = y - self._flap
+            rate = np.abs(move) > max_move
+            y = self._flap + np.clip(move, -max_move, max_move)
+        pos = np.abs(y) > self._limits
+        self._flap = np.clip(y, -self._limits, self._limits)
+        self._pos = [bool(v) for v in pos]
+        self._rate = [bool(v) for v in rate]
+        return self._outputs(self._flap, c, self._pos, self._rate)

@@ -1,0 +1,97 @@
+"""HydrofoilPlant and the shared FMU base driven in-process (no FMI binary)."""
+
+import math
+
+import pytest
+from hydrofoil_plant import HydrofoilPlant
+
+
+def make(**params):
+    slave = HydrofoilPlant(instance_name="plant")
+    slave.setup_experiment(0.0)
+    for name, value in params.items():
+        setattr(slave, name, value)
+    slave.exit_initialization_mode()
+    return slave
+
+
+def error_messages(slave):
+    return [m.msg for m in slave.log_queue if int(m.status) >= 3]
+
+
+def test_model_description_has_units_and_structure():
+    root = HydrofoilPlant(instance_name="x").to_xml()
+    units = {u.get("name") for u in root.find("UnitDefinitions")}
+    assert {"m", "rad", "m/s", "rad/s", "m/s2", "rad/s2", "s"} <= units
+    variables = root.find("ModelVariables")
+    by_name = {sv.get("name"): sv for sv in variables}
+    assert by_name["theta"].find("Real").get("displayUnit") == "deg"
+    assert by_name["encounter_angle"].find("Real").get("unit") == "rad"
+    assert by_name["seed"].get("variability") == "fixed"
+    assert by_name["seed"].find("Integer") is not None
+    outputs = [i + 1 for i, sv in enumerate(variables) if sv.get("causality") == "output"]
+    structure = root.find("ModelStructure")
+    listed = [int(u.get("index")) for u in structure.find("Outputs")]
+    initial = [int(u.get("index")) for u in structure.find("InitialUnknowns")]
+    assert listed == outputs == initial
+    # The plant integrates its inputs: no direct feedthrough.
+    assert all(u.get("dependencies") == "" for u in structure.find("Outputs"))
+    children = [c.tag for c in root]
+    assert children.index("UnitDefinitions") == children.index("CoSimulation") + 1
+
+
+def test_in_process_step_and_outputs():
+    slave = make(significant_wave_height=0.0, perturbation=0.0, z0=0.01)
+    assert slave.z == 0.01
+    for k in range(600):
+        assert slave.do_step(k * 0.005, 0.005)
+    assert slave.z > 0.02  # the heave mode diverges (+0.825 1/s) once the fast modes died out
+    assert abs(slave.dist_z) < 1e-12  # nominal, calm: no lumped disturbance
+
+
+def test_guard_and_errors_in_process():
+    slave = make()
+    assert not slave.do_step(0.0, 0.0025)  # 2.5 internal steps
+    assert "integer multiple" in error_messages(slave)[-1]
+    slave = make(encounter_angle=7.0)
+    assert any("encounter_angle" in m and "[0, 6.28319]" in m for m in error_messages(slave))
+    assert not slave.do_step(0.0, 0.005)
+
+
+def test_exception_in_core_never_escapes():
+    slave = make()
+    slave.core = None  # sabotage: the core call raises AttributeError inside do_step
+    assert slave.do_step(0.0, 0.005) is False
+    assert "internal error AttributeError" in error_messages(slave)[-1]
+
+
+def test_fmu_state_is_json_and_bit_exact():
+    import json
+
+    slave = make(seed=9)
+    slave.flap_fore = 0.02
+    for k in range(20):
+        assert slave.do_step(k * 0.005, 0.005)
+    state = json.loads(json.dumps(slave._get_fmu_state()))
+    ref = []
+    for k in range(20, 40):
+        slave.do_step(k * 0.005, 0.005)
+        ref.append((slave.z, slave.theta, slave.dist_theta))
+    other = HydrofoilPlant(instance_name="y")
+    other._set_fmu_state(state)
+    again = []
+    for k in range(20, 40):
+        assert other.do_step(k * 0.005, 0.005)
+        again.append((other.z, other.theta, other.dist_theta))
+    assert again == ref
+    assert math.isfinite(ref[-1][0])
+
+
+@pytest.mark.parametrize("name", ["flap_fore", "flap_aft"])
+def test_out_of_range_input(name):
+    slave = make()
+    setattr(slave, name, 2.0)  # beyond +-90 deg
+    assert not slave.do_step(0.0, 0.005)
+    assert name in error_messages(slave)[-1] and "outside the allowed range" in error_messages(
+        slave
+    )[-1]

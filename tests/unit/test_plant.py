@@ -1,0 +1,137 @@
+"""Core plant model: linearization facts, nominal model consistency, RK4, perturbation, envelope."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from foilsim.plant import (
+    NOMINAL,
+    Coefficients,
+    PlantDiverged,
+    PlantModel,
+    linearize,
+    nominal_model,
+    perturbed_coefficients,
+)
+
+
+def test_linearization_eigenvalues_match_design():
+    # DESIGN section 3 quotes them to 3 significant digits: tolerance 5e-3 absolute.
+    a, _ = linearize(NOMINAL)
+    eig = np.sort(np.linalg.eigvals(a).real)
+    np.testing.assert_allclose(eig, [-9.86, -4.31, -1.22, 0.825], atol=5e-3)
+    assert np.all(np.abs(np.linalg.eigvals(a).imag) < 1e-12)
+
+
+def test_open_loop_unstable_but_controllable_with_both_flaps():
+    a, b = linearize(NOMINAL)
+    ctrb = np.hstack([np.linalg.matrix_power(a, i) @ b for i in range(4)])
+    assert np.linalg.matrix_rank(ctrb) == 4
+    assert max(np.linalg.eigvals(a).real) > 0.8
+
+
+def test_nominal_model_is_the_plant_in_calm_water():
+    # With nominal coefficients and no waves the lumped disturbance is zero up to rounding
+    # (1e-12: a few ulps of accelerations of order 10).
+    plant = PlantModel(x0=(0.05, 0.01, 0.2, -0.03))
+    out = plant.outputs((0.02, -0.01))
+    assert abs(out.dist_z) < 1e-12 and abs(out.dist_theta) < 1e-12
+
+
+def test_nominal_model_matches_linearization_at_trim():
+    a, b = linearize(NOMINAL)
+    x1, x2 = np.array([1e-6, 0.0]), np.array([0.0, 0.0])
+    f, bmat = nominal_model(x1, x2)
+    # At theta = 0: z_ddot = w_dot - U q, so B equals the body-acceleration rows of the linear B,
+    # and f = d(z_dot, theta_dot)/dt of the linear model: rows (A[0] @ A) and A[3].
+    np.testing.assert_allclose(bmat, b[2:], rtol=1e-12)
+    x = np.array([1e-6, 0.0, 0.0, 0.0])  # z_dot = 0 at this state since w = 0, theta = 0
+    expected = np.array([a[0] @ (a @ x), a[1] @ (a @ x)])
+    np.testing.assert_allclose(f, expected, rtol=1e-9, atol=1e-18)
+
+
+def test_rk4_matches_matrix_exponential_for_small_motion():
+    # Tiny amplitudes keep the kinematics linear (theta ~1e-6 rad: sin/cos nonlinearity ~1e-12
+    # relative); RK4 at 1 ms has local error ~(h*9.86)^5/120 -> global ~1e-9 relative.
+    x0 = np.array([1e-4, 1e-6, 0.0, 0.0])
+    plant = PlantModel(x0=x0)
+    plant.advance((0.0, 0.0), 2000)
+    a, _ = linearize(NOMINAL)
+    exact = scipy.linalg.expm(a * 2.0) @ x0
+    np.testing.assert_allclose(plant.x, exact, rtol=1e-6, atol=1e-12)
+    assert plant.k == 2000 and plant.time == pytest.approx(2.0, abs=1e-15)
+
+
+def test_unstable_mode_growth_rate():
+    # Start on the unstable eigenvector: the state grows as exp(0.825 t).
+    a, _ = linearize(NOMINAL)
+    vals, vecs = np.linalg.eig(a)
+    v = vecs[:, np.argmax(vals.real)].real
+    v = 1e-4 * v / v[0]
+    plant = PlantModel(x0=v)
+    plant.advance((0.0, 0.0), 3000)
+    rate = math.log(plant.x[0] / v[0]) / 3.0
+    assert rate == pytest.approx(max(vals.real), rel=1e-4)
+
+
+def test_perturbation_is_seeded_bounded_and_zero_gives_nominal():
+    p1 = perturbed_coefficients(NOMINAL, 0.1, seed=7)
+    p2 = perturbed_coefficients(NOMINAL, 0.1, seed=7)
+    p3 = perturbed_coefficients(NOMINAL, 0.1, seed=8)
+    assert p1 == p2 and p1 != p3
+    assert perturbed_coefficients(NOMINAL, 0.0, seed=7) is NOMINAL
+    for name in ("a1", "a5", "b6", "b7"):
+        ratio = getattr(p1, name) / getattr(NOMINAL, name)
+        assert 0.9 <= ratio <= 1.1
+    assert p1.speed == NOMINAL.speed
+
+
+def test_perturbed_plant_has_nonzero_disturbance():
+    plant = PlantModel(coeffs=perturbed_coefficients(NOMINAL, 0.1, seed=1), x0=(0.1, 0.0, 0, 0))
+    out = plant.outputs((0.0, 0.0))
+    assert abs(out.dist_z) > 1e-4
+
+
+def test_state_round_trip_bit_exact():
+    plant = PlantModel(x0=(0.01, 0.0, 0.0, 0.0))
+    plant.advance((0.01, 0.0), 100)
+    saved = plant.get_state()
+    plant.advance((0.01, 0.0), 100)
+    expected = list(plant.x)
+    plant.set_state(saved)
+    plant.advance((0.01, 0.0), 100)
+    assert plant.x == expected
+
+
+def test_divergence_raises_clear_error():
+    plant = PlantModel(x0=(0.5, 0.0, 0.0, 0.0))
+    with pytest.raises(PlantDiverged, match="heave"):
+        plant.advance((0.0, 0.0), 20000)
+    plant = PlantModel(x0=(-0.5, 0.0, 0.0, 0.0))
+    with pytest.raises(PlantDiverged, match="foils left the water"):
+        plant.advance((0.0, 0.0), 20000)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"speed": 0.0}, "speed"),
+        ({"a1": float("nan")}, "a1"),
+        ({"a3": 62.5, "b1": 0.016}, "singular"),
+    ],
+)
+def test_bad_coefficients(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        replace(Coefficients(), **kwargs)
+
+
+def test_bad_plant_arguments():
+    with pytest.raises(ValueError, match="internal_step"):
+        PlantModel(internal_step=0.0)
+    with pytest.raises(ValueError, match="x0"):
+        PlantModel(x0=(0.0, float("inf"), 0.0, 0.0))
+    with pytest.raises(ValueError, match="perturbation"):
+        perturbed_coefficients(NOMINAL, 1.5, 0)
