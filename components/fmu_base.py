@@ -317,10 +317,15 @@ class FoilSlave(Fmi2Slave):
         """The resolved internal step h_int [s] (known from the first doStep at the latest)."""
         return self._run["h_int"]
 
+    def time_after(self, n_sub: int) -> float:
+        """t0 + (n + n_sub) h_int: the end time of a step of n_sub internal steps (integer time)."""
+        run = self._run
+        return run["t0"] + (run["n"] + n_sub) * run["h_int"]
+
     # -- FMU state -------------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:
         values = {v.name: getattr(self, v.name) for v in self.VARIABLES}
-        core = self.core_state() if self._run["built"] else None
+        core = self.core_state() if self._run["built"] else None  # None: nothing built yet
         return copy.deepcopy(
             {"format": STATE_FORMAT, "vars": values, "run": self._run, "core": core}
         )
@@ -334,7 +339,7 @@ class FoilSlave(Fmi2Slave):
         for name, value in state["vars"].items():
             setattr(self, name, value)
         self._run = state["run"]
-        if state["core"] is not None:
+        if self._run["built"]:
             if not self._core_built:
                 self.build()
                 self._core_built = True
@@ -351,4 +356,50 @@ class FoilSlave(Fmi2Slave):
         raise NotImplementedError
 
     def restore_core_state(self, state: dict) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class SampledSlave(FoilSlave):
+    """Base of the discrete-time components (observer, controllers) sampled once per doStep.
+
+    Their core needs the sample period h (fractional memories are sampled at it), which is the
+    first communication step: ``build()`` only validates the parameters into ``self.config``
+    (subclass hook ``configure()``), and the core is created by ``make_core(h)`` at the first
+    doStep (or when a saved state is restored). Each doStep is one sample: ``sample()`` reads
+    the inputs, calls the core and sets the outputs; until the first doStep the outputs hold
+    their start values (0). With a communication step of n sample periods the core is sampled n
+    times with the inputs held.
+    """
+
+    def build(self):
+        self.config = self.configure()
+        self.core = None
+
+    def _ensure_core(self):
+        if self.core is None:
+            self.core = self.make_core(self.internal_step_size)
+
+    def advance(self, time, n_sub):
+        self._ensure_core()
+        for _ in range(n_sub):
+            self.sample()
+
+    def core_state(self):
+        return None if self.core is None else self.core.get_state()
+
+    def restore_core_state(self, state):
+        if state is None:
+            self.core = None
+            return
+        self.core = None
+        self._ensure_core()
+        self.core.set_state(state)
+
+    def configure(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def make_core(self, step: float):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def sample(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -1,155 +1,329 @@
-"""Fixed-step Grunwald-Letnikov fractional operators (DESIGN section 5).
+"""Fixed-step Grunwald-Letnikov fractional operators, full and bounded memory (DESIGN section 5).
 
-TEMPORARY first version: ``memory="bounded"`` currently runs the full-memory algorithm; the
-sum-of-exponentials tail follows. The public API below is final.
+Every fractional term of the observer (paper eqs (13)-(14): D^alpha and D^(alpha-1)) and of the
+controllers (eqs (19)-(20): D^(alpha-1), D^(1-alpha)) is one online, causal operator of signed order
+g in (-1, 1) on a signal sampled at a fixed step h [s]:
+
+    y_n = h^-g * sum_{j=0..n} w_j xs_{n-j},    w_0 = 1,  w_j = w_{j-1} (1 - (g + 1)/j)
+
+(w_j = (-1)^j binom(g, j), the Grunwald-Letnikov weights). g < 0 is a fractional integral of order
+|g| (the paper's D^(alpha-1) is ``order = alpha - 1``), g > 0 a fractional derivative. Units: y has
+the unit of x times s^-g.
+
+- ``xs = x - x_0`` for a Caputo derivative (g > 0, ``caputo=True``, the default), so the first
+  output is 0 and a constant input gives 0; ``xs = x`` for a Riemann-Liouville derivative
+  (``caputo=False``) and for every integral (g < 0 integrates x itself).
+- ``memory="full"``: the reference, the exact sum over the whole history (O(n) work per step,
+  memory grows without bound). This is what FOMCON, FOTF and FractionalDiffEq.jl compute.
+- ``memory="bounded"`` (default): an exact window of the last ``WINDOW`` samples plus a
+  sum-of-exponentials (SOE) tail; O(1) work per step and a state of fixed size (about 1 KB per
+  channel). Accuracy: relative error of the tail weights <= 1e-10 for every lag up to 1e8 steps,
+  which gives max|y_bounded - y_full| / max|y_full| of order 1e-12 (bench/fractional.py).
+
+Bounded tail. For j >= 1 and beta in (-1, 0), with mu = -beta (Beta-function identity):
+
+    w^beta_j = (sin(pi mu)/pi) * integral_0^1 s^(j + mu - 1) (1 - s)^(-mu) ds
+
+The substitution s = exp(-e^x) and the trapezoid rule with step DX on x_k = X_HI - k DX turn it into
+w^beta_j ~= sum_k a_k s_k^j, a_k = (sin(pi mu)/pi) DX e^(x_k) (1 - s_k)^(-mu) s_k^mu (exponentially
+accurate: the integrand is analytic in the strip |Im x| < pi/2). The nodes below X_LO have
+1 - s_k < 6e-19, so s_k^j = 1 to 1e-10 for j <= 1e8: they are lumped into one accumulator with
+s = 1 whose coefficient is their (geometric) sum. Each mode is a first-order recursion on the
+sample u leaving the window, z_k <- z_k - d_k z_k + u (d_k = 1 - s_k kept exactly, not rounded
+through s_k), and the tail is sum_k a_k s_k^(L+1) z_k.
+
+- Integral (g < 0): beta = g, u = xs_{n-L}, tail = sum_{j>L} w_j xs_{n-j}.
+- Derivative (g > 0): w^g_j = v_j - v_{j-1} with v = w^(g-1) (order g - 1 in (-1, 0)), so by
+  summation by parts sum_{j>L} w^g_j xs_{n-j} = -v_L xs_{n-L-1} + sum_{j>L} v_j (xs_{n-j} -
+  xs_{n-j-1}). The SOE is fitted to v (positive, slowly decaying weights) and fed with the
+  increments. This avoids the cancellation of the direct form (sum_j w^g_j = 0, so on a drifting
+  input the tail is a small difference of large terms, which would amplify the weight error by
+  |x| / |h^g y|, about 1e3 on a ramp over 1e6 steps).
+
+References: Jiang, Zhang, Zhang, Zhang 2017, "Fast evaluation of the Caputo fractional derivative
+and its applications to fractional diffusion equations"; Baffet and Hesthaven 2017, "A kernel
+compression scheme for fractional differential equations". Parameter choices and their measured
+accuracy: docs/decisions.md ("fractional" section).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 
 import numpy as np
 
-__all__ = ["GrunwaldLetnikov", "gl_weights", "gl_reference"]
+__all__ = [
+    "DX",
+    "MEMORY_MODES",
+    "STATE_FORMAT",
+    "STATE_VERSION",
+    "WINDOW",
+    "X_HI",
+    "X_LO",
+    "GrunwaldLetnikov",
+    "gl_reference",
+    "gl_weights",
+    "soe_tail",
+]
+
+# --- accuracy parameters of the bounded memory (decisions: docs/decisions.md, "fractional") ---
+#: Exact window length L [samples]; default 16. The tail error does not depend on L (measured for
+#: L = 8..32), so it is chosen small: the window costs state, the SOE covers any lag > L.
+WINDOW = 16
+#: Trapezoid step in x = log(-log s) [-]; default 0.375: tail-weight error <= 8e-11 for all
+#: orders (0.4: 4e-10, 0.35: 1.2e-11 with 9 more modes).
+DX = 0.375
+#: Largest node x [-]; default 1.0: faster modes have s^(L+1) < 1e-18 relative to w_(L+1).
+X_HI = 1.0
+#: Smallest explicit node x [-]; default -42.0: lower nodes are lumped at s = 1, exact to
+#: (j e^X_LO)^(1+mu) relative, i.e. < 1e-12 for lags j <= 1e8 steps.
+X_LO = -42.0
 
 STATE_FORMAT = "foilsim.fractional.GrunwaldLetnikov"
 STATE_VERSION = 1
 MEMORY_MODES = ("bounded", "full")
 
+_NAME = "GrunwaldLetnikov"
 
-def _check_order(order):
+
+def _check_order(order, name="order"):
     if isinstance(order, bool) or not isinstance(order, numbers.Real):
-        raise ValueError(f"GrunwaldLetnikov: order must be a real number in (-1, 1), got {order!r}")
+        raise ValueError(f"{_NAME}: {name} must be a real number in (-1, 1), got {order!r}")
     order = float(order)
     if not math.isfinite(order) or not -1.0 < order < 1.0:
-        raise ValueError(f"GrunwaldLetnikov: order must be finite and in (-1, 1), got {order!r}")
+        raise ValueError(f"{_NAME}: {name} must be finite and in (-1, 1), got {order!r}")
     if order == 0.0:
         raise ValueError(
-            "GrunwaldLetnikov: order 0 is the identity operator, meaningless here; "
-            "allowed: -1 < order < 0 (integral) or 0 < order < 1 (derivative)"
+            f"{_NAME}: {name} = 0 is the identity operator, meaningless here; "
+            f"allowed: -1 < {name} < 0 (integral) or 0 < {name} < 1 (derivative)"
         )
     return order
 
 
 def _check_step(step):
     if isinstance(step, bool) or not isinstance(step, numbers.Real):
-        raise ValueError(f"GrunwaldLetnikov: step must be a real number > 0 [s], got {step!r}")
+        raise ValueError(f"{_NAME}: step must be a real number > 0 [s], got {step!r}")
     step = float(step)
     if not math.isfinite(step) or step <= 0.0:
-        raise ValueError(f"GrunwaldLetnikov: step must be finite and > 0 [s], got {step!r}")
+        raise ValueError(f"{_NAME}: step must be finite and > 0 [s], got {step!r}")
     return step
 
 
-def gl_weights(order, n):
-    """First ``n`` Grunwald-Letnikov weights w_0..w_{n-1} of signed order ``order``.
+def _check_channels(channels):
+    if isinstance(channels, bool) or not isinstance(channels, numbers.Integral) or channels < 1:
+        raise ValueError(f"{_NAME}: channels must be a positive int (>= 1), got {channels!r}")
+    return int(channels)
 
-    w_0 = 1, w_j = w_{j-1} (1 - (order + 1)/j), i.e. w_j = (-1)^j binom(order, j).
+
+def gl_weights(order, n):
+    """Grunwald-Letnikov weights of a signed order.
+
+    Parameters
+    ----------
+    order : float
+        Signed order g; any real number is accepted here (g - 1 is used for derivatives).
+    n : int
+        Number of weights.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        w_0..w_{n-1} with w_0 = 1, w_j = w_{j-1} (1 - (g + 1)/j), i.e. (-1)^j binom(g, j).
     """
-    order = _check_order(order)
+    order = float(order)
     n = int(n)
     if n <= 0:
         return np.zeros(0)
     f = np.empty(n)
     f[0] = 1.0
-    j = np.arange(1, n, dtype=float)
-    f[1:] = 1.0 - (order + 1.0) / j
+    f[1:] = 1.0 - (order + 1.0) / np.arange(1, n, dtype=float)
     return np.cumprod(f)
 
 
+@functools.lru_cache(maxsize=64)
+def _soe_cached(beta, window):
+    mu = -beta
+    c = math.sin(math.pi * mu) / math.pi
+    k = int(round((X_HI - X_LO) / DX))
+    x = X_HI - DX * np.arange(k + 1)
+    e = np.exp(x)
+    d = -np.expm1(-e)  # 1 - s_k, exact to rounding even when s_k rounds to 1
+    # a_k s_k^(L+1) with s_k^p = exp(-p e^x_k)
+    coef = c * DX * e * d ** (-mu) * np.exp(-(window + 1 + mu) * e)
+    # nodes x_m = X_LO - m DX, m >= 1: a_m = c DX e^((1-mu) x_m) (1 + O(e^x_m)), s_m = 1
+    lump = c * DX * math.exp((1.0 - mu) * (x[-1] - DX)) / (-math.expm1(-(1.0 - mu) * DX))
+    d = np.append(d, 0.0)
+    coef = np.append(coef, lump)
+    d.setflags(write=False)
+    coef.setflags(write=False)
+    return d, coef
+
+
+def soe_tail(beta, window=WINDOW):
+    """Sum-of-exponentials tail of the GL weights of an integral order.
+
+    Parameters
+    ----------
+    beta : float
+        Order in (-1, 0) (an integral order).
+    window : int
+        Window length L; the tail covers lags j > L.
+
+    Returns
+    -------
+    d : ndarray, shape (p,)
+        Mode decay per step, d_k = 1 - s_k (the last mode, d = 0, is the lumped accumulator).
+    coef : ndarray, shape (p,)
+        c_k = a_k s_k^(L+1), so that sum_{j>L} w^beta_j u_{n-j} ~= sum_k c_k z_k with
+        z_k <- (1 - d_k) z_k + u_{n-L} after each step.
+    """
+    beta = float(beta)
+    if not -1.0 < beta < 0.0:
+        raise ValueError(f"soe_tail: beta must be in (-1, 0), got {beta!r}")
+    return _soe_cached(beta, int(window))
+
+
 def gl_reference(x, order, step, caputo=True):
-    """Full-memory GL of a whole sampled signal, by FFT convolution (offline reference)."""
+    """Full-memory GL of a whole sampled signal by FFT convolution (offline O(n log n) reference).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,) or (n, channels)
+        Samples x_0..x_{n-1}.
+    order, step, caputo
+        As for :class:`GrunwaldLetnikov`.
+
+    Returns
+    -------
+    ndarray, same shape as x
+        y_0..y_{n-1} of the full-memory operator.
+
+    Notes
+    -----
+    Derivatives are convolved in the exact difference form GL^g x = GL^(g-1)(x_m - x_{m-1})
+    (x_{-1} = 0), whose positive weights keep the FFT rounding relative to |y| even when the
+    direct sum cancels (drifting inputs).
+    """
     from scipy.signal import fftconvolve
 
     order = _check_order(order)
     step = _check_step(step)
     x = np.asarray(x, dtype=float)
+    if x.ndim not in (1, 2):
+        raise ValueError(f"gl_reference: x must have 1 or 2 dimensions, got shape {x.shape}")
     squeeze = x.ndim == 1
     if squeeze:
         x = x[:, None]
     n = x.shape[0]
-    xs = x - x[0] if (order > 0 and caputo and n) else x
-    y = fftconvolve(gl_weights(order, n)[:, None], xs, axes=0)[:n] * step ** (-order)
+    if n == 0:
+        return np.zeros_like(x[:, 0] if squeeze else x)
+    if not np.all(np.isfinite(x)):
+        raise ValueError("gl_reference: x contains non-finite values")
+    if order > 0:
+        xs = x - x[0] if caputo else x
+        u = np.diff(xs, axis=0, prepend=0.0)
+        w = gl_weights(order - 1.0, n)
+    else:
+        u = x
+        w = gl_weights(order, n)
+    y = fftconvolve(w[:, None], u, axes=0)[:n] * step ** (-order)
     return y[:, 0] if squeeze else y
 
 
 class GrunwaldLetnikov:
-    """Online fixed-step Grunwald-Letnikov operator of signed order in (-1, 1)."""
+    """Online fixed-step Grunwald-Letnikov operator of signed order in (-1, 1).
+
+    Parameters
+    ----------
+    order : float
+        Signed order g in (-1, 1), g != 0; g < 0 is a fractional integral of order -g.
+    step : float
+        Sampling step h [s], > 0.
+    channels : int
+        Number of independent signals processed together (vectorized), >= 1.
+    memory : {"bounded", "full"}
+        "bounded": exact window + sum-of-exponentials tail, O(1) per step, fixed state size.
+        "full": exact GL over the whole history (reference).
+    caputo : bool
+        For derivatives: True = Caputo (GL of x - x_0), False = Riemann-Liouville (GL of x).
+        Ignored for integrals (they integrate x itself).
+
+    Notes
+    -----
+    ``step(x)`` returns a float when ``channels == 1`` and x is a scalar, else an ndarray of shape
+    (channels,). The state (count n, x_0, window, modes or history) is one JSON-serialisable
+    structure: ``set_state(get_state())`` restores it bit for bit.
+    """
 
     def __init__(self, order, step, channels=1, memory="bounded", caputo=True):
         self.order = _check_order(order)
         self.step_size = _check_step(step)
-        if (
-            isinstance(channels, bool)
-            or not isinstance(channels, numbers.Integral)
-            or channels < 1
-        ):
-            raise ValueError(
-                f"GrunwaldLetnikov: channels must be a positive int, got {channels!r}"
-            )
-        self.channels = int(channels)
-        if memory not in MEMORY_MODES:
-            raise ValueError(
-                f"GrunwaldLetnikov: memory must be one of {MEMORY_MODES}, got {memory!r}"
-            )
+        self.channels = _check_channels(channels)
+        if not isinstance(memory, str) or memory not in MEMORY_MODES:
+            raise ValueError(f"{_NAME}: memory must be one of {MEMORY_MODES}, got {memory!r}")
         self.memory = memory
+        if not isinstance(caputo, bool | np.bool_):
+            raise ValueError(f"{_NAME}: caputo must be a bool, got {caputo!r}")
         self.caputo = bool(caputo)
         self._shifted = self.order > 0 and self.caputo
         self._scale = self.step_size ** (-self.order)
+        self._derivative = self.order > 0
+        if memory == "bounded":
+            L = WINDOW
+            beta = self.order - 1.0 if self._derivative else self.order
+            self._d, coef = soe_tail(beta, L)
+            w = gl_weights(self.order, L + 1)
+            boundary = -gl_weights(beta, L + 1)[L] if self._derivative else 0.0
+            # S rows: [0:L] window xs_{n-1}..xs_{n-L}, [L] xs_{n-L-1} (derivatives), [L+1:] modes
+            self._K = np.concatenate([w[1:], [boundary], coef])
+            self._nrows = L + 1 + coef.size
+            self._dcol = self._d[:, None].copy()
         self.reset()
 
+    # ------------------------------------------------------------------ state
     def reset(self):
+        """Forget all history: back to the state before the first sample."""
         self._n = 0
         self._x0 = np.zeros(self.channels)
-        self._cap = 1024
-        self._hist = np.zeros((self._cap, self.channels))
-        self._wrev = gl_weights(self.order, self._cap)[::-1].copy()
+        if self.memory == "bounded":
+            self._S = np.zeros((self._nrows, self.channels))
+            self._tmp = np.zeros((self._nrows - WINDOW - 1, self.channels))
+        else:
+            self._cap = 0
+            self._hist = np.zeros((0, self.channels))
+            self._wrev = np.zeros(0)
+            self._grow(1024)
 
     def _grow(self, need):
-        cap = self._cap
+        cap = max(self._cap, 1)
         while cap < need:
             cap *= 2
+        if cap == self._cap:
+            return
         hist = np.zeros((cap, self.channels))
         hist[: self._n] = self._hist[: self._n]
         self._hist = hist
         self._cap = cap
+        # reversed weights: wrev[cap-1-j] = w_j, so sum_j w_j xs_{n-j} is one contiguous dot
         self._wrev = gl_weights(self.order, cap)[::-1].copy()
 
-    def _coerce(self, x):
-        scalar = np.ndim(x) == 0
-        xa = np.asarray(x, dtype=float).reshape(-1)
-        if xa.shape[0] != self.channels:
-            raise ValueError(
-                f"GrunwaldLetnikov: x must have {self.channels} channel value(s), "
-                f"got shape {np.shape(x)}"
-            )
-        if not np.all(np.isfinite(xa)):
-            bad = int(np.flatnonzero(~np.isfinite(xa))[0])
-            raise ValueError(
-                f"GrunwaldLetnikov: x[{bad}] = {xa[bad]!r} is not finite (channel {bad})"
-            )
-        return xa, scalar and self.channels == 1
+    @property
+    def n(self):
+        """Number of samples consumed so far (int)."""
+        return self._n
 
-    def _output(self, xs):
-        n = self._n
-        if n + 1 > self._cap:
-            self._grow(n + 1)
-        past = self._wrev[self._cap - n - 1 : self._cap - 1] @ self._hist[:n] if n else 0.0
-        return self._scale * (xs + past)
+    @property
+    def state_nbytes(self):
+        """Bytes of numeric state (count, x_0 and window/modes or history)."""
+        base = 8 + self._x0.nbytes
+        if self.memory == "bounded":
+            return base + self._S.nbytes
+        return base + self._n * self.channels * 8
 
-    def step(self, x):
-        """Feed sample x_n, return y_n."""
-        xa, scalar = self._coerce(x)
-        if self._n == 0:
-            self._x0 = xa.copy()
-        xs = xa - self._x0 if self._shifted else xa.copy()
-        y = self._output(xs)
-        self._hist[self._n] = xs
-        self._n += 1
-        return float(y[0]) if scalar else y
-
-    def get_state(self):
-        return {
+    def _config(self):
+        cfg = {
             "format": STATE_FORMAT,
             "version": STATE_VERSION,
             "memory": self.memory,
@@ -157,15 +331,192 @@ class GrunwaldLetnikov:
             "step": self.step_size,
             "channels": self.channels,
             "caputo": self.caputo,
-            "n": self._n,
-            "x0": [float(v) for v in self._x0],
-            "history": self._hist[: self._n].tolist(),
         }
+        if self.memory == "bounded":
+            cfg["soe"] = {"window": WINDOW, "dx": DX, "x_hi": X_HI, "x_lo": X_LO}
+        return cfg
+
+    def get_state(self):
+        """Return the whole evolving state as a plain JSON-serialisable dict.
+
+        Returns
+        -------
+        dict
+            Configuration (format, version, memory, order, step, channels, caputo, SOE
+            parameters) plus ``n``, ``x0`` and ``window``/``prev``/``modes`` (bounded) or
+            ``history`` (full); arrays as lists of floats, one list of channel values per row.
+        """
+        state = self._config()
+        state["n"] = self._n
+        state["x0"] = self._x0.tolist()
+        if self.memory == "bounded":
+            S = self._S
+            state["window"] = S[:WINDOW].tolist()
+            state["prev"] = S[WINDOW].tolist()
+            state["modes"] = S[WINDOW + 1 :].tolist()
+        else:
+            state["history"] = self._hist[: self._n].tolist()
+        return state
 
     def set_state(self, state):
-        n = int(state["n"])
-        self.reset()
-        self._grow(n + 1)
-        self._x0 = np.array(state["x0"], dtype=float)
-        self._hist[:n] = np.array(state["history"], dtype=float).reshape(n, self.channels)
+        """Restore a state from :meth:`get_state` (bit-exact).
+
+        Raises
+        ------
+        ValueError
+            If the state's format, version, memory mode, configuration or array shapes do not
+            match this operator.
+        """
+        if not isinstance(state, dict):
+            raise ValueError(f"{_NAME}.set_state: state must be a dict, got {type(state).__name__}")
+        for key, want in self._config().items():
+            got = state.get(key, "<missing>")
+            if got != want or type(got) is not type(want):
+                raise ValueError(
+                    f"{_NAME}.set_state: state[{key!r}] = {got!r} does not match this "
+                    f"operator ({want!r})"
+                )
+        n = state.get("n")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ValueError(f"{_NAME}.set_state: state['n'] must be an int >= 0, got {n!r}")
+        c = self.channels
+        x0 = self._array(state, "x0", (c,))
+        if self.memory == "bounded":
+            window = self._array(state, "window", (WINDOW, c))
+            prev = self._array(state, "prev", (c,))
+            modes = self._array(state, "modes", (self._nrows - WINDOW - 1, c))
+            self._S[:WINDOW] = window
+            self._S[WINDOW] = prev
+            self._S[WINDOW + 1 :] = modes
+        else:
+            hist = self._array(state, "history", (n, c))
+            self._n = 0
+            self._grow(n + 1)
+            self._hist[:n] = hist
+        self._x0 = x0
         self._n = n
+
+    @staticmethod
+    def _array(state, key, shape):
+        try:
+            a = np.array(state[key], dtype=float)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(
+                f"{_NAME}.set_state: state[{key!r}] missing or not numeric ({exc})"
+            ) from None
+        if a.size == 0 and int(np.prod(shape)) == 0:
+            a = a.reshape(shape)
+        if a.shape != shape:
+            raise ValueError(
+                f"{_NAME}.set_state: state[{key!r}] has shape {a.shape}, expected {shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{_NAME}.set_state: state[{key!r}] contains non-finite values")
+        return a
+
+    # ------------------------------------------------------------------ stepping
+    def _coerce(self, x):
+        """Validate one input sample; return (values shape (channels,), return-a-float flag)."""
+        if self.channels == 1 and isinstance(x, numbers.Real) and not isinstance(x, bool):
+            xf = float(x)
+            if not math.isfinite(xf):
+                raise ValueError(f"{_NAME}: x[0] = {xf!r} is not finite (channel 0)")
+            return xf, True
+        try:
+            xa = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{_NAME}: x must be numeric, got {x!r}") from None
+        if xa.ndim == 0 and self.channels == 1:
+            xa = xa.reshape(1)
+            scalar = True
+        else:
+            scalar = False
+        if xa.shape != (self.channels,):
+            raise ValueError(
+                f"{_NAME}: x must have {self.channels} channel value(s) (shape "
+                f"({self.channels},)), got shape {xa.shape}"
+            )
+        finite = np.isfinite(xa)
+        if not finite.all():
+            bad = int(np.flatnonzero(~finite)[0])
+            raise ValueError(
+                f"{_NAME}: x[{bad}] = {xa[bad]!r} is not finite (channel {bad})"
+            )
+        return xa, scalar
+
+    def _shift(self, xa):
+        if self._n == 0:
+            x0 = np.array(xa, dtype=float).reshape(self.channels)
+        else:
+            x0 = self._x0
+        if self._shifted:
+            return xa - x0, x0
+        return xa, x0
+
+    def _output(self, xs):
+        if self.memory == "bounded":
+            acc = self._K @ self._S
+        else:
+            n = self._n
+            self._grow(n + 1)
+            acc = self._wrev[self._cap - n - 1 : self._cap - 1] @ self._hist[:n]
+        acc += xs  # w_0 = 1
+        acc *= self._scale
+        return acc
+
+    def _advance(self, xs):
+        if self.memory == "bounded":
+            S = self._S
+            L = WINDOW
+            ev = S[L - 1].copy()  # xs_{n-L}, leaves the window
+            S[1:L] = S[0 : L - 1]
+            S[0] = xs
+            if self._derivative:
+                inc = ev - S[L]  # xs_{n-L} - xs_{n-L-1}
+                S[L] = ev
+            else:
+                inc = ev
+            z = S[L + 1 :]
+            np.multiply(self._dcol, z, out=self._tmp)
+            z -= self._tmp
+            z += inc
+        else:
+            self._hist[self._n] = xs
+        self._n += 1
+
+    def step(self, x):
+        """Consume sample x_n and return y_n.
+
+        Parameters
+        ----------
+        x : float or array_like, shape (channels,)
+            The input sample (finite).
+
+        Returns
+        -------
+        float or ndarray, shape (channels,)
+            y_n (a float when ``channels == 1`` and x is a scalar).
+        """
+        xa, scalar = self._coerce(x)
+        xs, x0 = self._shift(xa)
+        y = self._output(xs)
+        if self._n == 0:
+            self._x0 = x0
+        self._advance(xs)
+        return float(y[0]) if scalar else y
+
+    def peek(self, x):
+        """Return the output y_n that ``step(x)`` would give, without consuming the sample.
+
+        Useful for implicit schemes: y_n is affine in x_n with slope ``step**-order``.
+        """
+        xa, scalar = self._coerce(x)
+        xs, _ = self._shift(xa)
+        y = self._output(xs)
+        return float(y[0]) if scalar else y
+
+    def __repr__(self):
+        return (
+            f"{_NAME}(order={self.order!r}, step={self.step_size!r}, channels={self.channels}, "
+            f"memory={self.memory!r}, caputo={self.caputo!r})"
+        )

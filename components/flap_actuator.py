@@ -1,0 +1,76 @@
+"""FlapActuator FMU: saturating fore/aft flap servo (paper eq 17; optional rate limit and lag).
+
+Thin adapter over ``foilsim.actuator``. With the defaults (no lag, no rate limit) the servo is
+ideal: applied = sat(commanded) at the same instant, so the outputs have direct feedthrough from
+the commands (declared in ModelStructure and computed on every read). With a lag or a rate limit
+the outputs are the servo state, advanced in doStep with the command held over the step.
+``excess`` = applied - commanded is the delta_u of the anti-windup compensator (paper eq 18).
+"""
+
+import math
+
+from fmu_base import FoilSlave, Var
+from foilsim.actuator import ActuatorParameters, FlapServo
+
+DEG = math.pi / 180.0
+CMDS = ("cmd_fore", "cmd_aft")
+LIVE = ("flap_fore", "flap_aft", "excess_fore", "excess_aft", "saturated_fore", "saturated_aft")
+
+
+class FlapActuator(FoilSlave):
+    DESCRIPTION = "Saturating fore/aft flap servo with optional rate limit and first-order lag."
+    DEFAULT_EXPERIMENT = (0.0, 1.0, 0.005)
+    VARIABLES = (
+        Var("cmd_fore", "input", 0.0, "rad", "commanded fore flap angle", low=-10.0, high=10.0),
+        Var("cmd_aft", "input", 0.0, "rad", "commanded aft flap angle", low=-10.0, high=10.0),
+        Var("flap_fore", "output", 0.0, "rad", "applied fore flap angle", depends=CMDS[:1]),
+        Var("flap_aft", "output", 0.0, "rad", "applied aft flap angle", depends=CMDS[1:]),
+        Var("excess_fore", "output", 0.0, "rad", "applied - commanded, fore (delta_u)",
+            depends=CMDS[:1]),
+        Var("excess_aft", "output", 0.0, "rad", "applied - commanded, aft (delta_u)",
+            depends=CMDS[1:]),
+        Var("saturated_fore", "output", False, description="fore flap at a position or rate "
+            "limit", depends=CMDS[:1]),
+        Var("saturated_aft", "output", False, description="aft flap at a position or rate limit",
+            depends=CMDS[1:]),
+        Var("limit_fore", "parameter", 45 * DEG, "rad", "fore flap position limit (+-)",
+            low=1e-4, high=math.pi / 2, source="paper Sec. 4.1 (+-45 deg)"),
+        Var("limit_aft", "parameter", 45 * DEG, "rad", "aft flap position limit (+-)",
+            low=1e-4, high=math.pi / 2, source="paper Sec. 4.1 (+-45 deg)"),
+        Var("rate_limit", "parameter", 0.0, "rad/s", "flap rate limit; 0 = none", low=0.0,
+            high=100.0, source="DESIGN section 4 (saturation scenarios)"),
+        Var("time_constant", "parameter", 0.0, "s", "first-order servo lag; 0 = ideal",
+            low=0.0, high=10.0, source="DESIGN section 1"),
+    )
+
+    def build(self):
+        self.core = FlapServo(ActuatorParameters(
+            limit_fore=self.limit_fore, limit_aft=self.limit_aft,
+            rate_limit=self.rate_limit, time_constant=self.time_constant,
+        ))
+        self._publish(self.core.evaluate(self._cmd()))
+
+    def _cmd(self):
+        return (self.cmd_fore, self.cmd_aft)
+
+    def advance(self, time, n_sub):
+        self._publish(self.core.step(self._cmd(), n_sub * self.internal_step_size))
+
+    def _publish(self, out):
+        self.flap_fore, self.flap_aft = (float(v) for v in out.flap)
+        self.excess_fore, self.excess_aft = (float(v) for v in out.excess)
+        self.saturated_fore, self.saturated_aft = out.saturated
+
+    def live_output(self, name):
+        # Ideal servo: outputs follow the current command. Before initialization, or with a
+        # non-finite command (rejected at the next doStep), the last published value is returned:
+        # a getter must never raise (pythonfmu would turn it into fmi2Fatal).
+        if self._core_built and self.core.feedthrough and all(map(math.isfinite, self._cmd())):
+            self._publish(self.core.evaluate(self._cmd()))
+        return getattr(self, name)
+
+    def core_state(self):
+        return self.core.get_state()
+
+    def restore_core_state(self, state):
+        self.core.set_state(state)

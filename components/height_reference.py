@@ -1,0 +1,67 @@
+"""HeightReference FMU: desired heave/pitch with analytic derivatives (paper Sec. 4.2 cases 1-2).
+
+Thin adapter over ``foilsim.reference``. mode 0 = regulation (all zero, paper Secs 4.1-4.2),
+mode 1 = tanh step z_ref = z_offset + z_amplitude tanh((t - z_step_time)/z_width) (paper cases 1-2:
+amplitude 0.1 m, step at 30 s or 50 s, width 0.1 s), and the same form for theta. z is DOWN:
+a positive amplitude moves the craft deeper. After doStep the outputs hold the values at the end
+of the step, t0 + n h (integer time).
+"""
+
+from fmu_base import FoilSlave, Var
+from foilsim.reference import HeightReference as Reference
+from foilsim.reference import ReferenceParameters
+
+MODES = ("regulation", "tanh_step")
+OUTPUTS = (
+    ("z_ref", "m"), ("z_ref_dot", "m/s"), ("z_ref_ddot", "m/s2"),
+    ("theta_ref", "rad"), ("theta_ref_dot", "rad/s"), ("theta_ref_ddot", "rad/s2"),
+)
+
+
+class HeightReference(FoilSlave):
+    DESCRIPTION = "Heave/pitch reference: regulation or tanh steps, with analytic derivatives."
+    DEFAULT_EXPERIMENT = (0.0, 40.0, 0.005)
+    VARIABLES = (
+        *(Var(name, "output", 0.0, unit, f"reference {name}") for name, unit in OUTPUTS),
+        Var("mode", "parameter", 1, "1", "0 = regulation (all zero), 1 = tanh step", low=0,
+            high=1, source="paper Sec. 4.2"),
+        Var("z_amplitude", "parameter", 0.1, "m", "heave step half-height (+ = deeper)",
+            low=-2.0, high=2.0, source="paper Sec. 4.2 case 1"),
+        Var("z_step_time", "parameter", 30.0, "s", "time of the heave step",
+            source="paper Sec. 4.2 (case 1: 30 s, case 2: 50 s)"),
+        Var("z_width", "parameter", 0.1, "s", "time scale of the heave step", low=1e-6,
+            high=1e4, source="paper Sec. 4.2"),
+        Var("z_offset", "parameter", 0.0, "m", "heave reference at the step time", low=-2.0,
+            high=2.0),
+        Var("theta_amplitude", "parameter", 0.0, "rad", "pitch step half-height (+ = bow up)",
+            low=-0.5, high=0.5),
+        Var("theta_step_time", "parameter", 30.0, "s", "time of the pitch step"),
+        Var("theta_width", "parameter", 0.1, "s", "time scale of the pitch step", low=1e-6,
+            high=1e4),
+        Var("theta_offset", "parameter", 0.0, "rad", "pitch reference at the step time",
+            low=-0.5, high=0.5),
+    )
+
+    def build(self):
+        self.core = Reference(ReferenceParameters(
+            mode=MODES[self.mode], z_amplitude=self.z_amplitude, z_step_time=self.z_step_time,
+            z_width=self.z_width, z_offset=self.z_offset, theta_amplitude=self.theta_amplitude,
+            theta_step_time=self.theta_step_time, theta_width=self.theta_width,
+            theta_offset=self.theta_offset,
+        ))
+        self._publish(self._run["t0"])
+
+    def advance(self, time, n_sub):
+        self._publish(self.time_after(n_sub))
+
+    def _publish(self, t):
+        ref, ref_dot, ref_ddot = self.core.evaluate(t)
+        values = (ref[0], ref_dot[0], ref_ddot[0], ref[1], ref_dot[1], ref_ddot[1])
+        for (name, _), value in zip(OUTPUTS, values, strict=True):
+            setattr(self, name, float(value))
+
+    def core_state(self):
+        return self.core.get_state()
+
+    def restore_core_state(self, state):
+        self.core.set_state(state)
