@@ -272,14 +272,21 @@ class GrunwaldLetnikov:
         self._derivative = self.order > 0
         if memory == "bounded":
             L = WINDOW
-            beta = self.order - 1.0 if self._derivative else self.order
-            self._d, coef = soe_tail(beta, L)
             w = gl_weights(self.order, L + 1)
-            boundary = -gl_weights(beta, L + 1)[L] if self._derivative else 0.0
-            # S rows: [0:L] window xs_{n-1}..xs_{n-L}, [L] xs_{n-L-1} (derivatives), [L+1:] modes
-            self._K = np.concatenate([w[1:], [boundary], coef])
+            if self._derivative:
+                # tail lags j >= L in difference form; row L holds xs_{n-L} with weight -v_{L-1}
+                beta = self.order - 1.0
+                d, coef = soe_tail(beta, L - 1)
+                row_l = -gl_weights(beta, L)[L - 1]
+            else:
+                # tail lags j >= L + 1; row L holds xs_{n-L} with its own weight w_L
+                d, coef = soe_tail(self.order, L)
+                row_l = w[L]
+            # S rows: [0:L] xs_n..xs_{n-L+1}, [L] xs_{n-L}, [L+1:] the SOE modes z_k
+            self._K = self._scale * np.concatenate([w[:L], [row_l], coef])
+            self._nmodes = coef.size
             self._nrows = L + 1 + coef.size
-            self._dcol = self._d[:, None].copy()
+            self._d = d if self.channels == 1 else d[:, None].copy()
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -287,9 +294,20 @@ class GrunwaldLetnikov:
         """Forget all history: back to the state before the first sample."""
         self._n = 0
         self._x0 = np.zeros(self.channels)
+        self._x0f = 0.0
         if self.memory == "bounded":
             self._S = np.zeros((self._nrows, self.channels))
-            self._tmp = np.zeros((self._nrows - WINDOW - 1, self.channels))
+            # views used by the stepping code (1-D when there is one channel)
+            S = self._S[:, 0] if self.channels == 1 else self._S
+            L = WINDOW
+            self._Sv = S
+            self._win_dst = S[1 : L + 1]
+            self._win_src = S[0:L]
+            self._row_l = S[L : L + 1]
+            self._row_l1 = S[L - 1 : L]
+            self._z = S[L + 1 :]
+            self._tmp = np.zeros_like(self._z)
+            self._inc = np.zeros_like(self._row_l)
         else:
             self._cap = 0
             self._hist = np.zeros((0, self.channels))
@@ -316,7 +334,7 @@ class GrunwaldLetnikov:
 
     @property
     def state_nbytes(self):
-        """Bytes of numeric state (count, x_0 and window/modes or history)."""
+        """Bytes of numeric state: count n, x_0 and window + modes (bounded) or history (full)."""
         base = 8 + self._x0.nbytes
         if self.memory == "bounded":
             return base + self._S.nbytes
@@ -342,39 +360,45 @@ class GrunwaldLetnikov:
         Returns
         -------
         dict
-            Configuration (format, version, memory, order, step, channels, caputo, SOE
-            parameters) plus ``n``, ``x0`` and ``window``/``prev``/``modes`` (bounded) or
-            ``history`` (full); arrays as lists of floats, one list of channel values per row.
+            Configuration (format, version, memory, order, step, channels, caputo and, for
+            bounded memory, the SOE parameters) plus ``n``, ``x0`` and either ``window``
+            (WINDOW + 1 rows: xs_n..xs_{n-WINDOW}) and ``modes`` (bounded) or ``history`` (full:
+            xs_0..xs_{n-1}); every array is a list of rows, each row a list of channel values.
         """
         state = self._config()
         state["n"] = self._n
         state["x0"] = self._x0.tolist()
         if self.memory == "bounded":
-            S = self._S
-            state["window"] = S[:WINDOW].tolist()
-            state["prev"] = S[WINDOW].tolist()
-            state["modes"] = S[WINDOW + 1 :].tolist()
+            state["window"] = self._S[: WINDOW + 1].tolist()
+            state["modes"] = self._S[WINDOW + 1 :].tolist()
         else:
             state["history"] = self._hist[: self._n].tolist()
         return state
 
     def set_state(self, state):
-        """Restore a state from :meth:`get_state` (bit-exact).
+        """Restore a state returned by :meth:`get_state` (bit-exact continuation).
+
+        Parameters
+        ----------
+        state : dict
+            As returned by :meth:`get_state`, possibly after a JSON round trip.
 
         Raises
         ------
         ValueError
             If the state's format, version, memory mode, configuration or array shapes do not
-            match this operator.
+            match this operator; the operator is left unchanged then.
         """
         if not isinstance(state, dict):
-            raise ValueError(f"{_NAME}.set_state: state must be a dict, got {type(state).__name__}")
+            raise ValueError(
+                f"{_NAME}.set_state: state must be a dict, got {type(state).__name__}"
+            )
         for key, want in self._config().items():
             got = state.get(key, "<missing>")
             if got != want or type(got) is not type(want):
                 raise ValueError(
                     f"{_NAME}.set_state: state[{key!r}] = {got!r} does not match this "
-                    f"operator ({want!r})"
+                    f"operator (expected {want!r})"
                 )
         n = state.get("n")
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
@@ -382,18 +406,18 @@ class GrunwaldLetnikov:
         c = self.channels
         x0 = self._array(state, "x0", (c,))
         if self.memory == "bounded":
-            window = self._array(state, "window", (WINDOW, c))
-            prev = self._array(state, "prev", (c,))
-            modes = self._array(state, "modes", (self._nrows - WINDOW - 1, c))
-            self._S[:WINDOW] = window
-            self._S[WINDOW] = prev
+            window = self._array(state, "window", (WINDOW + 1, c))
+            modes = self._array(state, "modes", (self._nmodes, c))
+            self._S[: WINDOW + 1] = window
             self._S[WINDOW + 1 :] = modes
         else:
             hist = self._array(state, "history", (n, c))
             self._n = 0
             self._grow(n + 1)
             self._hist[:n] = hist
+            self._hist[n:] = 0.0
         self._x0 = x0
+        self._x0f = float(x0[0])
         self._n = n
 
     @staticmethod
@@ -416,7 +440,7 @@ class GrunwaldLetnikov:
 
     # ------------------------------------------------------------------ stepping
     def _coerce(self, x):
-        """Validate one input sample; return (values shape (channels,), return-a-float flag)."""
+        """Validate one sample; return (float or ndarray of shape (channels,), is-scalar)."""
         if self.channels == 1 and isinstance(x, numbers.Real) and not isinstance(x, bool):
             xf = float(x)
             if not math.isfinite(xf):
@@ -427,62 +451,46 @@ class GrunwaldLetnikov:
         except (TypeError, ValueError):
             raise ValueError(f"{_NAME}: x must be numeric, got {x!r}") from None
         if xa.ndim == 0 and self.channels == 1:
-            xa = xa.reshape(1)
-            scalar = True
-        else:
-            scalar = False
+            return self._coerce(float(xa))
         if xa.shape != (self.channels,):
             raise ValueError(
-                f"{_NAME}: x must have {self.channels} channel value(s) (shape "
-                f"({self.channels},)), got shape {xa.shape}"
+                f"{_NAME}: x must be a scalar or have {self.channels} channel value(s) "
+                f"(shape ({self.channels},)), got shape {xa.shape}"
             )
         finite = np.isfinite(xa)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
-            raise ValueError(
-                f"{_NAME}: x[{bad}] = {xa[bad]!r} is not finite (channel {bad})"
-            )
-        return xa, scalar
+            raise ValueError(f"{_NAME}: x[{bad}] = {xa[bad]!r} is not finite (channel {bad})")
+        return xa, False
 
-    def _shift(self, xa):
-        if self._n == 0:
-            x0 = np.array(xa, dtype=float).reshape(self.channels)
-        else:
-            x0 = self._x0
-        if self._shifted:
-            return xa - x0, x0
-        return xa, x0
+    def _shifted_sample(self, xv, scalar):
+        """xs_n and the x_0 it implies (x_n itself at the first sample)."""
+        if scalar:
+            x0 = xv if self._n == 0 else self._x0f
+            return (xv - x0 if self._shifted else xv), x0
+        x0 = xv.copy() if self._n == 0 else self._x0
+        return (xv - x0 if self._shifted else xv.copy()), x0
 
-    def _output(self, xs):
-        if self.memory == "bounded":
-            acc = self._K @ self._S
+    def _bounded_update(self, xs):
+        """Advance the window and the modes by one sample (xs = xs_n)."""
+        z = self._z
+        if self._derivative:
+            # increment xs_{n-L} - xs_{n-L-1} enters the modes (rows L-1, L before the shift)
+            np.subtract(self._row_l1, self._row_l, out=self._inc)
+            u = self._inc
         else:
-            n = self._n
-            self._grow(n + 1)
-            acc = self._wrev[self._cap - n - 1 : self._cap - 1] @ self._hist[:n]
-        acc += xs  # w_0 = 1
-        acc *= self._scale
-        return acc
+            u = self._row_l  # xs_{n-L-1} enters the modes (row L before the shift)
+        np.multiply(self._d, z, out=self._tmp)
+        z -= self._tmp  # (1 - d_k) z_k with d_k exact, even when 1 - d_k rounds to 1
+        z += u
+        self._win_dst[...] = self._win_src  # numpy copies overlapping slices correctly
+        self._Sv[0] = xs
 
-    def _advance(self, xs):
-        if self.memory == "bounded":
-            S = self._S
-            L = WINDOW
-            ev = S[L - 1].copy()  # xs_{n-L}, leaves the window
-            S[1:L] = S[0 : L - 1]
-            S[0] = xs
-            if self._derivative:
-                inc = ev - S[L]  # xs_{n-L} - xs_{n-L-1}
-                S[L] = ev
-            else:
-                inc = ev
-            z = S[L + 1 :]
-            np.multiply(self._dcol, z, out=self._tmp)
-            z -= self._tmp
-            z += inc
-        else:
-            self._hist[self._n] = xs
-        self._n += 1
+    def _full_output(self, xs):
+        n = self._n
+        self._grow(n + 1)
+        past = self._wrev[self._cap - n - 1 : self._cap - 1] @ self._hist[:n]
+        return (past + xs) * self._scale
 
     def step(self, x):
         """Consume sample x_n and return y_n.
@@ -490,30 +498,46 @@ class GrunwaldLetnikov:
         Parameters
         ----------
         x : float or array_like, shape (channels,)
-            The input sample (finite).
+            The sample (finite).
 
         Returns
         -------
         float or ndarray, shape (channels,)
-            y_n (a float when ``channels == 1`` and x is a scalar).
+            y_n; a float when ``channels == 1`` and x is a scalar.
         """
-        xa, scalar = self._coerce(x)
-        xs, x0 = self._shift(xa)
-        y = self._output(xs)
+        xv, scalar = self._coerce(x)
+        xs, x0 = self._shifted_sample(xv, scalar)
+        if self.memory == "bounded":
+            self._bounded_update(xs)
+            y = self._K @ self._Sv
+        else:
+            y = self._full_output(xs)
+            self._hist[self._n] = xs
         if self._n == 0:
-            self._x0 = x0
-        self._advance(xs)
-        return float(y[0]) if scalar else y
+            self._x0 = np.array(x0, dtype=float).reshape(self.channels)
+            self._x0f = float(self._x0[0])
+        self._n += 1
+        if scalar:
+            return float(y if self.channels == 1 and self.memory == "bounded" else y[0])
+        return np.array(y, dtype=float).reshape(self.channels)
 
     def peek(self, x):
-        """Return the output y_n that ``step(x)`` would give, without consuming the sample.
+        """Return the y_n that ``step(x)`` would return, without consuming the sample.
 
-        Useful for implicit schemes: y_n is affine in x_n with slope ``step**-order``.
+        For implicit schemes: y_n is affine in x_n with slope ``step**-order``.
         """
-        xa, scalar = self._coerce(x)
-        xs, _ = self._shift(xa)
-        y = self._output(xs)
-        return float(y[0]) if scalar else y
+        xv, scalar = self._coerce(x)
+        xs, _ = self._shifted_sample(xv, scalar)
+        if self.memory == "bounded":
+            saved = self._S.copy()
+            self._bounded_update(xs)
+            y = self._K @ self._Sv
+            self._S[...] = saved
+        else:
+            y = self._full_output(xs)
+        if scalar:
+            return float(y if self.channels == 1 and self.memory == "bounded" else y[0])
+        return np.array(y, dtype=float).reshape(self.channels)
 
     def __repr__(self):
         return (

@@ -147,9 +147,7 @@ class ObserverParameters:
                 f"ObserverParameters.lambda2 = {self.lambda2!r}: allowed range is (0, 1]"
             )
         if not 0.0 < _real("alpha", self.alpha) < 1.0:
-            raise ValueError(
-                f"ObserverParameters.alpha = {self.alpha!r}: allowed range is (0, 1)"
-            )
+            raise ValueError(f"ObserverParameters.alpha = {self.alpha!r}: allowed range is (0, 1)")
         if not isinstance(self.fractional, (bool, np.bool_)):
             raise ValueError(
                 f"ObserverParameters.fractional = {self.fractional!r}: must be True (FNDOB) or "
@@ -214,8 +212,10 @@ class DisturbanceObserver:
             raise ValueError(
                 f"DisturbanceObserver: params must be ObserverParameters, got {params!r}"
             )
-        if isinstance(step, bool) or not isinstance(step, numbers.Real) or not (
-            math.isfinite(step) and step > 0.0
+        if (
+            isinstance(step, bool)
+            or not isinstance(step, numbers.Real)
+            or not (math.isfinite(step) and step > 0.0)
         ):
             raise ValueError(f"DisturbanceObserver: step = {step!r} s: must be finite and > 0")
         self.params = params

@@ -168,9 +168,7 @@ class HeightReference:
 
     def __init__(self, params: ReferenceParameters = ReferenceParameters()):
         if not isinstance(params, ReferenceParameters):
-            raise ValueError(
-                f"HeightReference: params must be ReferenceParameters, got {params!r}"
-            )
+            raise ValueError(f"HeightReference: params must be ReferenceParameters, got {params!r}")
         self.params = params
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -225,7 +225,7 @@ def feedthrough_order(system: System, dependencies: Dependencies) -> list[Port]:
     succ = feedthrough_graph(system, dependencies)
     key = _port_key(system)
     indeg = {p: 0 for p in succ}
-    for p, ss in succ.items():
+    for ss in succ.values():
         for s in ss:
             indeg[s] += 1
     heap = [(key(p), p) for p, n in indeg.items() if n == 0]

@@ -19,7 +19,7 @@ finite_cmd = st.floats(min_value=-3.0, max_value=3.0, allow_nan=False)
 
 def test_defaults_are_the_paper_limits_and_ideal():
     p = ActuatorParameters()
-    assert p.limit_fore == p.limit_aft == pytest.approx(LIM, rel=0, abs=0)
+    assert p.limit_fore == p.limit_aft == LIM
     assert p.rate_limit == 0.0 and p.time_constant == 0.0
     assert FlapServo(p).feedthrough
     assert not FlapServo(ActuatorParameters(rate_limit=1.0)).feedthrough
@@ -68,7 +68,9 @@ def test_saturation_value_excess_sign_and_size(cmd):
 )
 @settings(max_examples=80, deadline=None)
 def test_never_beyond_limits_and_rate_bound(cmds, rate, tau, h):
-    p = ActuatorParameters(limit_fore=20 * DEG, limit_aft=30 * DEG, rate_limit=rate, time_constant=tau)
+    p = ActuatorParameters(
+        limit_fore=20 * DEG, limit_aft=30 * DEG, rate_limit=rate, time_constant=tau
+    )
     servo = FlapServo(p)
     lim = p.limits
     prev = servo.flap

@@ -52,7 +52,9 @@ def run_loop(forcing, h, duration, x0=(0.0, 0.0, 0.0, 0.0), **obs_kwargs):
         y = plant.outputs(u_held)
         truth[k] = (y.dist_z, y.dist_theta)
         for name, obs in observers.items():
-            est[name][k] = obs.step((y.z, y.theta), (y.z_dot, y.theta_dot), u_held, ZERO, ZERO, ZERO)
+            est[name][k] = obs.step(
+                (y.z, y.theta), (y.z_dot, y.theta_dot), u_held, ZERO, ZERO, ZERO
+            )
         u = -K_LQR @ np.array(plant.x)
         if k < n:
             plant.advance(u, n_sub)
@@ -98,7 +100,7 @@ def test_step_error_decays_at_rate_g(step_run):
     sel = (t >= T_STEP + 0.05) & (t <= T_STEP + 0.6)
     for name, d_hat in est.items():
         err = truth - d_hat
-        rates = [-np.polyfit(t[sel], np.log(np.abs(err[sel, ch])), 1)[0] for ch in range(2)]
+        rates = [float(-np.polyfit(t[sel], np.log(np.abs(err[sel, ch])), 1)[0]) for ch in range(2)]
         print(f"h={h * 1e3:.0f} ms {name}: fitted decay rates {rates} vs g {G.tolist()}")
         # The discrete error is exactly a^k = exp(-g t_k) for a step (exponential integrator of
         # the step-mean disturbance); the residual is the O(g h^2 dm/dt) trapezoid error on the
@@ -113,17 +115,16 @@ def test_step_fndob_vs_dob_from_rest(step_run):
     e_f, e_d = truth - est["FNDOB"], truth - est["DOB"]
     print(f"h={h * 1e3:.0f} ms step: RMS error FNDOB {rms(e_f)}, DOB {rms(e_d)}")
     # From rest e1(0) = 0, so the Caputo initial-condition term (the only difference, DESIGN
-    # section 6) is zero; what is left is the bounded-memory error of the GL operators (relative
-    # ~3e-8 on D^(alpha-1), amplified by 1/h in the difference quotient): 1e-5 m/s^2.
-    np.testing.assert_allclose(est["FNDOB"], est["DOB"], rtol=0, atol=1e-5)
+    # section 6) is zero; what is left is rounding and the bounded-memory error of the GL
+    # operators (~1e-12 relative, amplified by 1/h in (I_{n+1} - I_n)/h; measured 2e-13 m/s^2
+    # over 2e4 steps): 1e-9.
+    np.testing.assert_allclose(est["FNDOB"], est["DOB"], rtol=0, atol=1e-9)
 
 
 def test_sinusoid_error_amplitude_matches_first_order_filter(sin_run):
     h, t, truth, est = sin_run
     sel = t >= 5.0  # transients gone: slowest observer pole 10 1/s, closed loop 7 1/s
-    basis = np.column_stack(
-        [np.sin(W_SIN * t[sel]), np.cos(W_SIN * t[sel]), np.ones(sel.sum())]
-    )
+    basis = np.column_stack([np.sin(W_SIN * t[sel]), np.cos(W_SIN * t[sel]), np.ones(sel.sum())])
 
     def amplitude(x):
         coef = np.linalg.lstsq(basis, x, rcond=None)[0]
@@ -136,8 +137,10 @@ def test_sinusoid_error_amplitude_matches_first_order_filter(sin_run):
             a_e = amplitude(err[sel, ch])
             bound = a_d * W_SIN / G[ch]  # |d_dot| / g
             exact = a_d * W_SIN / math.hypot(G[ch], W_SIN)  # |s/(s+g)| at s = j w
-            print(f"h={h * 1e3:.0f} ms {name} ch{ch}: |d|={a_d:.4g} |err|={a_e:.4g} "
-                  f"closed form {exact:.4g} bound A w/g {bound:.4g}; RMS {rms(err[sel, ch]):.4g}")
+            print(
+                f"h={h * 1e3:.0f} ms {name} ch{ch}: |d|={a_d:.4g} |err|={a_e:.4g} "
+                f"closed form {exact:.4g} bound A w/g {bound:.4g}; RMS {rms(err[sel, ch]):.4g}"
+            )
             assert a_e <= bound
             # Discretisation changes the gain by O(w h) (<= 1e-2 at 5 ms) and the injected
             # sinusoid's harmonics from the nonlinear kinematics are < 1e-3: 1 % band.
@@ -148,7 +151,7 @@ def test_sinusoid_fndob_vs_dob(sin_run):
     h, t, truth, est = sin_run
     e_f, e_d = truth - est["FNDOB"], truth - est["DOB"]
     print(f"h={h * 1e3:.0f} ms sinusoid: RMS error FNDOB {rms(e_f)}, DOB {rms(e_d)}")
-    np.testing.assert_allclose(est["FNDOB"], est["DOB"], rtol=0, atol=1e-5)  # as from rest above
+    np.testing.assert_allclose(est["FNDOB"], est["DOB"], rtol=0, atol=1e-9)  # as from rest above
 
 
 @pytest.mark.parametrize("memory", ["full", "bounded"])
@@ -170,11 +173,14 @@ def test_fndob_minus_dob_is_the_caputo_initial_term(memory):
     diff = est["FNDOB"] - est["DOB"]
     e_f, e_d = truth - est["FNDOB"], truth - est["DOB"]
     late = t >= 1.0
-    print(f"offset start ({memory}): max |FNDOB - DOB| {np.max(np.abs(diff), axis=0)}; RMS error "
-          f"FNDOB {rms(e_f)} DOB {rms(e_d)}; t >= 1 s: FNDOB {rms(e_f[late])} DOB {rms(e_d[late])}")
+    print(
+        f"offset start ({memory}): max |FNDOB - DOB| {np.max(np.abs(diff), axis=0)}; RMS error "
+        f"FNDOB {rms(e_f)} DOB {rms(e_d)}; t >= 1 s: FNDOB {rms(e_f[late])} DOB {rms(e_d[late])}"
+    )
     assert np.max(np.abs(pred)) > 0.05  # the term is not negligible (0.1 m offset)
-    # full: rounding only; bounded: the operators' approximation error (see above): 1e-5.
-    np.testing.assert_allclose(diff, pred, rtol=0, atol=1e-12 if memory == "full" else 1e-5)
+    # full: rounding only (measured 1e-15); bounded: plus the operators' approximation error
+    # (see test_step_fndob_vs_dob_from_rest): 1e-9.
+    np.testing.assert_allclose(diff, pred, rtol=0, atol=1e-12 if memory == "full" else 1e-9)
 
 
 def test_internal_substeps_change_little():
@@ -204,8 +210,10 @@ def test_reference_acceleration_is_not_taken_for_a_disturbance():
         peak_with = max(peak_with, np.max(np.abs(a)))
         peak_without = max(peak_without, np.max(np.abs(b)))
         peak_xdd = max(peak_xdd, np.max(np.abs(xd_ddot)))
-    print(f"peak |d_hat| with x_d_ddot {peak_with:.3g}, without {peak_without:.3g}, "
-          f"peak |x_d_ddot| {peak_xdd:.3g}")
+    print(
+        f"peak |d_hat| with x_d_ddot {peak_with:.3g}, without {peak_without:.3g}, "
+        f"peak |x_d_ddot| {peak_xdd:.3g}"
+    )
     # Residual = mean vs trapezoid of x_d_ddot over a step: h^2/12 |x_d''''| ~ 2e-3 of the peak
     # acceleration for width 0.1 s at 5 ms; bound 1e-2.
     assert peak_with < 1e-2 * peak_xdd
@@ -250,9 +258,10 @@ def test_state_round_trip_bit_exact(fractional):
     a.reset()
     fresh = DisturbanceObserver(params, h)
     for k in range(50):
-        assert a.step(x1[k], x2[k], delta[k], xd, ZERO, ZERO).tolist() == fresh.step(
-            x1[k], x2[k], delta[k], xd, ZERO, ZERO
-        ).tolist()
+        assert (
+            a.step(x1[k], x2[k], delta[k], xd, ZERO, ZERO).tolist()
+            == fresh.step(x1[k], x2[k], delta[k], xd, ZERO, ZERO).tolist()
+        )
 
 
 def test_set_state_rejects_other_kind():

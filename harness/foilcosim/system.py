@@ -1,0 +1,165 @@
+"""The closed-loop FSHC system of the paper (Fig. 2) as typed SSP records, and its SSP files.
+
+    HeightReference -> controller -> FlapActuator -> HydrofoilPlant
+                           ^   ^          |  excess        |  z, theta, z_dot, theta_dot
+                           |   +----------+                v
+                           +----- dhat ----- DisturbanceObserver <- applied flaps, reference
+
+Component names (the contract of every study, override and third-party run): ``reference``,
+``plant``, ``observer``, ``controller``, ``actuator``, declared in that order so that the
+Gauss-Seidel order is reference -> plant -> observer -> controller -> actuator (sampled-data loop
+without extra delay; see docs/decisions.md). The three controllers have identical ports, so a
+system differs from another only by the controller component's ``source``.
+
+Connectors and parameter sets are derived from the FMUs' model descriptions (names, causality,
+types, units and start values are declared once, in the FMU scripts); the .ssv of each component
+lists every parameter with its value, so a third-party engine runs exactly what we run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from foilcosim.fmubuild import ROOT
+from foilcosim.ssd import (
+    Component,
+    Connection,
+    Connector,
+    DefaultExperiment,
+    ParameterSet,
+    System,
+    pack_ssp,
+    write_ssp_folder,
+)
+
+CONTROLLERS = {
+    "tsmc": "TsmcController",
+    "fotsmc": "FotsmcController",
+    "afontsmc": "AfontsmcController",
+}
+FIXED_COMPONENTS = {
+    "reference": "HeightReference",
+    "plant": "HydrofoilPlant",
+    "observer": "DisturbanceObserver",
+    "actuator": "FlapActuator",
+}
+ORDER = ("reference", "plant", "observer", "controller", "actuator")
+SSP_SOURCES = ROOT / "ssp" / "ClosedLoop"
+SYSTEM_NAME = "FshcClosedLoop"
+DEFAULT_STEP = 0.005  # macro step [s] (DESIGN section 8)
+DEFAULT_STOP = 100.0  # run length [s] (DESIGN section 8)
+
+_REF = ("z_ref", "z_ref_dot", "z_ref_ddot", "theta_ref", "theta_ref_dot", "theta_ref_ddot")
+_MEAS = ("z", "theta", "z_dot", "theta_dot")
+
+
+def _connections() -> tuple[Connection, ...]:
+    wires = []
+    for target in ("controller", "observer"):
+        wires += [("reference", v, target, v) for v in _REF]
+        wires += [("plant", v, target, v) for v in _MEAS]
+    wires += [("observer", v, "controller", v) for v in ("dhat_z", "dhat_theta")]
+    wires += [("controller", v, "actuator", v) for v in ("cmd_fore", "cmd_aft")]
+    for v in ("flap_fore", "flap_aft"):
+        wires += [("actuator", v, "plant", v), ("actuator", v, "observer", v)]
+    wires += [("actuator", v, "controller", v) for v in ("excess_fore", "excess_aft")]
+    return tuple(Connection(*w) for w in wires)
+
+
+CONNECTIONS = _connections()
+
+# Parameter values of the system that differ from the FMUs' own defaults.
+SYSTEM_DEFAULTS = {"reference": {"mode": 0}}  # regulation to zero (paper Secs 4.1-4.2)
+
+
+def model_identifiers(controller: str) -> dict[str, str]:
+    """Component name -> model identifier for a controller kind ('tsmc', 'fotsmc', 'afontsmc')."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller {controller!r}: choose one of {sorted(CONTROLLERS)}")
+    ids = dict(FIXED_COMPONENTS, controller=CONTROLLERS[controller])
+    return {name: ids[name] for name in ORDER}
+
+
+def _connectors(md) -> tuple[Connector, ...]:
+    kinds = ("input", "output", "parameter")
+    return tuple(
+        Connector(v.name, v.causality, v.type, v.unit if v.type == "Real" else None)
+        for v in md.modelVariables if v.causality in kinds
+    )
+
+
+def _start_value(var):
+    text = var.start
+    if var.type == "Real":
+        return float(text)
+    if var.type == "Integer":
+        return int(text)
+    if var.type == "Boolean":
+        return text in (True, "true", "1", 1)
+    return str(text)
+
+
+def _parameter_set(name: str, md, values: Mapping[str, object]) -> ParameterSet:
+    params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    unknown = sorted(set(values) - set(params))
+    if unknown:
+        raise ValueError(f"component {name!r}: unknown parameters {unknown}")
+    entries = {}
+    for pname, var in params.items():
+        value = values.get(pname, _start_value(var))
+        entries[pname] = (var.type, value)
+    return ParameterSet(name=f"{name}_parameters", values=entries)
+
+
+def closed_loop(
+    controller: str = "afontsmc",
+    fmu_dir: Path = ROOT / "fmus",
+    step: float = DEFAULT_STEP,
+    stop: float = DEFAULT_STOP,
+    parameters: Mapping[str, Mapping[str, object]] | None = None,
+) -> System:
+    """The closed-loop system with the given controller, as typed records.
+
+    ``parameters``: component -> {parameter: value} on top of :data:`SYSTEM_DEFAULTS`.
+    """
+    merged = {k: dict(v) for k, v in SYSTEM_DEFAULTS.items()}
+    for comp, values in (parameters or {}).items():
+        merged.setdefault(comp, {}).update(values)
+    components, sets = [], {}
+    for name, ident in model_identifiers(controller).items():
+        md = read_model_description(str(Path(fmu_dir) / f"{ident}.fmu"))
+        components.append(Component(
+            name=name, source=f"resources/{ident}.fmu", connectors=_connectors(md),
+            parameter_source=f"resources/{name}.ssv",
+        ))
+        sets[name] = _parameter_set(name, md, merged.get(name, {}))
+    return System(
+        name=SYSTEM_NAME, components=tuple(components), connections=CONNECTIONS,
+        experiment=DefaultExperiment(start_time=0.0, stop_time=stop, step_size=step),
+        parameter_sets=sets,
+    )
+
+
+def write_sources(fmu_dir: Path = ROOT / "fmus", dest: Path = SSP_SOURCES) -> Path:
+    """(Re)write the committed SSP sources: ssp/ClosedLoop/SystemStructure.ssd and .ssv files.
+
+    The committed SSD names the AFONTSMC controller; the archives of the other controllers
+    differ only in that component's source (:func:`pack_all`).
+    """
+    return write_ssp_folder(closed_loop("afontsmc", fmu_dir), dest)
+
+
+def pack_all(fmu_dir: Path = ROOT / "fmus", out_dir: Path = ROOT / "ssp" / "build") -> list[Path]:
+    """One archive per controller: out_dir/ClosedLoop_<Controller>.ssp with FMUs under resources/."""
+    out_dir = Path(out_dir)
+    archives = []
+    for kind in CONTROLLERS:
+        system = closed_loop(kind, fmu_dir)
+        folder = out_dir / f"ClosedLoop_{CONTROLLERS[kind]}"
+        write_ssp_folder(system, folder)
+        fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
+        archives.append(pack_ssp(folder, fmus, out_dir / f"ClosedLoop_{CONTROLLERS[kind]}.ssp"))
+    return archives
