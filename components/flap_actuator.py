@@ -19,7 +19,7 @@ LIVE = ("flap_fore", "flap_aft", "excess_fore", "excess_aft", "saturated_fore", 
 
 class FlapActuator(FoilSlave):
     DESCRIPTION = "Saturating fore/aft flap servo with optional rate limit and first-order lag."
-    DEFAULT_EXPERIMENT = (0.0, 1.0, 0.005)
+    DEFAULT_EXPERIMENT = (0.0, 2.0, 0.005)  # the span of examples/flap_commands.csv
     VARIABLES = (
         Var("cmd_fore", "input", 0.0, "rad", "commanded fore flap angle", low=-10.0, high=10.0),
         Var("cmd_aft", "input", 0.0, "rad", "commanded aft flap angle", low=-10.0, high=10.0),

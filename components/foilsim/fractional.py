@@ -517,9 +517,14 @@ class GrunwaldLetnikov:
             self._x0 = np.array(x0, dtype=float).reshape(self.channels)
             self._x0f = float(self._x0[0])
         self._n += 1
+        return self._result(y, scalar)
+
+    def _result(self, y, scalar):
         if scalar:
-            return float(y if self.channels == 1 and self.memory == "bounded" else y[0])
-        return np.array(y, dtype=float).reshape(self.channels)
+            return float(y if np.ndim(y) == 0 else y[0])
+        if np.ndim(y) == 0:
+            return np.array([y], dtype=float)
+        return y  # a fresh array of shape (channels,)
 
     def peek(self, x):
         """Return the y_n that ``step(x)`` would return, without consuming the sample.
@@ -535,9 +540,7 @@ class GrunwaldLetnikov:
             self._S[...] = saved
         else:
             y = self._full_output(xs)
-        if scalar:
-            return float(y if self.channels == 1 and self.memory == "bounded" else y[0])
-        return np.array(y, dtype=float).reshape(self.channels)
+        return self._result(y, scalar)
 
     def __repr__(self):
         return (
