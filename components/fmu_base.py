@@ -27,7 +27,9 @@ FMUs must be built with ``--handle-state --serialize-state --no-external-tool`` 
 from __future__ import annotations
 
 import copy
+import ctypes
 import math
+import sys
 import traceback
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement
@@ -134,6 +136,23 @@ class _UnitReal(Real):
         return node
 
 
+def _hold_module_globals(cls) -> None:
+    """Add one reference to the globals dict of the module that defines ``cls``.
+
+    pythonfmu 0.7.0's binary drops one reference to the FMU script module's ``__dict__`` every
+    time it instantiates the slave (measured: the count falls by exactly 1 per fmi2Instantiate).
+    A script whose module dict is referenced only by the module (a class without methods, like
+    our controller scripts) then has its globals freed while the module lives, and the next
+    garbage collection segfaults the host. One reference when the class is created and one per
+    instantiation compensate exactly (outside pythonfmu's binary the extra references only keep
+    a module dict alive that ``sys.modules`` keeps alive anyway). Tested in
+    tests/fmus/test_lifecycle.py.
+    """
+    module = sys.modules.get(cls.__module__)
+    if module is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
+
+
 _CAUSALITY = {
     "parameter": Fmi2Causality.parameter,
     "input": Fmi2Causality.input,
@@ -166,7 +185,12 @@ class FoilSlave(Fmi2Slave):
     license = "MIT"
     version = "0.1.0"
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _hold_module_globals(cls)
+
     def __init__(self, **kwargs):
+        _hold_module_globals(type(self))
         super().__init__(**kwargs)
         self.description = self.DESCRIPTION
         start, stop, step = self.DEFAULT_EXPERIMENT

@@ -16,20 +16,23 @@ for the mean tracking-error acceleration a_n over [t_n, t_{n+1}] and inverts the
     u_n = B^-1 (a_n + x_d_ddot - f - c d_hat)          (c = 0 for TSMC, 1 otherwise)
 
 (this is the sign fix of eq 24: e1_ddot = x1_ddot - x_d_ddot, so u contains +B^-1 x_d_ddot).
-Write S = J + Phi with J the velocity part and Phi = chi e1 + beta sig^r(e1) (+ lambda d_hat).
-The target is the reaching law S_dot = R; a_n is solved from it.
+Write S = J + Phi with J the velocity part and Phi = chi e1 + beta sigma(e1) (+ lambda d_hat),
+sigma ~ sig^r the nonsingular terminal function (below). The target is a reaching law S_dot = R;
+with V = R - Phi_dot (the demand), a_n is solved from it:
 
-- TSMC (paper Sec. 4.2): J = e1_dot, R = -K1 sig^m(S) - K2 sig^n(S) - K_sw sign(S), no d_hat:
-      a_n = V_n,  V_n = R_n - chi e1_dot_n - beta (sig^r(e1_n) - sig^r(e1_{n-1}))/h.
-- FOTSMC: J = D^(alpha-1) e1_dot (a Grunwald-Letnikov fractional integral of order 1 - alpha),
-  R = -K1 sig^m(S) - K2 sig^n(S) - K tanh(S/eps) with a fixed K, d_hat fed forward, and
+- TSMC (paper Sec. 4.2): J = e1_dot, R = -K1 sig_eps^m(S) - K2 sig^n(S) - K_sw sign(S),
+  no d_hat (c = 0):  a_n = V_n = R_n - chi e1_dot - beta sigma'(e1) e1_dot.
+- FOTSMC: J = D^(alpha-1) e1_dot (Grunwald-Letnikov fractional integral of order 1 - alpha),
+  R = -K1 sig_eps^m(S) - K2 sig^n(S) - K tanh(S/eps) with a fixed K, d_hat fed forward:
       a_n = D^(1-alpha)[V]_n  (GL of order 1 - alpha, Riemann-Liouville form, see below).
-- AFONTSMC (eqs 19, 21, 23-25): J as FOTSMC, Phi += lambda d_hat (eq 19), adaptive K_hat, and
-      V_n = R_n - chi e1_dot - beta D_h sig^r(e1) - lambda D_h d_hat - S + B phi
-            - K_hat Gamma S / (S^T S + eps_s^2),
-      Gamma = k3 eps - |S| + 2 |P| |W| + mu |S| + lambda |g| |S|     (eq 24, regularised S^+),
-  where D_h is the backward difference / h, phi the anti-windup state (eq 18) and K_hat the
-  bounded adaptive gain (replacing eq 34).
+- AFONTSMC (eqs 19, 21, 23-25): J as FOTSMC, Phi = chi e1 + beta sigma(e1) + lambda d_hat
+  (eq 19), a_n = D^(1-alpha)[V]_n with
+      R = -K1 sig_eps^m(S) - K2 sig^n(S) - K_hat tanh(S/eps)            (eq 21, in u_r eq 25)
+          - (S - B phi) - K_hat Gamma S / (S^T S + eps_s^2)                 (the rest of eq 24)
+      Gamma = k3 eps - |S| + 2 |P| |W| + mu |S| + lambda |g| |S|,  mu = 0.2785 (Lemma 3)
+      V = R - chi e1_dot - beta sigma'(e1) e1_dot - lambda (d_hat_n - d_hat_{n-1})/h,
+  phi the anti-windup state (eq 18) and K_hat the bounded adaptive gain (replacing eq 34). The
+  regularised S^+ = S/(S^T S + eps_s^2) replaces S/(S^T S) (singular at S = 0).
 
 Why a = D^(1-alpha)[V] is the CONSISTENT law (the question behind eqs 20 and 24). In continuous
 time d/dt D^(alpha-1) e1_dot = D^alpha_RL e1_dot = D^(alpha-1) e1_ddot + e1_dot(0) t^-alpha /
@@ -44,9 +47,12 @@ first output h^(alpha-1) V_0 is therefore not a spurious start-up spike but the 
 moves S by h R_0 in one step. The initial-velocity term e1_dot(0) t^-alpha / Gamma(1 - alpha) is
 not cancelled (that would need an h^-alpha e1_dot(0) kick); it decays and the feedback absorbs it.
 
-Nonsingular terminal term: beta (p/q) |e1|^(p/q - 1) e1_dot (eqs 20, 24) is singular at e1 = 0;
-d/dt sig^r(e1) is replaced by the backward difference of the sampled signal sig^r(e1_n), bounded
-by 2 |e1|max^r / h and exactly the increment of that term of S. At n = 0 it is 0.
+Nonsingular terms. beta (p/q) |e1|^(p/q - 1) e1_dot (eqs 20, 24) is singular at e1 = 0, and
+K1 sig^m(S) (0 < m < 1) has an infinite gain at S = 0, which makes the sampled loop chatter at
+the sampling rate (D^(1-alpha) amplifies that period-2 cycle about (2/h)^(1-alpha) = 11 times at
+5 ms). Both use :func:`regularised_sig`: sig^r outside a small zone, a C^1 odd cubic inside, so
+sigma' is bounded and never divides by |e1|. beta sigma(e1) enters S and beta sigma'(e1) e1_dot,
+its exact time derivative at t_n, enters V (no lagging backward difference).
 
 Anti-windup (eq 18), driven by delta_u = applied - commanded flaps of the previous step (the
 actuator's ``excess``), phi in flap space [rad], entering the sliding dynamics as B phi:
@@ -135,6 +141,40 @@ def _sig(x: np.ndarray, r: float) -> np.ndarray:
     return np.sign(x) * np.abs(x) ** r
 
 
+def regularised_sig(e, r: float, e_c: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounded-slope sig^r, sigma(e) ~ sig^r(e) for 0 < r < 1, and its derivative sigma'(e).
+
+    sigma(e) = sig^r(e) for |e| >= e_c; inside, the C^1 odd cubic e_c^r (a x + b x^3), x = e/e_c,
+    a = (3 - r)/2, b = (r - 1)/2, which matches value and slope at |e| = e_c. sigma' is bounded by
+    a e_c^(r-1) (its value at 0): beta sigma'(e1) e1_dot is never singular, and a reaching term
+    K sigma(S) has a finite gain at S = 0, so it does not chatter at the sampling rate.
+
+    Parameters
+    ----------
+    e : array_like
+        Error [m or rad].
+    r : float
+        Exponent p/q in (0, 1).
+    e_c : float
+        Half-width of the regularised zone, > 0.
+
+    Returns
+    -------
+    (sigma, dsigma) : ndarray, ndarray
+    """
+    e = np.asarray(e, dtype=float)
+    ae = np.abs(e)
+    outer = ae >= e_c
+    x = np.where(outer, 0.0, e / e_c)
+    a, b = 0.5 * (3.0 - r), 0.5 * (r - 1.0)
+    sig_in = e_c**r * (a * x + b * x**3)
+    dsig_in = e_c ** (r - 1.0) * (a + 3.0 * b * x * x)
+    safe = np.where(outer, ae, 1.0)  # never evaluates |e|^(r-1) inside the zone
+    sig_out = np.sign(e) * safe**r
+    dsig_out = r * safe ** (r - 1.0)
+    return np.where(outer, sig_out, sig_in), np.where(outer, dsig_out, dsig_in)
+
+
 def _vec(owner: str, name: str, value) -> np.ndarray:
     v = np.asarray(value, dtype=float).reshape(-1)
     if v.shape != (2,):
@@ -175,8 +215,17 @@ class ControllerGains:
     m, n : float
         Exponents of the reaching law, 0 < m < 1 < n. Default 0.5, 1.2 (paper Sec. 4.2).
     eps : float
-        Boundary layer of tanh(S/eps) [units of S]. Default 0.05 (docs/decisions: the
-        boundary-layer slope K_max/eps times h stays below 0.5 at h = 5 ms). Allowed (0, inf).
+        Boundary layer of the reaching law [units of S]: tanh(S/eps), and the zone |S| < eps where
+        sig^m(S) of K1 sig^m(S) is replaced by the C^1 cubic of :func:`regularised_sig` (sig^m has
+        an infinite gain at S = 0, which makes the sampled loop chatter at the sampling rate,
+        amplified about (2/h)^(1-alpha) = 11 times by D^(1-alpha) at 5 ms). Default 0.05: the
+        slopes at S = 0, K_max/eps = 60 1/s and 1.25 K1 eps^(m-1) = 8.4 1/s, times h stay below
+        0.35 at h = 5 ms (docs/decisions). Allowed (0, inf).
+    terminal_eps : float
+        e_c, half-width of the zone |e1| < e_c where sig^(p/q)(e1) is replaced by a C^1 cubic
+        (:func:`regularised_sig`) [m or rad]. Default 1e-3: below the errors of interest
+        (1 mm, 0.06 deg), it bounds the slope of the terminal term to 1.2 beta e_c^(p/q-1)
+        = 9.5 1/s (docs/decisions). Allowed (0, inf).
     disturbance_bound : (float, float)
         W, bound of the lumped disturbance [m/s^2, rad/s^2] (paper's W, eqs 24, 34). Default
         (6, 0.3): above the peaks of dZ, dM at Hs = 1.5 m, 30-150 deg (5.6 m/s^2, 0.26 rad/s^2
@@ -192,6 +241,7 @@ class ControllerGains:
     m: float = 0.5
     n: float = 1.2
     eps: float = 0.05
+    terminal_eps: float = 1e-3
     disturbance_bound: tuple = (6.0, 0.3)
 
     def __post_init__(self):
@@ -214,6 +264,7 @@ class ControllerGains:
             raise ValueError(f"{o}.m = {self.m!r}: allowed range is (0, 1)")
         _real(o, "n", self.n, lo=1.0, lo_open=True)
         _real(o, "eps", self.eps, lo=0.0, lo_open=True)
+        _real(o, "terminal_eps", self.terminal_eps, lo=0.0, lo_open=True, unit="m or rad")
 
     @property
     def ratio(self) -> float:
@@ -274,10 +325,13 @@ class AdaptiveGains:
         it shifts the error by about lambda d_hat / chi, so it is kept small (2 mm at 2 m/s^2),
         docs/decisions. Allowed [0, inf).
     gamma : float
-        Adaptation rate [1/s per unit of S]. Default 1.0. Allowed (0, inf).
+        Adaptation rate [1/s per unit of S]. Default 10: with sigma, the time constant
+        1/(gamma sigma) = 5 s (a few wave periods: K_hat follows the sea state, not single
+        waves). Allowed (0, inf).
     sigma : float
-        Leakage (sigma-modification) [units of S]. Default 0.1: K_hat - K_min settles at |S|/sigma
-        (+0.5 at |S| = 0.05 = eps) with time constant 1/(gamma sigma) = 10 s. Allowed (0, inf).
+        Leakage (sigma-modification) [units of S]. Default 0.02 = eps / (k_max - k_tanh): K_hat -
+        K_min settles at |S|/sigma, so K_hat reaches k_max when |S| stays at the boundary layer
+        eps. Allowed (0, inf).
     k_max : float
         Upper projection bound of K_hat. Default 3.0 (boundary-layer slope k_max/eps h = 0.3 at
         5 ms). Allowed (k_tanh, inf).
@@ -293,8 +347,8 @@ class AdaptiveGains:
     """
 
     lam: float = 0.002
-    gamma: float = 1.0
-    sigma: float = 0.1
+    gamma: float = 10.0
+    sigma: float = 0.02
     k_max: float = 3.0
     robust_term: bool = True
     eps_s: float = 0.2
@@ -402,7 +456,7 @@ def _check_step(owner: str, step) -> float:
 
 
 class _SlidingModeBase:
-    """Shared machinery: inputs, nominal inversion, backward differences, state bookkeeping."""
+    """Shared machinery: inputs, nominal inversion, state bookkeeping."""
 
     kind = "base"
     _uses_dhat = True
@@ -444,13 +498,13 @@ class _SlidingModeBase:
 
     def _reaching_power(self, s: np.ndarray) -> np.ndarray:
         c = self.common
-        return -self._k1 * _sig(s, c.m) - self._k2 * _sig(s, c.n)
+        return -self._k1 * regularised_sig(s, c.m, c.eps)[0] - self._k2 * _sig(s, c.n)
 
-    def _terminal(self, e1: np.ndarray) -> np.ndarray:
-        """beta sig^(p/q)(e1) and its backward difference / h (0 at the first sample)."""
-        sig_r = _sig(e1, self.common.ratio)
-        prev = sig_r if self._n == 0 else self._sig_prev
-        return self.common.beta * sig_r, self.common.beta * (sig_r - prev) / self.h, sig_r
+    def _terminal(self, e1: np.ndarray, e1_dot: np.ndarray):
+        """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded)."""
+        c = self.common
+        sig_r, dsig = regularised_sig(e1, c.ratio, c.terminal_eps)
+        return c.beta * sig_r, c.beta * dsig * e1_dot
 
     def _command(self, x1, x2, a, xd_ddot, d_hat) -> np.ndarray:
         f, bmat = nominal_model(x1, x2, self.coefficients)
@@ -472,7 +526,6 @@ class _SlidingModeBase:
             "format": f"foilsim.controllers.{type(self).__name__}",
             "version": STATE_VERSION,
             "n": int(self._n),
-            "sig_prev": _floats(self._sig_prev),
         }
 
     def _check_state(self, state: dict) -> None:
@@ -497,19 +550,18 @@ class _SlidingModeBase:
 
     def _base_reset(self) -> None:
         self._n = 0
-        self._sig_prev = np.zeros(2)
+        self.target_rate = np.zeros(2)
 
     def _base_set(self, state: dict) -> None:
         self._n = int(state["n"])
-        self._sig_prev = self._arr(state, "sig_prev", type(self).__name__)
 
 
 class Tsmc(_SlidingModeBase):
     """Integer-order fast terminal SMC with a sign reaching law (paper Sec. 4.2 "TSMC").
 
-    S = e1_dot + chi e1 + beta sig^(p/q)(e1);
-    u = B^-1 (-f + x_d_ddot - chi e1_dot - beta D_h sig^(p/q)(e1) - K1 sig^m(S) - K2 sig^n(S)
-              - K_sw sign(S)),   K_sw = margin * W;   no disturbance compensation.
+    S = e1_dot + chi e1 + beta sigma(e1);
+    u = B^-1 (-f + x_d_ddot - chi e1_dot - beta sigma'(e1) e1_dot - K1 sig_eps^m(S)
+              - K2 sig^n(S) - K_sw sign(S)),   K_sw = margin * W;   no disturbance compensation.
 
     Parameters
     ----------
@@ -518,7 +570,7 @@ class Tsmc(_SlidingModeBase):
     tsmc : TsmcGains
         Switching margin.
     step : float
-        Macro step h [s] (the backward differences use it).
+        Macro step h [s].
     memory : str
         Unused (no fractional operator); accepted for a uniform signature.
     coefficients : Coefficients
@@ -578,12 +630,13 @@ class Tsmc(_SlidingModeBase):
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
         e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate, sig_r = self._terminal(e1)
+        term, term_rate = self._terminal(e1, e1_dot)
         s = e1_dot + self._chi * e1 + term
-        v = self._reaching_power(s) - self._k_sw * np.sign(s) - self._chi * e1_dot - term_rate
+        rate = self._reaching_power(s) - self._k_sw * np.sign(s)
+        self.target_rate = rate
+        v = rate - self._chi * e1_dot - term_rate
         cmd = self._command(x1, x2, v, xd_ddot, d_hat)
         out = self._finish(cmd, s, 0.0)
-        self._sig_prev = sig_r
         self._n += 1
         return out
 
@@ -623,8 +676,8 @@ class _FractionalBase(_SlidingModeBase):
 class Fotsmc(_FractionalBase):
     """Fractional-order TSMC, fixed gains, d_hat fed forward, no anti-windup (paper Sec. 4.2).
 
-    S = D^(alpha-1) e1_dot + chi e1 + beta sig^(p/q)(e1);
-    V = -K1 sig^m(S) - K2 sig^n(S) - K tanh(S/eps) - chi e1_dot - beta D_h sig^(p/q)(e1);
+    S = D^(alpha-1) e1_dot + chi e1 + beta sigma(e1);
+    V = -K1 sig_eps^m(S) - K2 sig^n(S) - K tanh(S/eps) - chi e1_dot - beta sigma'(e1) e1_dot;
     u = B^-1 (-f - d_hat + x_d_ddot + D^(1-alpha)[V]).
 
     Parameters
@@ -680,19 +733,15 @@ class Fotsmc(_FractionalBase):
         )
         c = self.common
         e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate, sig_r = self._terminal(e1)
+        term, term_rate = self._terminal(e1, e1_dot)
         s = self._surface_op.step(e1_dot) + self._chi * e1 + term
         k = self.fractional.k_tanh
-        v = (
-            self._reaching_power(s)
-            - k * np.tanh(s / c.eps)
-            - self._chi * e1_dot
-            - term_rate
-        )
+        rate = self._reaching_power(s) - k * np.tanh(s / c.eps)
+        self.target_rate = rate
+        v = rate - self._chi * e1_dot - term_rate
         a = self._demand_op.step(v)
         cmd = self._command(x1, x2, a, xd_ddot, d_hat)
         out = self._finish(cmd, s, k)
-        self._sig_prev = sig_r
         self._n += 1
         return out
 
@@ -700,10 +749,10 @@ class Fotsmc(_FractionalBase):
 class Afontsmc(_FractionalBase):
     """Adaptive fractional-order nonsingular fast TSMC with anti-windup (paper eqs 18-25).
 
-    S = D^(alpha-1) e1_dot + chi e1 + beta sig^(p/q)(e1) + lambda d_hat               (19)
-    V = -K1 sig^m(S) - K2 sig^n(S) - K_hat tanh(S/eps)                                 (21, 25)
-        - chi e1_dot - beta D_h sig^(p/q)(e1) - lambda D_h d_hat - S + B phi
-        - K_hat Gamma S/(S^T S + eps_s^2)                                              (24)
+    S = D^(alpha-1) e1_dot + chi e1 + beta sigma(e1) + lambda d_hat                   (19)
+    V = -K1 sig_eps^m(S) - K2 sig^n(S) - K_hat tanh(S/eps)                           (21, 25)
+        - (S - B phi) - K_hat Gamma S/(S^T S + eps_s^2)                                (24)
+        - chi e1_dot - beta sigma'(e1) e1_dot - lambda D_h d_hat                       (24)
     u = B^-1 (-f - d_hat + x_d_ddot + D^(1-alpha)[V])                              (23-25)
 
     phi: anti-windup state (eq 18) driven by the previous step's excess; K_hat: bounded adaptive
@@ -858,7 +907,7 @@ class Afontsmc(_FractionalBase):
         )
         c, ad = self.common, self.adaptive
         e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate, sig_r = self._terminal(e1)
+        term, term_rate = self._terminal(e1, e1_dot)
         dhat_prev = d_hat if self._n == 0 else self._dhat_prev
         dhat_rate = ad.lam * (d_hat - dhat_prev) / self.h
         s = self._surface_op.step(e1_dot) + self._chi * e1 + term + ad.lam * d_hat
@@ -866,23 +915,16 @@ class Afontsmc(_FractionalBase):
         self._update_phi(s, excess, bmat)
         self._update_gain(s)
         k = self._k_hat
-        v = (
-            self._reaching_power(s)
-            - k * np.tanh(s / c.eps)
-            - self._chi * e1_dot
-            - term_rate
-            - dhat_rate
-            - s
-            + bmat @ self._phi
-        )
+        rate = self._reaching_power(s) - k * np.tanh(s / c.eps) - s + bmat @ self._phi
         if ad.robust_term:
             s_norm = float(np.linalg.norm(s))
             gamma = self._gamma0 + self._gamma1 * s_norm
-            v = v - k * gamma * s / (s_norm * s_norm + ad.eps_s**2)
+            rate = rate - k * gamma * s / (s_norm * s_norm + ad.eps_s**2)
+        self.target_rate = rate
+        v = rate - self._chi * e1_dot - term_rate - dhat_rate
         a = self._demand_op.step(v)
         cmd = np.linalg.solve(bmat, a + xd_ddot - f - d_hat)
         out = self._finish(cmd, s, k)
-        self._sig_prev = sig_r
         self._dhat_prev = d_hat
         self._n += 1
         return out

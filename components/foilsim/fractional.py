@@ -17,8 +17,8 @@ the unit of x times s^-g.
   memory grows without bound). This is what FOMCON, FOTF and FractionalDiffEq.jl compute.
 - ``memory="bounded"`` (default): an exact window of the last ``WINDOW`` samples plus a
   sum-of-exponentials (SOE) tail; O(1) work per step and a state of fixed size (about 1 KB per
-  channel). Accuracy: relative error of the tail weights <= 1e-10 for every lag up to 1e8 steps,
-  which gives max|y_bounded - y_full| / max|y_full| of order 1e-12 (bench/fractional.py).
+  channel). Accuracy: relative error of the tail weights < 1e-10 for every lag up to 1e8 steps;
+  measured max|y_bounded - y_full| / max|y_full| <= 1.4e-10 for n <= 1e6 (bench/fractional.py).
 
 Bounded tail. For j >= 1 and beta in (-1, 0), with mu = -beta (Beta-function identity):
 
@@ -27,18 +27,20 @@ Bounded tail. For j >= 1 and beta in (-1, 0), with mu = -beta (Beta-function ide
 The substitution s = exp(-e^x) and the trapezoid rule with step DX on x_k = X_HI - k DX turn it into
 w^beta_j ~= sum_k a_k s_k^j, a_k = (sin(pi mu)/pi) DX e^(x_k) (1 - s_k)^(-mu) s_k^mu (exponentially
 accurate: the integrand is analytic in the strip |Im x| < pi/2). The nodes below X_LO have
-1 - s_k < 6e-19, so s_k^j = 1 to 1e-10 for j <= 1e8: they are lumped into one accumulator with
+1 - s_k < 6e-19, so s_k^j = 1 to 6e-11 for j <= 1e8: they are lumped into one accumulator with
 s = 1 whose coefficient is their (geometric) sum. Each mode is a first-order recursion on the
-sample u leaving the window, z_k <- z_k - d_k z_k + u (d_k = 1 - s_k kept exactly, not rounded
-through s_k), and the tail is sum_k a_k s_k^(L+1) z_k.
+value u_n that enters the tail, z_k <- z_k - d_k z_k + u_n (d_k = 1 - s_k kept exactly, not
+rounded through s_k), and the tail over lags j >= J is sum_k a_k s_k^J z_k.
 
-- Integral (g < 0): beta = g, u = xs_{n-L}, tail = sum_{j>L} w_j xs_{n-j}.
+- Integral (g < 0): beta = g; lags 0..L exact (window rows xs_n..xs_{n-L}), tail j >= J = L + 1
+  fed with u_n = xs_{n-L-1}.
 - Derivative (g > 0): w^g_j = v_j - v_{j-1} with v = w^(g-1) (order g - 1 in (-1, 0)), so by
-  summation by parts sum_{j>L} w^g_j xs_{n-j} = -v_L xs_{n-L-1} + sum_{j>L} v_j (xs_{n-j} -
-  xs_{n-j-1}). The SOE is fitted to v (positive, slowly decaying weights) and fed with the
-  increments. This avoids the cancellation of the direct form (sum_j w^g_j = 0, so on a drifting
-  input the tail is a small difference of large terms, which would amplify the weight error by
-  |x| / |h^g y|, about 1e3 on a ramp over 1e6 steps).
+  summation by parts sum_{j>=L} w^g_j xs_{n-j} = -v_{L-1} xs_{n-L} + sum_{j>=L} v_j (xs_{n-j} -
+  xs_{n-j-1}): lags 0..L-1 exact, row xs_{n-L} with weight -v_{L-1}, tail j >= J = L fitted to v
+  (positive, slowly decaying weights) and fed with u_n = xs_{n-L} - xs_{n-L-1}. This avoids the
+  cancellation of the direct form (sum_j w^g_j = 0, so on a drifting input the tail is a small
+  difference of large terms, which would amplify the weight error by |x| / |h^g y|, about 1e3 on
+  sin(t) + t over 1e6 steps of 1 ms).
 
 References: Jiang, Zhang, Zhang, Zhang 2017, "Fast evaluation of the Caputo fractional derivative
 and its applications to fractional diffusion equations"; Baffet and Hesthaven 2017, "A kernel
@@ -78,7 +80,7 @@ DX = 0.375
 #: Largest node x [-]; default 1.0: faster modes have s^(L+1) < 1e-18 relative to w_(L+1).
 X_HI = 1.0
 #: Smallest explicit node x [-]; default -42.0: lower nodes are lumped at s = 1, exact to
-#: (j e^X_LO)^(1+mu) relative, i.e. < 1e-12 for lags j <= 1e8 steps.
+#: (j e^X_LO)^(2-mu) relative (mu = -beta), i.e. < 1e-12 for lags j <= 1e8 steps.
 X_LO = -42.0
 
 STATE_FORMAT = "foilsim.fractional.GrunwaldLetnikov"
@@ -440,7 +442,11 @@ class GrunwaldLetnikov:
 
     # ------------------------------------------------------------------ stepping
     def _coerce(self, x):
-        """Validate one sample; return (float or ndarray of shape (channels,), is-scalar)."""
+        """Validate one sample.
+
+        Returns (value, scalar): value is a float when ``channels == 1``, else an ndarray of shape
+        (channels,); scalar says whether x was a scalar (then a float is returned).
+        """
         if self.channels == 1 and isinstance(x, numbers.Real) and not isinstance(x, bool):
             xf = float(x)
             if not math.isfinite(xf):
@@ -450,8 +456,9 @@ class GrunwaldLetnikov:
             xa = np.asarray(x, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(f"{_NAME}: x must be numeric, got {x!r}") from None
-        if xa.ndim == 0 and self.channels == 1:
-            return self._coerce(float(xa))
+        scalar = xa.ndim == 0 and self.channels == 1
+        if scalar:
+            xa = xa.reshape(1)
         if xa.shape != (self.channels,):
             raise ValueError(
                 f"{_NAME}: x must be a scalar or have {self.channels} channel value(s) "
@@ -460,16 +467,21 @@ class GrunwaldLetnikov:
         finite = np.isfinite(xa)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
-            raise ValueError(f"{_NAME}: x[{bad}] = {xa[bad]!r} is not finite (channel {bad})")
+            raise ValueError(
+                f"{_NAME}: x[{bad}] = {float(xa[bad])!r} is not finite (channel {bad})"
+            )
+        if self.channels == 1:
+            return float(xa[0]), scalar
         return xa, False
 
-    def _shifted_sample(self, xv, scalar):
+    def _shifted_sample(self, xv):
         """xs_n and the x_0 it implies (x_n itself at the first sample)."""
-        if scalar:
+        if self.channels == 1:
             x0 = xv if self._n == 0 else self._x0f
             return (xv - x0 if self._shifted else xv), x0
         x0 = xv.copy() if self._n == 0 else self._x0
-        return (xv - x0 if self._shifted else xv.copy()), x0
+        # xv may be the caller's array: it is only read (copied into the state by the update)
+        return (xv - x0 if self._shifted else xv), x0
 
     def _bounded_update(self, xs):
         """Advance the window and the modes by one sample (xs = xs_n)."""
@@ -506,7 +518,7 @@ class GrunwaldLetnikov:
             y_n; a float when ``channels == 1`` and x is a scalar.
         """
         xv, scalar = self._coerce(x)
-        xs, x0 = self._shifted_sample(xv, scalar)
+        xs, x0 = self._shifted_sample(xv)
         if self.memory == "bounded":
             self._bounded_update(xs)
             y = self._K @ self._Sv
@@ -532,7 +544,7 @@ class GrunwaldLetnikov:
         For implicit schemes: y_n is affine in x_n with slope ``step**-order``.
         """
         xv, scalar = self._coerce(x)
-        xs, _ = self._shifted_sample(xv, scalar)
+        xs, _ = self._shifted_sample(xv)
         if self.memory == "bounded":
             saved = self._S.copy()
             self._bounded_update(xs)

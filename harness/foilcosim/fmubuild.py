@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 COMPONENTS = ROOT / "components"
 CORE_PACKAGE = COMPONENTS / "foilsim"
-SUPPORT_MODULES = ("fmu_base.py",)
+SUPPORT_MODULES = ("fmu_base.py", "controller_slave.py")
 BUILD_OPTIONS = ("--no-external-tool", "--handle-state", "--serialize-state")
 
 

@@ -64,6 +64,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from .graph import (
     feedthrough_order,
@@ -317,46 +318,74 @@ class _Slave:
     # the per-step operations -------------------------------------------------------------
 
     def bind(self, signals: np.ndarray) -> None:
-        """Precompute the ctypes arguments of the exchange (after instantiate)."""
+        """Precompute the ctypes arguments of the exchange (after instantiate).
+
+        The raw ctypes functions fmpy loaded (``FMU2Slave._functions``) are called directly,
+        checking the status here (> warning raises ``FMICallException`` like fmpy does): this
+        skips fmpy's per-call Python wrapper, about a third of the per-step cost.
+        """
         f = self.fmu
         self._c = f.component
-        self._setReal, self._getReal = f.fmi2SetReal, f.fmi2GetReal
-        self._setInteger, self._getInteger = f.fmi2SetInteger, f.fmi2GetInteger
-        self._setBoolean, self._getBoolean = f.fmi2SetBoolean, f.fmi2GetBoolean
-        self._doStep = f.fmi2DoStep
+        raw = getattr(f, "_functions", {})
+        required = ("fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2GetInteger",
+                    "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")
+        if all(name in raw for name in required):
+            get = raw.__getitem__
+        else:  # another fmpy version: fall back to the checked wrappers
+            def get(name):
+                return getattr(f, name)
+        self._setReal, self._getReal = get("fmi2SetReal"), get("fmi2GetReal")
+        self._setInteger, self._getInteger = get("fmi2SetInteger"), get("fmi2GetInteger")
+        self._setBoolean, self._getBoolean = get("fmi2SetBoolean"), get("fmi2GetBoolean")
+        self._doStep = get("fmi2DoStep")
         self.signals = signals
         dptr = ctypes.POINTER(ctypes.c_double)
         base = signals.ctypes.data
         self.out_real_ptr = ctypes.cast(ctypes.c_void_p(base + 8 * self.out_start), dptr)
         self.in_real_ptr = self.in_real_buf.ctypes.data_as(dptr)
+        self._take = signals.take
 
     def set_inputs(self) -> None:
         if self.n_in_real:
-            np.take(self.signals, self.in_real_src, out=self.in_real_buf)
-            self._setReal(self._c, self.in_real_vr, self.n_in_real, self.in_real_ptr)
+            self._take(self.in_real_src, out=self.in_real_buf)
+            s = self._setReal(self._c, self.in_real_vr, self.n_in_real, self.in_real_ptr)
+            if s > 1:
+                raise FMICallException("fmi2SetReal", s)
         if self.n_in_int:
             arr = self.in_int_arr
             for i, v in enumerate(self.signals[self.in_int_src].tolist()):
                 arr[i] = int(v)
-            self._setInteger(self._c, self.in_int_vr, self.n_in_int, arr)
+            s = self._setInteger(self._c, self.in_int_vr, self.n_in_int, arr)
+            if s > 1:
+                raise FMICallException("fmi2SetInteger", s)
         if self.n_in_bool:
             arr = self.in_bool_arr
             for i, v in enumerate(self.signals[self.in_bool_src].tolist()):
                 arr[i] = 1 if v else 0
-            self._setBoolean(self._c, self.in_bool_vr, self.n_in_bool, arr)
+            s = self._setBoolean(self._c, self.in_bool_vr, self.n_in_bool, arr)
+            if s > 1:
+                raise FMICallException("fmi2SetBoolean", s)
 
     def read_outputs(self) -> None:
         if self.n_out_real:
-            self._getReal(self._c, self.out_real_vr, self.n_out_real, self.out_real_ptr)
+            s = self._getReal(self._c, self.out_real_vr, self.n_out_real, self.out_real_ptr)
+            if s > 1:
+                raise FMICallException("fmi2GetReal", s)
         if self.n_out_int:
-            self._getInteger(self._c, self.out_int_vr, self.n_out_int, self.out_int_arr)
+            s = self._getInteger(self._c, self.out_int_vr, self.n_out_int, self.out_int_arr)
+            if s > 1:
+                raise FMICallException("fmi2GetInteger", s)
             self.signals[self.out_int_slice] = self.out_int_view
         if self.n_out_bool:
-            self._getBoolean(self._c, self.out_bool_vr, self.n_out_bool, self.out_bool_arr)
+            s = self._getBoolean(self._c, self.out_bool_vr, self.n_out_bool, self.out_bool_arr)
+            if s > 1:
+                raise FMICallException("fmi2GetBoolean", s)
             self.signals[self.out_bool_slice] = self.out_bool_view
 
     def do_step(self, t: float, h: float) -> None:
-        self._doStep(self._c, t, h, 1)
+        s = self._doStep(self._c, t, h, 1)
+        if s > 1:
+            raise FMICallException("fmi2DoStep", s)
 
     # logging ---------------------------------------------------------------------------
 
@@ -1063,7 +1092,9 @@ class Master:
             fmu = sl.fmu
             if fmu is None:
                 continue
-            if sl.instantiated:
+            if sl.instantiated and sl.failed_status >= 4:
+                pass  # EXPERIMENT: leak after fatal
+            elif sl.instantiated:
                 if sl.initialized and sl.failed_status < 3:
                     try:
                         fmu.terminate()

@@ -104,7 +104,7 @@ def test_step_error_decays_at_rate_g(step_run):
         print(f"h={h * 1e3:.0f} ms {name}: fitted decay rates {rates} vs g {G.tolist()}")
         # The discrete error is exactly a^k = exp(-g t_k) for a step (exponential integrator of
         # the step-mean disturbance); the residual is the O(g h^2 dm/dt) trapezoid error on the
-        # model terms while the plant moves (measured <= 0.4 % at 5 ms): 1 % band.
+        # model terms while the plant moves (measured <= 0.11 % at 5 ms): 1 % band.
         np.testing.assert_allclose(rates, G, rtol=0.01)
         # Constant disturbance: unit DC gain, the error vanishes (exp(-15) * 0.44 ~ 1e-7).
         assert np.all(np.abs(err[-1]) < 1e-6)
@@ -189,9 +189,9 @@ def test_internal_substeps_change_little():
     _, _, est5 = run_loop(step_forcing(T_STEP, 1.0, 0.1), h, 1.0, internal_step=1e-3)
     peak = np.max(np.abs(truth), axis=0)
     # One sub-step uses the step mean of the model terms, five use their linear interpolation:
-    # the difference is O(g h^2 dm/dt) (measured ~1e-3 of the disturbance); 1 % band.
+    # the difference is O(g h^2 dm/dt) (measured 7e-5 of the peak disturbance); 1e-3 band.
     for name in est1:
-        assert np.all(np.max(np.abs(est5[name] - est1[name]), axis=0) < 0.01 * peak)
+        assert np.all(np.max(np.abs(est5[name] - est1[name]), axis=0) < 1e-3 * peak)
 
 
 # -- tracking: the x_d_ddot term -------------------------------------------------------------------

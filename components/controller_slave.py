@@ -1,0 +1,165 @@
+"""Shared FMU adapter of the three controllers (TSMC, FOTSMC, AFONTSMC): one port interface.
+
+The three controller FMUs have identical ports, so a system swaps one for another by changing
+only the component's source (DESIGN section 1):
+
+    inputs  z, theta, z_dot, theta_dot, z_ref, z_ref_dot, z_ref_ddot, theta_ref, theta_ref_dot,
+            theta_ref_ddot, dhat_z, dhat_theta, excess_fore, excess_aft
+    outputs cmd_fore, cmd_aft [rad] (unsaturated commands), s_z, s_theta (sliding variables),
+            gain_hat (tanh gain: K_hat of AFONTSMC, fixed K of FOTSMC, 0 for TSMC)
+
+A controller ignores the inputs it does not use. Parameters are generated from the core gain
+dataclasses of ``foilsim.controllers`` (defaults and documentation declared once, there): a
+scalar field keeps its name, a (heave, pitch) pair becomes ``<name>_z`` and ``<name>_theta``;
+units and ranges are added here. The common gains have the same names in all three FMUs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+from fmu_base import SampledSlave, Var
+from foilsim.controllers import (
+    AdaptiveGains,
+    AntiWindupGains,
+    ControllerGains,
+    FractionalGains,
+    TsmcGains,
+)
+
+INPUTS = (
+    ("z", "m"), ("theta", "rad"), ("z_dot", "m/s"), ("theta_dot", "rad/s"),
+    ("z_ref", "m"), ("z_ref_dot", "m/s"), ("z_ref_ddot", "m/s2"),
+    ("theta_ref", "rad"), ("theta_ref_dot", "rad/s"), ("theta_ref_ddot", "rad/s2"),
+    ("dhat_z", "m/s2"), ("dhat_theta", "rad/s2"),
+    ("excess_fore", "rad"), ("excess_aft", "rad"),
+)
+OUTPUTS = (
+    ("cmd_fore", "rad", "commanded fore flap angle (before saturation)"),
+    ("cmd_aft", "rad", "commanded aft flap angle (before saturation)"),
+    ("s_z", "1", "sliding variable, heave channel"),
+    ("s_theta", "1", "sliding variable, pitch channel"),
+    ("gain_hat", "1", "gain of the tanh reaching term (K_hat for AFONTSMC)"),
+)
+BIG = 1e6  # inputs beyond this are not physical for the craft
+
+# Units of the gain fields (FMU metadata; the dimensionless ones are omitted).
+UNITS = {
+    "chi": "1/s", "disturbance_bound": ("m/s2", "rad/s2"), "lam": "s", "k3": "1/s", "rho": "1/s",
+    "observer_gain_norm": "1/s", "tau": "rad", "eps_phi": "rad",
+}
+# Ranges checked by the FMU base before the core validates (the core checks everything).
+RANGES = {"alpha": (0.01, 0.99), "m": (0.0, 1.0), "eps": (1e-9, 1e3), "k3": (1.0, 1e3)}
+# FMU names of fields whose core name is too generic or not a number.
+RENAMED = {"enabled": "antiwindup"}
+CHOICES = {"unsaturated": ("decay", "hold")}  # str field -> Integer index
+
+
+def _field_docs(cls) -> dict[str, str]:
+    """First sentence of each attribute of a numpydoc 'Attributes' section."""
+    doc = cls.__doc__ or ""
+    docs, current = {}, []
+    for line in doc.splitlines():
+        head = re.match(r"^    ([a-z_0-9, ]+) : ", line)
+        if head:
+            current = [n.strip() for n in head.group(1).split(",")]
+            continue
+        text = line.strip()
+        if current and text:
+            for name in current:
+                docs.setdefault(name, text.split(". ")[0].rstrip("."))
+            current = []
+    return docs
+
+
+def gain_variables(cls) -> tuple[Var, ...]:
+    """FMU parameters of one gain dataclass (defaults from the dataclass itself)."""
+    docs = _field_docs(cls)
+    source = f"foilsim.controllers.{cls.__name__}"
+    out = []
+    for f in dataclasses.fields(cls):
+        default = f.default
+        name = RENAMED.get(f.name, f.name)
+        desc = docs.get(f.name, "")
+        if f.name in CHOICES:
+            choices = CHOICES[f.name]
+            out.append(Var(name, "parameter", choices.index(default), "1",
+                           f"{desc} ({', '.join(f'{i} = {c}' for i, c in enumerate(choices))})",
+                           low=0, high=len(choices) - 1, source=source))
+        elif isinstance(default, tuple):
+            units = UNITS.get(f.name, "1")
+            units = units if isinstance(units, tuple) else (units, units)
+            for suffix, value, unit in zip(("z", "theta"), default, units, strict=True):
+                out.append(Var(f"{name}_{suffix}", "parameter", float(value), unit,
+                               f"{desc} ({suffix} channel)", source=source))
+        else:
+            value = default if isinstance(default, bool | int) else float(default)
+            low, high = RANGES.get(f.name, (None, None))
+            out.append(Var(name, "parameter", value, UNITS.get(f.name, "1"), desc, low=low,
+                           high=high, source=source))
+    return tuple(out)
+
+
+def gains_from(slave, cls):
+    """Build the gain dataclass from the slave's parameter attributes."""
+    values = {}
+    for f in dataclasses.fields(cls):
+        name = RENAMED.get(f.name, f.name)
+        if f.name in CHOICES:
+            values[f.name] = CHOICES[f.name][getattr(slave, name)]
+        elif isinstance(f.default, tuple):
+            values[f.name] = (getattr(slave, f"{name}_z"), getattr(slave, f"{name}_theta"))
+        else:
+            values[f.name] = getattr(slave, name)
+    return cls(**values)
+
+
+def controller_variables(groups) -> tuple[Var, ...]:
+    """Ports + the parameters of every gain group (``groups``: (dataclass, keyword) pairs)."""
+    ports = tuple(Var(n, "input", 0.0, u, f"input {n}", low=-BIG, high=BIG) for n, u in INPUTS)
+    ports += tuple(Var(n, "output", 0.0, u, d) for n, u, d in OUTPUTS)
+    params = tuple(v for cls, _ in groups for v in gain_variables(cls))
+    memory = Var("full_memory", "parameter", False,
+                 description="true = full-memory GL (reference, O(n) per step); false = bounded",
+                 source="DESIGN section 5")
+    return ports + params + (memory,)
+
+
+class ControllerSlave(SampledSlave):
+    """Base of the controller FMUs: set ``CORE`` (class) and ``GROUPS`` ((dataclass, kw) pairs)."""
+
+    CORE = None
+    GROUPS: tuple = ()
+    DEFAULT_EXPERIMENT = (0.0, 1.0, 0.005)
+
+    def configure(self):
+        return {kw: gains_from(self, cls) for cls, kw in self.GROUPS}
+
+    def make_core(self, step):
+        return self.CORE(**self.config, step=step,
+                         memory="full" if self.full_memory else "bounded")
+
+    def sample(self):
+        v = self.__dict__
+        out = self.CORE.step(
+            self.core,
+            (v["z"], v["theta"]), (v["z_dot"], v["theta_dot"]),
+            (v["z_ref"], v["theta_ref"]), (v["z_ref_dot"], v["theta_ref_dot"]),
+            (v["z_ref_ddot"], v["theta_ref_ddot"]), (v["dhat_z"], v["dhat_theta"]),
+            (v["excess_fore"], v["excess_aft"]),
+        )
+        self.cmd_fore, self.cmd_aft = float(out.cmd[0]), float(out.cmd[1])
+        self.s_z, self.s_theta = float(out.s[0]), float(out.s[1])
+        self.gain_hat = float(out.gain_hat)
+        if not all(map(math.isfinite, (self.cmd_fore, self.cmd_aft))):
+            raise ValueError(f"{self.modelName}: command became non-finite")
+
+
+COMMON = ((ControllerGains, "common"),)
+TSMC_GROUPS = COMMON + ((TsmcGains, "tsmc"),)
+FOTSMC_GROUPS = COMMON + ((FractionalGains, "fractional"),)
+AFONTSMC_GROUPS = COMMON + (
+    (FractionalGains, "fractional"), (AdaptiveGains, "adaptive"), (AntiWindupGains, "antiwindup"),
+)

@@ -1,0 +1,345 @@
+"""In-process closed loop (no FMI): reference -> plant -> observer -> controller -> actuator.
+
+The same sequence and semantics as the FMI master in Gauss-Seidel order, on the core objects, so
+it is the reference result for the co-simulation and the baseline of its overhead. Macro step h
+(default 5 ms), plant internal RK4 step 1 ms (DESIGN section 8), integer time t_k = t0 + k h.
+
+Initialisation at t0: measurement y_0 from the plant state x0, ref_0, d_hat_0 = observer(y_0)
+(= 0), cmd_0 = controller(y_0, ref_0, d_hat_0, excess = 0), flap_0 = actuator output for cmd_0
+(ideal servo: sat(cmd_0) at the same instant; with lag or rate limit: its initial state),
+excess_0 = flap_0 - cmd_0. Macro step k = 0 .. N-1 (values at t_{k+1}):
+
+    plant.advance(flap_k, n_sub)                       -> y_{k+1} (outputs with flap_k applied)
+    ref_{k+1}   = reference(t_{k+1})
+    d_hat_{k+1} = observer(y_{k+1}, flap_k, ref_{k+1})            (applied flaps of the step)
+    cmd_{k+1}   = controller(y_{k+1}, ref_{k+1}, d_hat_{k+1}, excess_k)
+    flap_{k+1}, excess_{k+1} = actuator.step(cmd_{k+1}, h)        (ideal: sat(cmd_{k+1}))
+
+The plant is built as the HydrofoilPlant FMU builds it (``components/hydrofoil_plant.py``): true
+coefficients perturbed from one seed, waves from the same seed with the nominal lever factors,
+x0 = [z0, theta0, U tan(theta0), 0] so that z_dot(0) = 0.
+
+Metrics (:func:`metrics`): paper eq (38), E_RMSE = sqrt(mean(e^2)) and E_avg = mean(|e|) over
+t >= t_start (e = x - x_d; pitch in deg), and the RMS flap rate sqrt(mean(((delta_{k+1} -
+delta_k)/h)^2)) [deg/s] as the chattering measure. :func:`convergence_time`: the time after the
+step centre from which |y - y_final| <= band * |step height| holds to the end of the window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from foilsim.actuator import ActuatorParameters, FlapServo
+from foilsim.controllers import (
+    CONTROLLER_KINDS,
+    AdaptiveGains,
+    AntiWindupGains,
+    ControllerGains,
+    FractionalGains,
+    TsmcGains,
+    make_controller,
+)
+from foilsim.observer import DisturbanceObserver, ObserverParameters
+from foilsim.plant import NOMINAL, PlantLimits, PlantModel, perturbed_coefficients
+from foilsim.reference import HeightReference, ReferenceParameters
+from foilsim.waves import SeaState, WaveField
+
+__all__ = ["LoopOptions", "RESULT_KEYS", "convergence_time", "metrics", "run_closed_loop"]
+
+RESULT_KEYS = (
+    "time", "z", "theta", "z_dot", "theta_dot", "z_ref", "theta_ref", "dist_z", "dist_theta",
+    "dhat_z", "dhat_theta", "cmd_fore", "cmd_aft", "flap_fore", "flap_aft", "s_z", "s_theta",
+    "gain_hat", "wave_elevation",
+)
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Options of one closed-loop run (each: unit, default, source).
+
+    Attributes
+    ----------
+    controller : str
+        'tsmc' | 'fotsmc' | 'afontsmc'. Default 'afontsmc'.
+    significant_wave_height : float
+        Hs [m]; 0 = calm water. Default 1.5 (paper Sec. 4.1).
+    encounter_angle : float
+        [rad], 0 following, pi/2 beam, pi head seas. Default 60 deg (paper Sec. 4.1).
+    n_waves : int
+        Wave components. Default 100 (DESIGN section 4).
+    seed : int
+        Seed of the waves and of the coefficient perturbation (as the plant FMU). Default 0.
+    perturbation : float
+        Relative +- perturbation of every plant coefficient. Default 0.10 (paper Sec. 4.1).
+    z0, theta0 : float
+        Initial heave [m] and pitch [rad] (z_dot(0) = theta_dot(0) = 0). Default 0.
+    flap_limit : float
+        Position limit of both flaps [rad]. Default 45 deg (paper Sec. 4.1).
+    rate_limit : float
+        Flap slew-rate limit [rad/s], 0 = none. Default 0.
+    time_constant : float
+        Servo lag [s], 0 = ideal. Default 0.
+    reference : ReferenceParameters
+        Desired heave/pitch. Default regulation to 0.
+    stop_time : float
+        [s]. Default 100 (DESIGN section 8).
+    step : float
+        Macro step h [s]. Default 5e-3 (DESIGN section 8).
+    internal_step : float
+        Plant RK4 step [s], must divide h. Default 1e-3 (DESIGN section 8).
+    observer_fractional : bool
+        FNDOB (True, default) or DOB (False).
+    memory : str
+        Fractional memory of observer and controllers, 'bounded' (default) or 'full'.
+    common, tsmc, fractional, adaptive, antiwindup :
+        Controller gain groups (``foilsim.controllers``), defaults there.
+    observer : ObserverParameters
+        Observer parameters (its ``fractional`` and ``memory`` are overridden by the two fields
+        above). Default paper values.
+    """
+
+    controller: str = "afontsmc"
+    significant_wave_height: float = 1.5
+    encounter_angle: float = math.radians(60.0)
+    n_waves: int = 100
+    seed: int = 0
+    perturbation: float = 0.10
+    z0: float = 0.0
+    theta0: float = 0.0
+    flap_limit: float = math.radians(45.0)
+    rate_limit: float = 0.0
+    time_constant: float = 0.0
+    reference: ReferenceParameters = field(default_factory=ReferenceParameters)
+    stop_time: float = 100.0
+    step: float = 5e-3
+    internal_step: float = 1e-3
+    observer_fractional: bool = True
+    memory: str = "bounded"
+    common: ControllerGains = field(default_factory=ControllerGains)
+    tsmc: TsmcGains = field(default_factory=TsmcGains)
+    fractional: FractionalGains = field(default_factory=FractionalGains)
+    adaptive: AdaptiveGains = field(default_factory=AdaptiveGains)
+    antiwindup: AntiWindupGains = field(default_factory=AntiWindupGains)
+    observer: ObserverParameters = field(default_factory=ObserverParameters)
+
+    def __post_init__(self):
+        if self.controller not in CONTROLLER_KINDS:
+            raise ValueError(
+                f"LoopOptions.controller = {self.controller!r}: allowed values are "
+                f"{CONTROLLER_KINDS}"
+            )
+        for name in ("stop_time", "step", "internal_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"LoopOptions.{name} = {v!r} s: must be finite and > 0")
+        n_sub = round(self.step / self.internal_step)
+        if n_sub < 1 or abs(n_sub * self.internal_step - self.step) > 1e-9 * self.step:
+            raise ValueError(
+                f"LoopOptions.internal_step = {self.internal_step!r} s must divide step = "
+                f"{self.step!r} s into an integer number (>= 1) of RK4 steps"
+            )
+        if not isinstance(self.reference, ReferenceParameters):
+            raise ValueError(f"LoopOptions.reference = {self.reference!r}: ReferenceParameters")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of macro steps N = round(stop_time / step)."""
+        return int(round(self.stop_time / self.step))
+
+    @property
+    def n_sub(self) -> int:
+        """Plant RK4 steps per macro step."""
+        return int(round(self.step / self.internal_step))
+
+
+def _build(opt: LoopOptions):
+    nominal = NOMINAL
+    sea = SeaState(
+        significant_wave_height=opt.significant_wave_height,
+        encounter_angle=opt.encounter_angle,
+        speed=nominal.speed,
+        n_waves=opt.n_waves,
+        seed=opt.seed,
+    )
+    waves = WaveField(sea, nominal) if opt.significant_wave_height > 0.0 else None
+    plant = PlantModel(
+        coeffs=perturbed_coefficients(nominal, opt.perturbation, opt.seed),
+        forcing=None if waves is None else waves.disturbance,
+        elevation=None if waves is None else waves.elevation,
+        internal_step=opt.internal_step,
+        x0=(opt.z0, opt.theta0, nominal.speed * math.tan(opt.theta0), 0.0),
+        start_time=0.0,
+        limits=PlantLimits(),
+        nominal=nominal,
+    )
+    obs_params = replace(opt.observer, fractional=opt.observer_fractional, memory=opt.memory)
+    observer = DisturbanceObserver(obs_params, opt.step)
+    controller = make_controller(
+        opt.controller, opt.step, opt.memory, opt.common, opt.tsmc, opt.fractional,
+        opt.adaptive, opt.antiwindup, nominal,
+    )
+    servo = FlapServo(
+        ActuatorParameters(
+            limit_fore=opt.flap_limit,
+            limit_aft=opt.flap_limit,
+            rate_limit=opt.rate_limit,
+            time_constant=opt.time_constant,
+        )
+    )
+    return plant, observer, controller, servo, HeightReference(opt.reference)
+
+
+def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
+    """Run the loop of the module docstring and return the sampled signals.
+
+    Parameters
+    ----------
+    options : LoopOptions
+
+    Returns
+    -------
+    dict of ndarray
+        Keys :data:`RESULT_KEYS`, each of length N + 1 (t_0 .. t_N), SI units (rad). The flaps at
+        t_k are those applied over [t_k, t_{k+1}]; dist_* is the plant's true lumped disturbance.
+
+    Raises
+    ------
+    foilsim.plant.PlantDiverged
+        If the craft leaves the plant's envelope.
+    """
+    if not isinstance(options, LoopOptions):
+        raise ValueError(f"run_closed_loop: options must be LoopOptions, got {options!r}")
+    opt = options
+    plant, observer, controller, servo, reference = _build(opt)
+    n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
+    rec = {key: np.empty(n + 1) for key in RESULT_KEYS}
+
+    def sample(k, flap):
+        t = k * h
+        y = plant.outputs(flap)
+        ref, ref_dot, ref_ddot = reference.evaluate(t)
+        x1, x2 = (y.z, y.theta), (y.z_dot, y.theta_dot)
+        return t, y, x1, x2, ref, ref_dot, ref_ddot
+
+    def record(k, t, y, ref, d_hat, out, flap):
+        rec["time"][k] = t
+        rec["z"][k], rec["theta"][k] = y.z, y.theta
+        rec["z_dot"][k], rec["theta_dot"][k] = y.z_dot, y.theta_dot
+        rec["z_ref"][k], rec["theta_ref"][k] = ref
+        rec["dist_z"][k], rec["dist_theta"][k] = y.dist_z, y.dist_theta
+        rec["dhat_z"][k], rec["dhat_theta"][k] = d_hat
+        rec["cmd_fore"][k], rec["cmd_aft"][k] = out.cmd
+        rec["flap_fore"][k], rec["flap_aft"][k] = flap
+        rec["s_z"][k], rec["s_theta"][k] = out.s
+        rec["gain_hat"][k] = out.gain_hat
+        rec["wave_elevation"][k] = y.wave_elevation
+
+    zero = np.zeros(2)
+    t, y, x1, x2, ref, ref_dot, ref_ddot = sample(0, zero)
+    d_hat = observer.step(x1, x2, zero, ref, ref_dot, ref_ddot)
+    out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, zero)
+    act = servo.evaluate(out.cmd)
+    flap, excess = act.flap, act.excess
+    record(0, t, plant.outputs(flap), ref, d_hat, out, flap)
+    for k in range(n):
+        plant.advance(flap, n_sub)
+        t, y, x1, x2, ref, ref_dot, ref_ddot = sample(k + 1, flap)
+        d_hat = observer.step(x1, x2, flap, ref, ref_dot, ref_ddot)
+        out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
+        act = servo.step(out.cmd, h)
+        flap, excess = act.flap, act.excess
+        record(k + 1, t, y, ref, d_hat, out, flap)
+    return rec
+
+
+def metrics(result: dict, t_start: float = 20.0) -> dict:
+    """Tracking metrics of paper eq (38) and the chattering measure over t >= t_start.
+
+    Parameters
+    ----------
+    result : dict
+        Output of :func:`run_closed_loop`.
+    t_start : float
+        Start of the window [s] (DESIGN section 8: 20 s, excludes the start-up transient).
+
+    Returns
+    -------
+    dict of float
+        heave_rmse, heave_mean_abs [m]; pitch_rmse, pitch_mean_abs [deg] (eq 38 on e = x - x_d);
+        flap_rate_rms_fore, flap_rate_rms_aft, flap_rate_rms [deg/s] (RMS of the applied flap
+        rate (delta_{k+1} - delta_k)/h, the last one over both flaps); flap_rms_fore,
+        flap_rms_aft, flap_max [deg]; saturated_fraction is not computed here (depends on the
+        limit); n_samples.
+    """
+    t = np.asarray(result["time"])
+    sel = t >= t_start - 1e-9
+    if np.count_nonzero(sel) < 2:
+        raise ValueError(
+            f"metrics: t_start = {t_start!r} s leaves fewer than 2 samples (run ends at "
+            f"{t[-1]!r} s)"
+        )
+    ez = (np.asarray(result["z"]) - np.asarray(result["z_ref"]))[sel]
+    et = np.degrees(np.asarray(result["theta"]) - np.asarray(result["theta_ref"]))[sel]
+    h = float(t[1] - t[0])
+    out = {
+        "heave_rmse": float(np.sqrt(np.mean(ez**2))),
+        "heave_mean_abs": float(np.mean(np.abs(ez))),
+        "pitch_rmse": float(np.sqrt(np.mean(et**2))),
+        "pitch_mean_abs": float(np.mean(np.abs(et))),
+        "n_samples": int(np.count_nonzero(sel)),
+    }
+    rates = []
+    for name in ("fore", "aft"):
+        flap = np.degrees(np.asarray(result[f"flap_{name}"])[sel])
+        rate = np.diff(flap) / h
+        rates.append(rate)
+        out[f"flap_rate_rms_{name}"] = float(np.sqrt(np.mean(rate**2)))
+        out[f"flap_rms_{name}"] = float(np.sqrt(np.mean(flap**2)))
+    out["flap_rate_rms"] = float(np.sqrt(np.mean(np.concatenate(rates) ** 2)))
+    out["flap_max"] = float(
+        np.degrees(max(np.max(np.abs(result["flap_fore"][sel])),
+                       np.max(np.abs(result["flap_aft"][sel]))))
+    )
+    return out
+
+
+def convergence_time(time, y, y_final: float, t_step: float, step_height: float,
+                     band: float = 0.05) -> float:
+    """Settling time of a step response: from t_step to the last entry into the band.
+
+    The band is |y - y_final| <= band * |step_height| (default 5 % of the step height, e.g.
+    0.01 m for the paper's 0.2 m tanh step from -0.1 to +0.1 m). Returns t_c - t_step, where t_c
+    is the earliest sample time >= t_step after which y stays in the band up to the end of the
+    record; inf if y is outside the band at the last sample.
+
+    Parameters
+    ----------
+    time, y : array_like
+        Sampled response.
+    y_final : float
+        Value after the step (the reference's final value).
+    t_step : float
+        Step time (centre of the tanh step) [s].
+    step_height : float
+        Height of the step (2 A for A tanh(.)), nonzero.
+    band : float
+        Relative band, in (0, 1).
+    """
+    if not (math.isfinite(step_height) and step_height != 0.0):
+        raise ValueError(f"convergence_time: step_height = {step_height!r}: must be nonzero")
+    if not 0.0 < band < 1.0:
+        raise ValueError(f"convergence_time: band = {band!r}: allowed range is (0, 1)")
+    t = np.asarray(time, dtype=float)
+    y = np.asarray(y, dtype=float)
+    sel = t >= t_step - 1e-9
+    t, y = t[sel], y[sel]
+    outside = np.abs(y - y_final) > band * abs(step_height)
+    if outside.size == 0 or outside[-1]:
+        return math.inf
+    idx = np.flatnonzero(outside)
+    if idx.size == 0:
+        return 0.0
+    return float(t[idx[-1] + 1] - t_step)

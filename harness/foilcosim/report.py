@@ -1,0 +1,479 @@
+"""The comparison report ``results/report.md``: our tables beside the paper's, figures, claims.
+
+Reads what the studies wrote (``<out>/<study>/*.csv`` and ``run_info.json``, see
+:mod:`foilcosim.studies`), so it can be re-run on its own (``foilcosim report``). Sections: run
+settings (seeds, step, windows, wall times, failures), the observer study (paper Table 2,
+Figs 3-6), the controller comparison (Tables 3-6, Figs 7-14, flap chattering), tracking
+(Figs 15-16, convergence times), the saturation scenario, and the paper's claims checked against
+our numbers, each stated as measured TRUE or FALSE with the numbers behind it (nothing is tuned to
+make a claim hold; criteria are fixed here, in :data:`CLAIM_CRITERIA`).
+
+:data:`PAPER` holds the paper's published numbers (Niu et al. 2025, Sec. 4), keyed by table. The
+paper's Tables 3-6 label the proposed controller "FO-TSMC2" and the FOTSMC "FO-TSMC"; the text
+(Sec. 4.2: "AFONTSMC ... about threefold greater than TSMC") identifies FO-TSMC2 with AFONTSMC.
+Units: heave [m], pitch [deg] (Tables 5-6 pitch values of 0.28-0.94 can only be degrees for a
+craft whose heave error is 3-8 cm), observer RMSE in the paper's force/moment channels (our
+normalized heave [m/s^2] and pitch [rad/s^2] channels of DESIGN section 3), times [s].
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from foilcosim.fmubuild import ROOT
+
+__all__ = ["PAPER", "CLAIM_CRITERIA", "check_claims", "write_report"]
+
+_ANGLES = (30, 60, 90, 120, 150)
+
+
+def _row(*values: float) -> dict[int, float]:
+    return dict(zip(_ANGLES, values, strict=True))
+
+
+PAPER: dict[str, Any] = {
+    "table2": {  # RMSE of the disturbance estimate vs g = diag(g1, g2), paper Table 2
+        "g": [(2.0, 12.0), (5.0, 12.0), (10.0, 12.0), (15.0, 12.0), (18.0, 12.0),
+              (10.0, 5.0), (10.0, 9.0), (10.0, 15.0)],
+        "rows": [(0.8061, 0.1666), (0.3834, 0.1642), (0.1858, 0.1586), (0.2114, 0.1682),
+                 (0.2381, 0.1594), (0.4947, 0.2699), (0.2302, 0.1899), (0.1925, 0.1677)],
+    },
+    "table3": {"title": "RMSE of heave motion [m]", "rows": {  # paper Table 3
+        "afontsmc": _row(0.038, 0.032, 0.041, 0.029, 0.036),
+        "fotsmc": _row(0.042, 0.035, 0.048, 0.035, 0.038),
+        "tsmc": _row(0.053, 0.076, 0.066, 0.071, 0.068)}},
+    "table4": {"title": "Error mean of heave motion [m]", "rows": {  # paper Table 4
+        "afontsmc": _row(0.033, 0.025, 0.033, 0.023, 0.028),
+        "fotsmc": _row(0.036, 0.028, 0.037, 0.027, 0.031),
+        "tsmc": _row(0.056, 0.063, 0.054, 0.056, 0.054)}},
+    "table5": {"title": "RMSE of pitch angle [deg]", "rows": {  # paper Table 5
+        "afontsmc": _row(0.283, 0.372, 0.337, 0.351, 0.380),
+        "fotsmc": _row(0.307, 0.428, 0.349, 0.372, 0.392),
+        "tsmc": _row(0.551, 0.935, 0.620, 0.788, 0.901)}},
+    "table6": {"title": "Error mean of pitch angle [deg]", "rows": {  # paper Table 6
+        "afontsmc": _row(0.207, 0.295, 0.259, 0.262, 0.290),
+        "fotsmc": _row(0.232, 0.316, 0.267, 0.288, 0.319),
+        "tsmc": _row(0.415, 0.785, 0.509, 0.691, 0.719)}},
+    "convergence": {  # tracking convergence times [s], paper Sec. 4.2 (Figs 15-16)
+        "case1": {"afontsmc": 2.6, "fotsmc": 2.9, "tsmc": 3.2},
+        "case2": {"afontsmc": 2.8, "fotsmc": 3.1, "tsmc": 3.3},
+    },
+}
+
+CLAIM_CRITERIA = {
+    "ratio_range": (2.0, 4.0),  # "approximately threefold": TSMC/AFONTSMC RMSE ratio in [2, 4]
+}
+
+_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
+_KEYS = {v: k for k, v in _LABELS.items()}
+_ORDER = ("afontsmc", "fotsmc", "tsmc")  # the paper's claimed order, best first
+
+
+def _read(path: Path) -> list[dict[str, str]] | None:
+    if not path.is_file():
+        return None
+    with open(path, encoding="utf-8", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _num(text: str | None) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _f(x: float, digits: int = 3) -> str:
+    return "n/a" if x is None or math.isnan(x) else f"{x:.{digits}f}"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _figures(out: Path, study: str) -> list[str]:
+    folder = out / study
+    if not folder.is_dir():
+        return []
+    return [f"![{p.stem}]({study}/{p.name})" for p in sorted(folder.glob("*.png"))]
+
+
+def _info(out: Path, study: str) -> dict | None:
+    path = out / study / "run_info.json"
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+
+
+# ---------------------------------------------------------------------------------------------
+# claims
+# ---------------------------------------------------------------------------------------------
+def _comparison_means(out: Path) -> dict[str, dict[tuple[str, float], float]] | None:
+    rows = _read(out / "comparison" / "summary.csv")
+    if rows is None:
+        return None
+    means: dict[str, dict[tuple[str, float], float]] = {}
+    for r in rows:
+        means.setdefault(r["metric"], {})[(r["controller"], _num(r["angle_deg"]))] = _num(
+            r["mean"])
+    return means
+
+
+def _seed_orderings(out: Path, metric: str) -> dict[float, tuple[int, int]]:
+    """Per angle: (seeds where AFONTSMC < FOTSMC < TSMC holds, seeds with all three ok)."""
+    rows = _read(out / "comparison" / "metrics.csv") or []
+    by: dict[tuple[float, str], dict[str, float]] = {}
+    for r in rows:
+        by.setdefault((_num(r["angle_deg"]), r["seed"]), {})[r["controller"]] = _num(r[metric])
+    counts: dict[float, list[int]] = {}
+    for (angle, _), vals in by.items():
+        c = counts.setdefault(angle, [0, 0])
+        v = [vals.get(k, math.nan) for k in _ORDER]
+        if all(math.isfinite(x) for x in v):
+            c[1] += 1
+            c[0] += int(v[0] < v[1] < v[2])
+    return {a: (c[0], c[1]) for a, c in sorted(counts.items())}
+
+
+def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
+    """Check the paper's claims against the study results under `out`.
+
+    Returns
+    -------
+    list of dict
+        ``claim`` (text), ``holds`` (True, False or None when the data are missing) and
+        ``evidence`` (the numbers, as text).
+    """
+    out = Path(out)
+    claims: list[dict[str, Any]] = []
+
+    def add(claim: str, holds: bool | None, evidence: str) -> None:
+        claims.append({"claim": claim, "holds": holds, "evidence": evidence})
+
+    means = _comparison_means(out)
+    metrics = (("heave_rmse", "heave RMSE", "m"), ("heave_mean_abs", "heave mean |e|", "m"),
+               ("pitch_rmse", "pitch RMSE", "deg"), ("pitch_mean_abs", "pitch mean |e|", "deg"))
+    if means is None:
+        add("AFONTSMC < FOTSMC < TSMC (Tables 3-6)", None, "comparison study not run")
+    else:
+        angles = sorted({a for (_, a) in means["heave_rmse"]})
+        for key, label, unit in metrics:
+            m = means[key]
+            per = []
+            ok_all = True
+            for a in angles:
+                v = [m.get((c, a), math.nan) for c in _ORDER]
+                ok = all(math.isfinite(x) for x in v) and v[0] < v[1] < v[2]
+                ok_all &= ok
+                per.append(f"{a:g} deg: {' / '.join(_f(x, 4) for x in v)} "
+                           f"{'ok' if ok else 'NO'}")
+            seeds = _seed_orderings(out, key)
+            seed_txt = ", ".join(f"{a:g} deg {k}/{n}" for a, (k, n) in seeds.items())
+            add(f"AFONTSMC < FOTSMC < TSMC in {label} at every angle (means over seeds)", ok_all,
+                f"AFONTSMC / FOTSMC / TSMC [{unit}]: " + "; ".join(per)
+                + f". Order holds per seed: {seed_txt}")
+        lo, hi = CLAIM_CRITERIA["ratio_range"]
+        for key, label, _unit in metrics[::2]:
+            m = means[key]
+            ratios = [m.get(("tsmc", a), math.nan) / m.get(("afontsmc", a), math.nan)
+                      for a in angles]
+            finite = [r for r in ratios if math.isfinite(r)]
+            mean_ratio = sum(finite) / len(finite) if finite else math.nan
+            add(f"TSMC/AFONTSMC {label} ratio about 3 (criterion: mean over angles in "
+                f"[{lo:g}, {hi:g}])", bool(finite) and lo <= mean_ratio <= hi,
+                f"ratio per angle: {', '.join(_f(r, 2) for r in ratios)}; mean "
+                f"{_f(mean_ratio, 2)} (paper: {_paper_ratio(key)})")
+        rate = {c: [means["flap_fore_rate_rms"].get((c, a), math.nan) for a in angles]
+                for c in _ORDER}
+        rate_aft = {c: [means["flap_aft_rate_rms"].get((c, a), math.nan) for a in angles]
+                    for c in _ORDER}
+        smoother = all(
+            rate["afontsmc"][i] < rate["tsmc"][i] and rate_aft["afontsmc"][i] < rate_aft["tsmc"][i]
+            for i in range(len(angles))
+        )
+        add("AFONTSMC flaps smoother than TSMC's (lower RMS flap rate, both flaps, every angle)",
+            smoother,
+            "RMS flap rate fore/aft [deg/s], AFONTSMC vs TSMC: " + "; ".join(
+                f"{a:g} deg: {_f(rate['afontsmc'][i], 1)}/{_f(rate_aft['afontsmc'][i], 1)} vs "
+                f"{_f(rate['tsmc'][i], 1)}/{_f(rate_aft['tsmc'][i], 1)}"
+                for i, a in enumerate(angles)))
+    conv = _read(out / "tracking" / "convergence.csv")
+    if conv is None:
+        add("Convergence times AFONTSMC < FOTSMC < TSMC (Figs 15-16)", None,
+            "tracking study not run")
+    else:
+        for cond, col, what in (("calm", "settle_mean", "settling time (stays in band)"),
+                                ("waves", "reach_mean", "reaching time (first in band)")):
+            for case in sorted({r["case"] for r in conv}):
+                t = {_KEYS[r["controller"]]: _num(r[col]) for r in conv
+                     if r["case"] == case and r["condition"] == cond}
+                v = [t.get(c, math.nan) for c in _ORDER]
+                ok = all(math.isfinite(x) for x in v) and v[0] < v[1] < v[2]
+                paper = PAPER["convergence"].get(case, {})
+                add(f"{case}, {cond}: {what} AFONTSMC < FOTSMC < TSMC", ok,
+                    f"AFONTSMC / FOTSMC / TSMC: {' / '.join(_f(x, 2) for x in v)} s (paper "
+                    f"{' / '.join(_f(paper.get(c, math.nan), 1) for c in _ORDER)} s)")
+    obs = _read(out / "observer" / "fndob_vs_dob.csv")
+    if obs is None:
+        add("FNDOB estimates better than DOB (Figs 4, 6)", None, "observer study not run")
+    else:
+        by = {r["observer"]: r for r in obs}
+        f = [_num(by[k]["force_rmse_mean"]) for k in ("FNDOB", "DOB")]
+        mo = [_num(by[k]["moment_rmse_mean"]) for k in ("FNDOB", "DOB")]
+        add("FNDOB estimation error below DOB's in both channels (Figs 4, 6)",
+            f[0] < f[1] and mo[0] < mo[1],
+            f"RMSE FNDOB vs DOB: force {_f(f[0], 5)} vs {_f(f[1], 5)} m/s^2, moment "
+            f"{_f(mo[0], 5)} vs {_f(mo[1], 5)} rad/s^2")
+        t2 = _read(out / "observer" / "table2.csv") or []
+        if t2:
+            best_f = min(t2, key=lambda r: _num(r["force_rmse_mean"]))
+            best_m = min(t2, key=lambda r: _num(r["moment_rmse_mean"]))
+            name = lambda r: f"({_num(r['g_z']):g}, {_num(r['g_theta']):g})"  # noqa: E731
+            add("g = (10, 12) gives the smallest RMSE in both channels (Table 2)",
+                name(best_f) == "(10, 12)" and name(best_m) == "(10, 12)",
+                f"smallest force RMSE at g = {name(best_f)}, smallest moment RMSE at "
+                f"g = {name(best_m)}")
+    sat = _read(out / "saturation" / "saturation.csv")
+    if sat is None:
+        add("Anti-windup helps under saturation (AFONTSMC better than FOTSMC)", None,
+            "saturation study not run")
+    else:
+        by = {r["variant"]: r for r in sat}
+        h = {k: _num(r["heave_rmse_mean"]) for k, r in by.items()}
+        p = {k: _num(r["pitch_rmse_mean"]) for k, r in by.items()}
+        a, fo = "AFONTSMC", "FOTSMC"
+        add("Saturation scenario: AFONTSMC heave and pitch RMSE below FOTSMC's",
+            h.get(a, math.nan) < h.get(fo, math.nan) and p.get(a, math.nan) < p.get(fo, math.nan),
+            "heave RMSE [m] / pitch RMSE [deg]: " + "; ".join(
+                f"{k}: {_f(h[k], 4)} / {_f(p[k], 3)}" for k in by))
+        noaw = "AFONTSMC w/o anti-windup"
+        if noaw in by:
+            add("Saturation scenario: AFONTSMC with anti-windup better than without (heave and "
+                "pitch RMSE)", h[a] < h[noaw] and p[a] < p[noaw],
+                f"with: {_f(h[a], 4)} m / {_f(p[a], 3)} deg; without: {_f(h[noaw], 4)} m / "
+                f"{_f(p[noaw], 3)} deg")
+    return claims
+
+
+def _paper_ratio(key: str) -> str:
+    table = {"heave_rmse": "table3", "pitch_rmse": "table5"}[key]
+    rows = PAPER[table]["rows"]
+    ratios = [rows["tsmc"][a] / rows["afontsmc"][a] for a in _ANGLES]
+    return f"{min(ratios):.2f}-{max(ratios):.2f}, mean {sum(ratios) / len(ratios):.2f}"
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+# ---------------------------------------------------------------------------------------------
+def _settings_section(out: Path, studies: Sequence[str], compare_wall: float | None) -> str:
+    rows = []
+    failures = []
+    for s in studies:
+        info = _info(out, s)
+        if info is None:
+            rows.append([s, "not run", "", "", "", "", ""])
+            continue
+        st = info["settings"]
+        horizon = info.get("stop_s", "")
+        if s == "tracking":
+            horizon = f"t_s + {info.get('after_s', '')}" if "after_s" in info else "t_s + 30"
+        rows.append([s, info["n_runs"], ",".join(map(str, st["seeds"])), st["step_s"],
+                     st["window_start_s"], horizon, f"{info['wall_time_s']:.1f}"])
+        failures += [f"- {s}: {f}" for f in info["failures"]]
+    text = [_md_table(["study", "runs", "seeds", "macro step [s]", "metrics window t >= [s]",
+                       "stop [s]", "wall time [s]"], rows)]
+    if compare_wall is not None:
+        text.append(f"\nTotal wall time of `foilcosim compare`: {compare_wall:.1f} s.")
+    text.append("\nFailed runs: " + ("none." if not failures else "\n" + "\n".join(failures)))
+    return "\n".join(text)
+
+
+def _observer_section(out: Path) -> str:
+    t2 = _read(out / "observer" / "table2.csv")
+    if t2 is None:
+        return "Not run (`foilcosim observer-study`)."
+    info = _info(out, "observer") or {}
+    rows = []
+    for r in t2:
+        rows.append([f"({_num(r['g_z']):g}, {_num(r['g_theta']):g})",
+                     _pm(r, "force_rmse", 4), _f(_num(r["paper_force_rmse"]), 4),
+                     _pm(r, "moment_rmse", 4), _f(_num(r["paper_moment_rmse"]), 4)])
+    text = [
+        f"AFONTSMC in the loop with FNDOB g = (10, 12); Hs {info.get('hs_m', 1.5)} m, "
+        f"chi {info.get('angle_deg', 60)} deg. Extra observers read the same signals and drive "
+        "nothing. Ours: mean ± std over seeds; force channel in m/s^2 and moment channel in "
+        "rad/s^2 (normalized model, DESIGN section 3).",
+        "",
+        "**Table 2** (RMSE of the disturbance estimate)",
+        "",
+        _md_table(["g", "force RMSE (ours)", "force (paper)", "moment RMSE (ours)",
+                   "moment (paper)"], rows),
+    ]
+    vs = _read(out / "observer" / "fndob_vs_dob.csv") or []
+    if vs:
+        text += ["", "**FNDOB vs DOB** (g = (10, 12))", "", _md_table(
+            ["observer", "force RMSE", "force mean abs", "moment RMSE", "moment mean abs"],
+            [[r["observer"], _pm(r, "force_rmse", 5), _f(_num(r["force_mean_abs_mean"]), 5),
+              _pm(r, "moment_rmse", 5), _f(_num(r["moment_mean_abs_mean"]), 5)] for r in vs])]
+    text += ["", *_figures(out, "observer")]
+    return "\n".join(text)
+
+
+def _pm(r: Mapping[str, str], base: str, digits: int) -> str:
+    mean, std = _num(r.get(f"{base}_mean")), _num(r.get(f"{base}_std"))
+    if math.isnan(mean):
+        return "failed"
+    return _f(mean, digits) if math.isnan(std) else f"{_f(mean, digits)} ± {_f(std, digits)}"
+
+
+def _comparison_section(out: Path) -> str:
+    info = _info(out, "comparison")
+    if info is None:
+        return "Not run (`foilcosim compare-controllers`)."
+    text = [f"Regulation to zero, Hs {info['hs_m']} m, {info['stop_s']} s runs, metrics eq (38) "
+            f"over t >= {info['settings']['window_start_s']} s; ours mean ± std over seeds "
+            f"{info['settings']['seeds']} (paper in parentheses)."]
+    for key in ("table3", "table4", "table5", "table6"):
+        files = sorted((out / "comparison").glob(f"{key}_*.csv"))
+        if not files:
+            continue
+        rows = _read(files[0]) or []
+        angles = [c[: -len("deg_mean")] for c in rows[0] if c.endswith("deg_mean")] if rows else []
+        digits = 4 if key in ("table3", "table4") else 3
+        body = []
+        for r in rows:
+            cells = [r["controller"]]
+            for a in angles:
+                cells.append(f"{_pm(r, a + 'deg', digits)} ({_f(_num(r[a + 'deg_paper']), 3)})")
+            body.append(cells)
+        text += ["", f"**Table {key[-1]}**: {PAPER[key]['title']}", "",
+                 _md_table(["controller", *(f"{a} deg" for a in angles)], body)]
+    flaps = _read(out / "comparison" / "flaps.csv") or []
+    if flaps:
+        text += ["", "**Flaps (chattering)**: mean over seeds and angles", "", _md_table(
+            ["controller", "RMS fore [deg]", "RMS aft [deg]", "RMS rate fore [deg/s]",
+             "RMS rate aft [deg/s]", "max fore [deg]", "max aft [deg]", "saturated fore",
+             "saturated aft"],
+            [[r["controller"], *(_f(_num(r[c]), 3) for c in list(r)[1:])] for r in flaps])]
+    text += ["", *_figures(out, "comparison")]
+    return "\n".join(text)
+
+
+def _tracking_section(out: Path) -> str:
+    conv = _read(out / "tracking" / "convergence.csv")
+    if conv is None:
+        return "Not run (`foilcosim tracking`)."
+    info = _info(out, "tracking") or {}
+    band = info.get("band_m", 0.01)
+    text = [
+        f"z_ref = 0.1 tanh((t - t_s)/0.1), the plant starting on the reference (z0 = -0.1 m); "
+        f"calm water and waves (Hs {info.get('hs_m_waves', 1.5)} m, chi "
+        f"{info.get('angle_deg_waves', 60)} deg). Band |z - z_ref| <= {band:g} m (5 % of the "
+        "0.2 m step). Settling time: from t_s until the error stays in the band to the end of "
+        "the run (n/a: never). Reaching time: from t_s to the first sample in the band at or "
+        "after t_s + 0.3 s. Mean ± std over seeds; paper's convergence time beside.",
+        "",
+        _md_table(["case", "condition", "controller", "settling [s]", "reaching [s]",
+                   "RMSE after t_s + 5 s [m]", "paper [s]"],
+                  [[r["case"], r["condition"], r["controller"], _pm(r, "settle", 2),
+                    _pm(r, "reach", 2), _f(_num(r["track_rmse_mean"]), 4),
+                    _f(_num(r["paper_time"]), 1)] for r in conv]),
+        "", *_figures(out, "tracking"),
+    ]
+    return "\n".join(text)
+
+
+def _saturation_section(out: Path) -> str:
+    sat = _read(out / "saturation" / "saturation.csv")
+    if sat is None:
+        return "Not run (`foilcosim saturation`)."
+    info = _info(out, "saturation") or {}
+    text = [
+        f"Beyond the paper (DESIGN section 4): flap limit ±{info.get('limit_deg')} deg, rate "
+        f"limit {info.get('rate_limit_deg_s')} deg/s, Hs {info.get('hs_m')} m, chi "
+        f"{info.get('angle_deg')} deg, regulation, {info.get('stop_s')} s runs. Anti-windup "
+        f"switch of the AFONTSMC FMU: {info.get('antiwindup_switch') or 'none exposed'}.",
+        "",
+        _md_table(["variant", "heave RMSE [m]", "heave mean [m]", "pitch RMSE [deg]",
+                   "pitch mean [deg]", "RMS rate fore [deg/s]", "RMS rate aft [deg/s]",
+                   "saturated fore", "saturated aft"],
+                  [[r["variant"], _pm(r, "heave_rmse", 4), _pm(r, "heave_mean_abs", 4),
+                    _pm(r, "pitch_rmse", 3), _pm(r, "pitch_mean_abs", 3),
+                    _pm(r, "flap_fore_rate_rms", 1), _pm(r, "flap_aft_rate_rms", 1),
+                    _pm(r, "sat_fore", 3), _pm(r, "sat_aft", 3)] for r in sat]),
+        "", *_figures(out, "saturation"),
+    ]
+    return "\n".join(text)
+
+
+def write_report(
+    out: str | os.PathLike = ROOT / "results",
+    compare_wall_time: float | None = None,
+    path: str | os.PathLike | None = None,
+) -> Path:
+    """Write ``<out>/report.md`` from the study results under `out`.
+
+    Parameters
+    ----------
+    out : path
+        The results root the studies wrote into.
+    compare_wall_time : float, optional
+        Wall time of the whole ``foilcosim compare`` run [s], stated in the settings.
+    path : path, optional
+        Where to write (default ``<out>/report.md``).
+
+    Returns
+    -------
+    Path
+        The report written.
+    """
+    out = Path(out)
+    claims = check_claims(out)
+    verdict = {True: "**TRUE**", False: "**FALSE**", None: "not measured"}
+    claim_rows = [[c["claim"], verdict[c["holds"]], c["evidence"]] for c in claims]
+    studies = ("observer", "comparison", "tracking", "saturation")
+    sections = [
+        "# FSHC co-simulation: the paper's Section 4 reproduced through FMI/SSP",
+        "",
+        "Niu et al. (2025), AFONTSMC for a fully submerged hydrofoil craft. Runs: the SSP closed "
+        "loop (HeightReference, HydrofoilPlant, DisturbanceObserver, controller, FlapActuator) "
+        "on the harness master (Gauss-Seidel, fmpy). The paper's sea model and ours differ "
+        "(DESIGN section 4), so only orderings and ratios are comparable, not absolute values. "
+        "Nothing was tuned per controller to make a claim hold: all three share the common gains "
+        "(docs/decisions.md).",
+        "",
+        "## Claims of the paper, checked",
+        "",
+        _md_table(["claim", "measured", "evidence"], claim_rows),
+        "",
+        "## Run settings",
+        "",
+        _settings_section(out, studies, compare_wall_time),
+        "",
+        "## Observer study (Table 2, Figs 3-6)",
+        "",
+        _observer_section(out),
+        "",
+        "## Controller comparison (Tables 3-6, Figs 7-14)",
+        "",
+        _comparison_section(out),
+        "",
+        "## Tracking (Figs 15-16)",
+        "",
+        _tracking_section(out),
+        "",
+        "## Saturation-active scenario (beyond the paper)",
+        "",
+        _saturation_section(out),
+        "",
+    ]
+    target = Path(path) if path is not None else out / "report.md"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text("\n".join(sections), encoding="utf-8")
+    return target

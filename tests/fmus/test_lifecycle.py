@@ -1,0 +1,31 @@
+"""Many instantiations of every FMU in one host process: no reference leak that kills the host.
+
+pythonfmu 0.7.0's binary drops a reference to the script module's globals per instantiation;
+fmu_base compensates (see ``_hold_module_globals``). Without it, a controller FMU instantiated and
+freed once makes the next garbage collection segfault the host.
+"""
+
+import gc
+import sys
+
+import pytest
+from fmu_driver import Instance
+
+from foilcosim.fmubuild import fmu_scripts, model_identifier
+
+pytestmark = pytest.mark.fmu
+SCRIPTS = {model_identifier(s): s.stem for s in fmu_scripts()}
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_repeated_instantiation_keeps_the_script_module_alive(fmu_dir, name):
+    counts = []
+    for _ in range(6):
+        inst = Instance(fmu_dir / f"{name}.fmu")
+        inst.step(0.005)
+        inst.close()
+        gc.collect()  # would crash here on a freed module dict
+        module = sys.modules[SCRIPTS[name]]
+        counts.append(sys.getrefcount(module.__dict__))
+        assert isinstance(module.__dict__, dict) and module.__dict__["__name__"] == SCRIPTS[name]
+    assert counts == sorted(counts)  # never decreasing
