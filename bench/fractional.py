@@ -33,6 +33,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+
 from foilsim.fractional import (  # noqa: E402
     WINDOW,
     GrunwaldLetnikov,

@@ -21,6 +21,7 @@ import math
 import re
 
 from fmu_base import SampledSlave, Var
+
 from foilsim.controllers import (
     AdaptiveGains,
     AntiWindupGains,

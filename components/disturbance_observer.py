@@ -8,6 +8,7 @@ the first doStep) and are part of the FMU state. The first sample initialises: d
 """
 
 from fmu_base import SampledSlave, Var
+
 from foilsim.observer import DisturbanceObserver as Observer
 from foilsim.observer import ObserverParameters
 

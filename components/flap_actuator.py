@@ -10,6 +10,7 @@ the outputs are the servo state, advanced in doStep with the command held over t
 import math
 
 from fmu_base import FoilSlave, Var
+
 from foilsim.actuator import ActuatorParameters, FlapServo
 
 DEG = math.pi / 180.0

@@ -43,6 +43,7 @@ STEP_TOLERANCE = 1e-9
 within this, and a step must start where the last one ended within this times the time scale."""
 
 STATE_FORMAT = 1
+_FMAX = sys.float_info.max
 
 # Unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes).
 BASE_UNITS = {
@@ -202,6 +203,12 @@ class FoilSlave(Fmi2Slave):
             setattr(self, var.name, var.start)
             self.register_variable(self._make_variable(var))
         self._inputs = tuple(v for v in self.VARIABLES if v.causality == "input")
+        # Fast per-step input check: lo <= value <= hi is False for NaN and for values out of
+        # range; open bounds are the largest finite floats so that +-inf is rejected as well.
+        self._input_bounds = tuple(
+            (v.name, -_FMAX if v.low is None else v.low, _FMAX if v.high is None else v.high)
+            for v in self._inputs if v.fmi_type == "Real"
+        )
         self._params = tuple(v for v in self.VARIABLES if v.causality == "parameter")
         self._run = self._fresh_run(0.0)
         self._core_built = False
@@ -293,8 +300,10 @@ class FoilSlave(Fmi2Slave):
             return False
         try:
             n_sub = self._check_step(current_time, step_size)
-            for var in self._inputs:
-                var.check(getattr(self, var.name), self.modelName)
+            values = self.__dict__
+            for name, low, high in self._input_bounds:
+                if not low <= values[name] <= high:
+                    self._by_name[name].check(values[name], self.modelName)
             self.advance(run["t0"] + run["n"] * run["h_int"], n_sub)
             run["n"] += n_sub
             return True

@@ -9,6 +9,7 @@ controller FMUs (``controller_slave.py``). Fractional memories sample at the com
 """
 
 from controller_slave import FOTSMC_GROUPS, ControllerSlave, controller_variables
+
 from foilsim.controllers import Fotsmc
 
 

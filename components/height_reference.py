@@ -8,6 +8,7 @@ of the step, t0 + n h (integer time).
 """
 
 from fmu_base import FoilSlave, Var
+
 from foilsim.reference import HeightReference as Reference
 from foilsim.reference import ReferenceParameters
 

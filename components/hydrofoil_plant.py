@@ -10,6 +10,7 @@ import math
 from dataclasses import replace
 
 from fmu_base import FoilSlave, Var
+
 from foilsim.plant import NOMINAL, PlantLimits, PlantModel, perturbed_coefficients
 from foilsim.waves import SeaState, WaveField
 

@@ -243,7 +243,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, zero)
     act = servo.evaluate(out.cmd)
     flap, excess = act.flap, act.excess
-    record(0, t, plant.outputs(flap), ref, d_hat, out, flap)
+    record(0, t, y, ref, d_hat, out, flap)
     for k in range(n):
         plant.advance(flap, n_sub)
         t, y, x1, x2, ref, ref_dot, ref_ddot = sample(k + 1, flap)
@@ -271,8 +271,9 @@ def metrics(result: dict, t_start: float = 20.0) -> dict:
         heave_rmse, heave_mean_abs [m]; pitch_rmse, pitch_mean_abs [deg] (eq 38 on e = x - x_d);
         flap_rate_rms_fore, flap_rate_rms_aft, flap_rate_rms [deg/s] (RMS of the applied flap
         rate (delta_{k+1} - delta_k)/h, the last one over both flaps); flap_rms_fore,
-        flap_rms_aft, flap_max [deg]; saturated_fraction is not computed here (depends on the
-        limit); n_samples.
+        flap_rms_aft, flap_max [deg]; limited_fraction (share of samples where the applied angle
+        differs from the command on either flap: with the ideal servo, the position limit is
+        active); n_samples.
     """
     t = np.asarray(result["time"])
     sel = t >= t_start - 1e-9
@@ -299,6 +300,12 @@ def metrics(result: dict, t_start: float = 20.0) -> dict:
         out[f"flap_rate_rms_{name}"] = float(np.sqrt(np.mean(rate**2)))
         out[f"flap_rms_{name}"] = float(np.sqrt(np.mean(flap**2)))
     out["flap_rate_rms"] = float(np.sqrt(np.mean(np.concatenate(rates) ** 2)))
+    sat = np.zeros(np.count_nonzero(sel), dtype=bool)
+    for name in ("fore", "aft"):
+        cmd = np.asarray(result[f"cmd_{name}"])[sel]
+        flap = np.asarray(result[f"flap_{name}"])[sel]
+        sat |= np.abs(cmd - flap) > 1e-12
+    out["limited_fraction"] = float(np.mean(sat))
     out["flap_max"] = float(
         np.degrees(max(np.max(np.abs(result["flap_fore"][sel])),
                        np.max(np.abs(result["flap_aft"][sel]))))

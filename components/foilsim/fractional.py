@@ -18,7 +18,7 @@ the unit of x times s^-g.
 - ``memory="bounded"`` (default): an exact window of the last ``WINDOW`` samples plus a
   sum-of-exponentials (SOE) tail; O(1) work per step and a state of fixed size (about 1 KB per
   channel). Accuracy: relative error of the tail weights < 1e-10 for every lag up to 1e8 steps;
-  measured max|y_bounded - y_full| / max|y_full| <= 1.4e-10 for n <= 1e6 (bench/fractional.py).
+  measured max|y_bounded - y_full| / max|y_full| <= 1.0e-10 for n <= 1e6 (bench/fractional.py).
 
 Bounded tail. For j >= 1 and beta in (-1, 0), with mu = -beta (Beta-function identity):
 
@@ -178,8 +178,9 @@ def soe_tail(beta, window=WINDOW):
     d : ndarray, shape (p,)
         Mode decay per step, d_k = 1 - s_k (the last mode, d = 0, is the lumped accumulator).
     coef : ndarray, shape (p,)
-        c_k = a_k s_k^(L+1), so that sum_{j>L} w^beta_j u_{n-j} ~= sum_k c_k z_k with
-        z_k <- (1 - d_k) z_k + u_{n-L} after each step.
+        c_k = a_k s_k^(L+1), so that sum_{j>L} w^beta_j u_{n-j} ~= sum_k c_k z_k where, at step
+        n and before the output, z_k <- (1 - d_k) z_k + u_{n-L-1}
+        (z_k = sum_{i>=0} s_k^i u_{n-L-1-i}).
     """
     beta = float(beta)
     if not -1.0 < beta < 0.0:

@@ -35,6 +35,7 @@ lift 4.62 m behind the CG pitches the bow down), both documented in docs/decisio
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
@@ -165,10 +166,17 @@ def nominal_model(x1, x2, coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, n
     w = (z_dot + coeffs.speed * s) / c
     wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
     f = np.array([wd0 * c - q * (w * s + coeffs.speed * c), qd0])
-    minv = coeffs.mass_matrix_inverse()
-    bf = minv @ np.array([[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]])
-    bmat = np.array([bf[0] * c, bf[1]])
-    return f, bmat
+    (b00, b01), (b10, b11) = _flap_accelerations(coeffs)
+    return f, np.array([[b00 * c, b01 * c], [b10, b11]])
+
+
+@functools.lru_cache(maxsize=64)
+def _flap_accelerations(coeffs: Coefficients) -> tuple[tuple[float, float], tuple[float, float]]:
+    """M^-1 [[-a6, -a7], [-b6, -b7]]: body accelerations (w_dot, q_dot) per rad of flap."""
+    bf = coeffs.mass_matrix_inverse() @ np.array(
+        [[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]]
+    )
+    return (float(bf[0, 0]), float(bf[0, 1])), (float(bf[1, 0]), float(bf[1, 1]))
 
 
 def linearize(coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:

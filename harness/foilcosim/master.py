@@ -95,6 +95,7 @@ _LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, lo
               logging.INFO)
 _INT32 = (-(2**31), 2**31 - 1)
 _ORDERINGS = ("gauss-seidel", "jacobi")
+_LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
 _TRUE = ("true", "1", "yes", "on")
 _FALSE = ("false", "0", "no", "off")
 
@@ -864,16 +865,15 @@ class Master:
             )
         except Exception as e:
             raise SimulationError(sl.name, None, "load library", "exception", [], str(e)) from None
+        # One callbacks struct and logger per instance. fmpy's addLoggerProxy is NOT used: it
+        # keeps a single process-wide logger, so messages of every FMU would go to the last
+        # registered logger (wrong component; a dangling pointer once that one is freed). The
+        # cost: printf-style arguments of C FMUs are not substituted; pythonfmu passes the
+        # finished text as the format string, which arrives verbatim (even with '%' in it).
         cb = fmi2CallbackFunctions()
         cb.logger = sl.make_logger()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception as e:  # noqa: BLE001 - without the proxy messages are unformatted
-            _log.warning("fmpy logger proxy unavailable (%s); FMU messages are not formatted", e)
         sl.callbacks = cb
         try:
             sl.fmu.instantiate(visible=False, callbacks=cb, loggingOn=True)
@@ -1082,8 +1082,10 @@ class Master:
     def terminate(self) -> None:
         """Terminate and free every FMU and remove the extracted files (idempotent).
 
-        FMUs that failed with status error or fatal are only freed (FMI 2.0 forbids
-        fmi2Terminate after those); failures while terminating are logged, not raised.
+        FMUs that failed with status error are only freed (FMI 2.0 forbids fmi2Terminate
+        then); FMUs that failed with status fatal are neither terminated nor freed (freeing a
+        pythonfmu FMU after a fatal exception crashes the process); failures while terminating
+        are logged, not raised.
         """
         if self._terminated:
             return
@@ -1093,7 +1095,13 @@ class Master:
             if fmu is None:
                 continue
             if sl.instantiated and sl.failed_status >= 4:
-                pass  # EXPERIMENT: leak after fatal
+                # After fmi2Fatal the instance is left allocated and its library loaded:
+                # pythonfmu 0.7.0 has already released the Python slave when it reported the
+                # fatal exception and releases it again in fmi2FreeInstance (measured: the
+                # process segfaults at the next garbage collection). A leak of one dead
+                # instance is the lesser evil.
+                _log.debug("component %r: not freed after fmi2Fatal", sl.name)
+                _LEAKED.append(fmu)
             elif sl.instantiated:
                 if sl.initialized and sl.failed_status < 3:
                     try:

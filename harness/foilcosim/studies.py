@@ -58,6 +58,8 @@ import numpy as np
 
 from foilcosim.fmubuild import ROOT
 from foilcosim.system import CONTROLLERS, closed_loop
+from foilsim.closed_loop import convergence_time
+from foilsim.closed_loop import metrics as loop_metrics
 
 __all__ = [
     "ANGLES_DEG",
@@ -113,6 +115,7 @@ TRACKING_STEP_TIMES = {"case1": 30.0, "case2": 50.0}  # t_s [s], paper Sec. 4.2
 TRACKING_AMPLITUDE = 0.1  # half-height of the tanh step [m], paper Sec. 4.2
 TRACKING_WIDTH = 0.1  # time scale of the tanh step [s], paper Sec. 4.2
 TRACKING_AFTER = 30.0  # run length past the step [s], DESIGN section 8
+TRACKING_LEAD = 10.0  # runs start this long before the step [s], docs/decisions/studies.md
 TRACKING_BAND_FRACTION = 0.05  # band = 5 % of the 0.2 m step = 0.01 m, docs/decisions/studies.md
 TRACKING_ANGLE_DEG = 60.0  # sea of the tracking runs in waves [deg], docs/decisions/studies.md
 SATURATION_LIMIT_DEG = 5.0  # flap position limit [deg], DESIGN section 4
@@ -157,7 +160,11 @@ class Case:
     seed : int
         Plant seed (wave phases/frequencies and coefficient perturbation), in [0, 2^31 - 1].
     stop : float
-        Stop time [s] (start 0).
+        Stop time [s].
+    start : float
+        Start time t0 [s] (default 0). The sea is a function of absolute time, so a run from
+        t0 > 0 sees the same wave realization over [t0, stop] as a run from 0 (the craft starts
+        at rest there).
     step : float
         Macro step [s] (default 5 ms, DESIGN section 8).
     window_start : float
@@ -183,6 +190,7 @@ class Case:
     seed: int = 0
     stop: float = STOP
     step: float = STEP
+    start: float = 0.0
     window_start: float = WINDOW_START
     overrides: Mapping[str, Any] = field(default_factory=dict)
     extra_observers: tuple = ()
@@ -203,14 +211,15 @@ class Case:
         ):
             raise ValueError(f"Case.seed = {self.seed!r}: an integer in [0, 2147483647]")
         _check_real("step", self.step, 1e-6, 1.0)
-        _check_real("stop", self.stop, self.step, 1e6)
-        _check_real("window_start", self.window_start, 0.0, self.stop)
+        _check_real("start", self.start, 0.0, 1e6)
+        _check_real("stop", self.stop, self.start + self.step, 1e6)
+        _check_real("window_start", self.window_start, self.start, self.stop)
         if self.window_start >= self.stop:
             raise ValueError(
                 f"Case.window_start = {self.window_start!r}: must be < stop = {self.stop!r} s"
             )
         if self.step_time is not None:
-            _check_real("step_time", self.step_time, 0.0, self.stop)
+            _check_real("step_time", self.step_time, self.start, self.stop)
         if self.ordering not in ("gauss-seidel", "jacobi"):
             raise ValueError(
                 f"Case.ordering = {self.ordering!r}: allowed values are 'gauss-seidel', 'jacobi'"
@@ -292,8 +301,9 @@ def case_parameters(case: Case) -> dict[str, dict[str, Any]]:
             "mode": 1, "z_amplitude": TRACKING_AMPLITUDE, "z_step_time": float(case.step_time),
             "z_width": TRACKING_WIDTH,
         }
-        # Start on the reference (z_ref(0) = -0.1 m to 1e-16): the step is the only transient.
-        params["plant"]["z0"] = -TRACKING_AMPLITUDE * math.tanh(case.step_time / TRACKING_WIDTH)
+        # Start on the reference (z_ref(t0) = -0.1 m): the step is the only transient.
+        params["plant"]["z0"] = -TRACKING_AMPLITUDE * math.tanh(
+            (case.step_time - case.start) / TRACKING_WIDTH)
     return params
 
 
@@ -385,7 +395,7 @@ def simulate_case(
 
     fmu_dir = Path(fmu_dir)
     system, options = case_system(case, fmu_dir)
-    return simulate(system, _fmu_resolver(fmu_dir), options, start_time=0.0,
+    return simulate(system, _fmu_resolver(fmu_dir), options, start_time=case.start,
                     stop_time=case.stop, observers=observers)
 
 
@@ -403,19 +413,12 @@ def _mean_abs(x: np.ndarray) -> float:
 def settling_time(t: np.ndarray, e: np.ndarray, t_step: float, band: float) -> float:
     """Time from `t_step` until |e| stays <= band to the end of the record [s] (NaN: never).
 
-    The first sample at or after t_step from which every later sample lies in the band.
+    :func:`foilsim.closed_loop.convergence_time` on y = e with y_final = 0 (its ``inf`` for
+    "never" mapped to NaN so that tables count it as not converged).
     """
-    t, e = np.asarray(t), np.asarray(e)
-    after = np.flatnonzero(t >= t_step - 1e-12)
-    if after.size == 0:
-        return math.nan
-    outside = np.flatnonzero(np.abs(e[after]) > band)
-    if outside.size == 0:
-        return 0.0
-    last = after[outside[-1]]
-    if last + 1 >= t.size:
-        return math.nan
-    return float(t[last + 1] - t_step)
+    height = band / TRACKING_BAND_FRACTION
+    tc = convergence_time(t, e, 0.0, t_step, height, TRACKING_BAND_FRACTION)
+    return tc if math.isfinite(tc) else math.nan
 
 
 def reaching_time(
@@ -447,20 +450,22 @@ def case_metrics(case: Case, data: Mapping[str, np.ndarray]) -> dict[str, float]
     """
     t = np.asarray(data["time"])
     w = t >= case.window_start - 1e-12
-    h = case.step
-    m: dict[str, float] = {}
-    ez = data["plant.z"] - data["reference.z_ref"]
-    et = (data["plant.theta"] - data["reference.theta_ref"]) / DEG
-    m["heave_rmse"], m["heave_mean_abs"] = rms(ez[w]), _mean_abs(ez[w])
-    m["pitch_rmse"], m["pitch_mean_abs"] = rms(et[w]), _mean_abs(et[w])
+    # The in-process loop's metric functions on the same signals (foilsim.closed_loop).
+    loop = loop_metrics({
+        "time": t, "z": data["plant.z"], "z_ref": data["reference.z_ref"],
+        "theta": data["plant.theta"], "theta_ref": data["reference.theta_ref"],
+        "flap_fore": data["actuator.flap_fore"], "flap_aft": data["actuator.flap_aft"],
+        "cmd_fore": data["controller.cmd_fore"], "cmd_aft": data["controller.cmd_aft"],
+    }, case.window_start)
+    m: dict[str, float] = {k: loop[k] for k in
+                           ("heave_rmse", "heave_mean_abs", "pitch_rmse", "pitch_mean_abs")}
     for side in ("fore", "aft"):
-        flap = data[f"actuator.flap_{side}"] / DEG
-        m[f"flap_{side}_rms"] = rms(flap[w])
-        m[f"flap_{side}_max"] = float(np.max(np.abs(flap[w])))
-        rate = np.diff(flap) / h
-        m[f"flap_{side}_rate_rms"] = rms(rate[w[1:]])
+        m[f"flap_{side}_rms"] = loop[f"flap_rms_{side}"]
+        m[f"flap_{side}_max"] = float(np.max(np.abs(data[f"actuator.flap_{side}"][w]))) / DEG
+        m[f"flap_{side}_rate_rms"] = loop[f"flap_rate_rms_{side}"]
         sat = data.get(f"actuator.saturated_{side}")
         m[f"sat_{side}"] = float(np.mean(sat[w] != 0.0)) if sat is not None else math.nan
+    ez = data["plant.z"] - data["reference.z_ref"]
     channels = (("force", "dist_z", "dhat_z"), ("moment", "dist_theta", "dhat_theta"))
     for obs in ["observer", *(n for n, _ in case.extra_observers)]:
         prefix = "obs" if obs == "observer" else obs
@@ -778,9 +783,9 @@ def observer_cases(settings: StudySettings) -> list[Case]:
     extras.append((DOB_NAME, {"g_z": IN_LOOP_GAIN[0], "g_theta": IN_LOOP_GAIN[1],
                               "fractional": False}))
     return [
-        Case("afontsmc", OBSERVER_ANGLE_DEG, HS, seed, settings.run_stop(), settings.step,
-             settings.run_window(), extra_observers=tuple(extras), keep_series=(i == 0),
-             tag="observer")
+        Case(controller="afontsmc", angle_deg=OBSERVER_ANGLE_DEG, hs=HS, seed=seed,
+             stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
+             extra_observers=tuple(extras), keep_series=(i == 0), tag="observer")
         for i, seed in enumerate(settings.seeds)
     ]
 
@@ -893,8 +898,9 @@ def _observer_figures(s, out_dir: Path, files: list[Path], table2: Table) -> Non
 def comparison_cases(settings: StudySettings) -> list[Case]:
     """TSMC/FOTSMC/AFONTSMC x angles x seeds, Hs 1.5 m, regulation (paper Tables 3-6)."""
     return [
-        Case(ctrl, float(angle), HS, seed, settings.run_stop(), settings.step,
-             settings.run_window(), keep_series=(i == 0), tag="comparison")
+        Case(controller=ctrl, angle_deg=float(angle), hs=HS, seed=seed,
+             stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
+             keep_series=(i == 0), tag="comparison")
         for ctrl in CONTROLLER_ORDER for angle in settings.angles
         for i, seed in enumerate(settings.seeds)
     ]
@@ -1046,18 +1052,25 @@ def _tracking_after(settings: StudySettings) -> float:
 
 
 def tracking_cases(settings: StudySettings) -> list[Case]:
-    """Cases 1-2 x {calm, waves} x controllers x seeds (paper Figs 15-16)."""
+    """Cases 1-2 in waves and case 1 in calm water, x controllers x seeds (paper Figs 15-16).
+
+    Each run starts TRACKING_LEAD s before the step (quick: at 0) on the reference, at rest.
+    In calm water the closed loop is time-invariant, so case 2 (the same step 20 s later, from
+    the same relative start) would repeat case 1 exactly: it is run in waves only.
+    """
     after = _tracking_after(settings)
     steps = {"case1": QUICK["step_time"]} if settings.quick else dict(TRACKING_STEP_TIMES)
+    lead = QUICK["step_time"] if settings.quick else TRACKING_LEAD
     cases = []
     for name, ts in steps.items():
-        for cond, hs in (("calm", 0.0), ("waves", HS)):
+        conditions = (("calm", 0.0), ("waves", HS)) if name == "case1" else (("waves", HS),)
+        for cond, hs in conditions:
             for ctrl in CONTROLLER_ORDER:
                 for i, seed in enumerate(settings.seeds):
-                    stop = ts + after
-                    cases.append(Case(ctrl, TRACKING_ANGLE_DEG, hs, seed, stop, settings.step,
-                                      min(settings.run_window(), ts), step_time=ts,
-                                      keep_series=(i == 0), tag=f"{name}/{cond}"))
+                    cases.append(Case(
+                        controller=ctrl, angle_deg=TRACKING_ANGLE_DEG, hs=hs, seed=seed,
+                        stop=ts + after, step=settings.step, start=ts - lead, window_start=ts,
+                        step_time=ts, keep_series=(i == 0), tag=f"{name}/{cond}"))
     return cases
 
 
@@ -1079,8 +1092,9 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
         f"Tracking convergence times [s] (band |z - z_ref| <= {band:g} m = "
         f"{100 * TRACKING_BAND_FRACTION:g} % of the step), mean and std over "
         f"{len(settings.seeds)} seed(s); paper beside",
-        ["case", "condition", "controller", "n", "settle_mean", "settle_std", "settle_min",
-         "settle_max", "reach_mean", "reach_std", "track_rmse_mean", "paper_time"])
+        ["case", "condition", "controller", "runs", "settled", "settle_mean", "settle_std",
+         "settle_min", "settle_max", "reach_mean", "reach_std", "track_rmse_mean",
+         "paper_time"])
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
@@ -1089,8 +1103,9 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
         st = summarize(r.metrics["settle_time"] for r in rs)
         re = summarize(r.metrics["reach_time"] for r in rs)
         tr = summarize(r.metrics["track_rmse"] for r in rs)
-        conv.rows.append([name, cond, CONTROLLER_LABELS[ctrl], st["n"], st["mean"], st["std"],
-                          st["min"], st["max"], re["mean"], re["std"], tr["mean"],
+        runs = sum(r.ok for r in rs)
+        conv.rows.append([name, cond, CONTROLLER_LABELS[ctrl], runs, st["n"], st["mean"],
+                          st["std"], st["min"], st["max"], re["mean"], re["std"], tr["mean"],
                           PAPER["convergence"][name][ctrl]])
     files.append(conv.write_csv(out_dir / "convergence.csv"))
     reps: dict[str, dict[str, CaseResult]] = {}
@@ -1160,8 +1175,9 @@ def saturation_cases(settings: StudySettings) -> list[Case]:
     if switch is not None:
         variants.append(("afontsmc_no_aw", "afontsmc", {f"controller.{switch}": False}))
     return [
-        Case(ctrl, SATURATION_ANGLE_DEG, SATURATION_HS, seed, settings.run_stop(), settings.step,
-             settings.run_window(), overrides={**act, **extra}, keep_series=(i == 0), tag=name)
+        Case(controller=ctrl, angle_deg=SATURATION_ANGLE_DEG, hs=SATURATION_HS, seed=seed,
+             stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
+             overrides={**act, **extra}, keep_series=(i == 0), tag=name)
         for name, ctrl, extra in variants for i, seed in enumerate(settings.seeds)
     ]
 
@@ -1226,6 +1242,13 @@ def saturation_study(settings: StudySettings) -> StudyOutput:
         "stop_s": settings.run_stop(),
         "antiwindup_switch": antiwindup_switch(settings.fmu_dir)})
 
+
+CASE_BUILDERS: dict[str, Callable[[StudySettings], list[Case]]] = {
+    "observer": observer_cases,
+    "comparison": comparison_cases,
+    "tracking": tracking_cases,
+    "saturation": saturation_cases,
+}
 
 STUDY_FUNCTIONS: dict[str, Callable[[StudySettings], StudyOutput]] = {
     "observer": observer_study,

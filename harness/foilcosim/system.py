@@ -153,7 +153,7 @@ def write_sources(fmu_dir: Path = ROOT / "fmus", dest: Path = SSP_SOURCES) -> Pa
 
 
 def pack_all(fmu_dir: Path = ROOT / "fmus", out_dir: Path = ROOT / "ssp" / "build") -> list[Path]:
-    """One archive per controller: out_dir/ClosedLoop_<Controller>.ssp with FMUs under resources/."""
+    """One archive per controller, out_dir/ClosedLoop_<Controller>.ssp (FMUs under resources/)."""
     out_dir = Path(out_dir)
     archives = []
     for kind in CONTROLLERS:

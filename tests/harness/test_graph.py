@@ -5,6 +5,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import pytest
+from harness_systems import CLOSED_LOOP_DEPS, closed_loop_records, mock_system
+
 from foilcosim.graph import (
     AlgebraicLoopError,
     feedthrough_components,
@@ -14,7 +16,6 @@ from foilcosim.graph import (
     output_dependencies,
 )
 from foilcosim.ssd import System
-from harness_systems import CLOSED_LOOP_DEPS, closed_loop_records, mock_system
 
 GAIN = {"y": ["u"]}
 INTEG = {"x": [], "m_seen": [], "b_seen": []}

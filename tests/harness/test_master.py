@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from harness_systems import mock_system
+
 from foilcosim.graph import AlgebraicLoopError
 from foilcosim.master import (
     ConfigurationError,
@@ -18,7 +20,6 @@ from foilcosim.master import (
 )
 from foilcosim.observers import CsvRecorder, MemoryRecorder, ProgressBar, read_csv
 from foilcosim.ssd import pack_ssp, read_ssp, write_ssp_folder
-from harness_systems import mock_system
 
 H = 0.125  # a power of two: every sum below is exact in binary floating point
 
@@ -118,7 +119,8 @@ def test_integer_and_boolean_connections(mock_sources):
 
 
 def test_fmu_failure_is_reported_and_the_csv_kept(mock_sources, tmp_path):
-    system = mock_system([("counter", "MockCounter"), ("failer", "MockFailer")],
+    # failer declared (and instantiated) first: its messages must not land on the counter
+    system = mock_system([("failer", "MockFailer"), ("counter", "MockCounter")],
                          ["counter.y -> failer.u"], step_size=0.1, stop_time=2.0)
     csv_path = tmp_path / "run.csv"
     csv = CsvRecorder(csv_path, flush_every=1000)  # nothing flushed before the end
@@ -136,9 +138,11 @@ def test_fmu_failure_is_reported_and_the_csv_kept(mock_sources, tmp_path):
     assert err.messages == ["MockFailer: deliberate failure at t=0.5"]
     assert "component 'failer': fmi2DoStep failed at t = 0.5 s" in str(err)
     assert "deliberate failure at t=0.5" in str(err)
+    assert master.logs("failer") == [(3, "logStatusError", err.messages[0])]
+    assert master.logs("counter") == []
     assert csv.status == "error" and mem.status == "error"
     data = read_csv(csv_path)
-    assert data.dtype.names == ("time", "counter.y", "failer.y")
+    assert data.dtype.names == ("time", "failer.y", "counter.y")
     assert np.array_equal(data["time"], np.arange(6) * 0.1)  # t0 .. t5, the last good sample
     assert np.array_equal(data["counter.y"], np.arange(6))
     assert np.array_equal(data["failer.y"], mem["failer.y"])

@@ -8,6 +8,9 @@ from pathlib import Path
 
 import fmpy
 import pytest
+from harness_systems import closed_loop_records, mock_system
+from lxml import etree
+
 from foilcosim.ssd import (
     OSP_NS,
     SSC_NS,
@@ -28,8 +31,6 @@ from foilcosim.ssd import (
     write_ssd,
     write_ssp_folder,
 )
-from harness_systems import closed_loop_records, mock_system
-from lxml import etree
 
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 NS = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS}

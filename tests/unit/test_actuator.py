@@ -7,9 +7,10 @@ import math
 
 import numpy as np
 import pytest
-from foilsim.actuator import ActuatorParameters, FlapServo
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from foilsim.actuator import ActuatorParameters, FlapServo
 
 DEG = math.pi / 180.0
 LIM = 45.0 * DEG

@@ -13,6 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.special import binom, erfcx, gamma
+
 from foilsim.fractional import (
     WINDOW,
     GrunwaldLetnikov,
@@ -20,9 +24,6 @@ from foilsim.fractional import (
     gl_weights,
     soe_tail,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.special import binom, erfcx, gamma
 
 ROOT = Path(__file__).resolve().parents[2]
 ORDERS = (-0.9, -0.4, 0.5, 0.9)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
+
 from foilsim.fractional import gl_weights
 from foilsim.observer import DisturbanceObserver, ObserverParameters, sig
 from foilsim.plant import PlantModel, linearize

@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import scipy.linalg
+
 from foilsim.plant import (
     NOMINAL,
     Coefficients,

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from foilsim.reference import HeightReference, ReferenceParameters, tanh_step
 
 CASE1 = ReferenceParameters(mode="tanh_step")  # z_d = 0.1 tanh((t - 30)/0.1), paper case 1

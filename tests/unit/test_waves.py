@@ -10,9 +10,10 @@ import math
 
 import numpy as np
 import pytest
+from scipy import integrate, optimize
+
 from foilsim.plant import NOMINAL
 from foilsim.waves import SeaState, WaveField, ittc_peak_frequency, ittc_spectrum
-from scipy import integrate, optimize
 
 ANGLES_DEG = (30, 60, 90, 120, 150)  # paper Tables 3-6
 A_ITTC = 8.1e-3 * 9.81**2

@@ -1,0 +1,408 @@
+"""``foilcosim``: the command line of the FSHC co-simulation (SSP archives, runs, studies, report).
+
+Subcommands (``foilcosim <command> --help`` for the options of each):
+
+    ssp                  build stale FMUs, write ssp/ClosedLoop (SSD + .ssv), pack ssp/build/*.ssp
+    run                  run one closed-loop system, print its metrics, optionally stream a CSV
+    observer-study       paper Table 2, Figs 3-6 (observer gains, FNDOB vs DOB)
+    compare-controllers  paper Tables 3-6, Figs 7-14 (TSMC / FOTSMC / AFONTSMC, five angles)
+    tracking             paper Figs 15-16 (tanh steps, convergence times)
+    saturation           tight flap limit, rate limit, heavy sea (anti-windup; beyond the paper)
+    report               write <out>/report.md from the study results
+    compare              all four studies, then the report (what ``make compare`` runs)
+
+Exit codes: 0 success; 1 a run failed (the message names the component, the time and the FMU's
+message; the studies still write everything else and list the failures); 2 a bad option value or
+an unknown ``--set`` name (the message names it). Units on the command line: angles in deg,
+heights in m, times in s; ``--set`` values in the FMU's units (SI, rad).
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import math
+import sys
+import time as _time
+from pathlib import Path
+
+from foilcosim.fmubuild import ROOT
+
+DEFAULT_OUT = ROOT / "results"
+DEFAULT_FMU_DIR = ROOT / "fmus"
+DEFAULT_SEEDS = 5  # seeds per cell (issue 6: at least 5)
+DEFAULT_STOP = 60.0  # [s] run length of the observer, comparison and saturation studies
+
+EPILOG = """\
+examples:
+  foilcosim ssp                                  # SSP sources and one .ssp per controller
+  foilcosim run --controller tsmc --angle 120 --hs 2 --seed 3 --stop 40 --output run.csv
+  foilcosim run --set actuator.limit_fore=0.0873 --set actuator.rate_limit=0.5
+  foilcosim observer-study --seeds 5
+  foilcosim compare-controllers --seeds 3 --stop 100 --jobs 2
+  foilcosim tracking --quick
+  foilcosim compare                              # everything + results/report.md
+"""
+
+
+class UsageError(Exception):
+    """A bad option value found after parsing (exit code 2)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# option types: each names the option and the allowed range
+# ---------------------------------------------------------------------------------------------
+def _number(name: str, lo: float, hi: float, lo_open: bool = False):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            left = "(" if lo_open else "["
+            raise argparse.ArgumentTypeError(
+                f"{name} {text!r} out of range: allowed {left}{lo:g}, {hi:g}]"
+            )
+        return v
+
+    return parse
+
+
+def _integer(name: str, lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(
+                f"{name} {text!r} out of range: allowed [{lo}, {hi}]"
+            )
+        return v
+
+    return parse
+
+
+def _assignment(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    comp, dot, var = name.strip().partition(".")
+    if not sep or not dot or not comp or not var or not value.strip():
+        raise argparse.ArgumentTypeError(
+            f"--set {text!r}: expected component.variable=value, e.g. actuator.limit_fore=0.1"
+        )
+    return name.strip(), value.strip()
+
+
+def _angles(text: str) -> tuple[float, ...]:
+    parse = _number("--angles", 0.0, 360.0)
+    try:
+        return tuple(parse(t) for t in text.split(",") if t.strip())
+    except argparse.ArgumentTypeError:
+        raise
+    except Exception:  # noqa: BLE001
+        raise argparse.ArgumentTypeError(f"--angles {text!r}: comma-separated degrees") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# parser
+# ---------------------------------------------------------------------------------------------
+def _common_fmu(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                   help="folder of the built FMUs (default: %(default)s)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not rebuild stale FMUs first")
+
+
+def _study_options(p: argparse.ArgumentParser, stop_help: str) -> None:
+    p.add_argument("--seeds", type=_integer("--seeds", 1, 1000), default=None,
+                   help=f"number of wave seeds per cell (default {DEFAULT_SEEDS}; --quick: 1)")
+    p.add_argument("--first-seed", type=_integer("--first-seed", 0, 2**31 - 1001), default=0,
+                   help="first seed; the seeds are first-seed .. first-seed + seeds - 1")
+    p.add_argument("--stop", type=_number("--stop", 0.0, 1e5, lo_open=True), default=None,
+                   help=stop_help)
+    p.add_argument("--step", type=_number("--step", 0.0, 1.0, lo_open=True), default=0.005,
+                   help="macro step [s] (default %(default)s)")
+    p.add_argument("--window", type=_number("--window", 0.0, 1e5), default=None,
+                   help="metrics over t >= WINDOW [s] (default 20; --quick: 1)")
+    p.add_argument("--jobs", type=_integer("--jobs", 1, 256), default=2,
+                   help="worker processes (default %(default)s)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                   help="results root; a study writes OUT/<study>/ (default: %(default)s)")
+    p.add_argument("--quick", action="store_true",
+                   help="short horizons, 1 seed, 1 angle (smoke test; what the tests run)")
+    p.add_argument("--quiet", action="store_true", help="no per-run progress lines")
+    _common_fmu(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser of ``foilcosim`` (one subparser per command)."""
+    parser = argparse.ArgumentParser(
+        prog="foilcosim", description=__doc__.splitlines()[0], epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", metavar="command", required=True)
+    fmt = argparse.RawDescriptionHelpFormatter
+
+    p = sub.add_parser("ssp", help="build stale FMUs, write and pack the SSP system",
+                       formatter_class=fmt, epilog="example:\n  foilcosim ssp\n")
+    p.add_argument("--sources", type=Path, default=ROOT / "ssp" / "ClosedLoop",
+                   help="SSP source folder to (re)write (default: %(default)s)")
+    p.add_argument("--build-dir", type=Path, default=ROOT / "ssp" / "build",
+                   help="where the .ssp archives go (default: %(default)s)")
+    _common_fmu(p)
+
+    p = sub.add_parser(
+        "run", help="run one closed-loop system", formatter_class=fmt,
+        epilog="examples:\n"
+               "  foilcosim run --controller fotsmc --angle 30 --stop 20\n"
+               "  foilcosim run --hs 0 --step-time 10 --stop 30 --output step.csv\n"
+               "  foilcosim run --set actuator.rate_limit=0.5 --ordering jacobi\n")
+    from foilcosim.system import CONTROLLERS
+
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="afontsmc",
+                   help="controller (default %(default)s)")
+    p.add_argument("--angle", type=_number("--angle", 0.0, 360.0), default=60.0,
+                   help="encounter angle [deg]: 0 following, 90 beam, 180 head (default 60)")
+    p.add_argument("--hs", type=_number("--hs", 0.0, 15.0), default=1.5,
+                   help="significant wave height [m], 0 = calm (default 1.5)")
+    p.add_argument("--seed", type=_integer("--seed", 0, 2**31 - 1), default=0,
+                   help="wave and perturbation seed (default 0)")
+    p.add_argument("--stop", type=_number("--stop", 0.0, 1e5, lo_open=True), default=100.0,
+                   help="stop time [s] (default 100)")
+    p.add_argument("--step", type=_number("--step", 0.0, 1.0, lo_open=True), default=0.005,
+                   help="macro step [s] (default 0.005)")
+    p.add_argument("--window", type=_number("--window", 0.0, 1e5), default=20.0,
+                   help="metrics over t >= WINDOW [s] (default 20; 0 if WINDOW >= stop)")
+    p.add_argument("--step-time", type=_number("--step-time", 0.0, 1e5), default=None,
+                   help="tracking: tanh heave step 0.1 tanh((t - T)/0.1) at T [s] "
+                        "(paper cases 1-2: 30, 50)")
+    p.add_argument("--set", type=_assignment, action="append", default=[], metavar="C.V=X",
+                   help="override component.variable (repeatable), in the FMU's units")
+    p.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="master algorithm (default %(default)s)")
+    p.add_argument("--output", type=Path, default=None,
+                   help="stream every recorded signal to this CSV (kept if the run fails)")
+    _common_fmu(p)
+
+    for name, help_, stop_help in (
+        ("observer-study", "paper Table 2 and Figs 3-6",
+         f"run length [s] (default {DEFAULT_STOP:g})"),
+        ("compare-controllers", "paper Tables 3-6 and Figs 7-14",
+         f"run length [s] (default {DEFAULT_STOP:g})"),
+        ("tracking", "paper Figs 15-16, convergence times",
+         "time simulated after each step [s] (default 30)"),
+        ("saturation", "saturation-active scenario (anti-windup)",
+         f"run length [s] (default {DEFAULT_STOP:g})"),
+        ("compare", "all four studies and the report (make compare)",
+         f"run length [s] of the observer, comparison and saturation studies (default "
+         f"{DEFAULT_STOP:g}); tracking keeps its 30 s after the step"),
+    ):
+        p = sub.add_parser(name, help=help_, formatter_class=fmt,
+                           epilog=f"examples:\n  foilcosim {name}\n  foilcosim {name} --quick "
+                                  f"--out /tmp/res\n  foilcosim {name} --seeds 3 --jobs 2\n")
+        _study_options(p, stop_help)
+        if name in ("compare-controllers", "compare"):
+            p.add_argument("--angles", type=_angles, default=None,
+                           help="encounter angles [deg], comma-separated "
+                                "(default 30,60,90,120,150; --quick: 60)")
+
+    p = sub.add_parser("report", help="write OUT/report.md from the study results",
+                       formatter_class=fmt, epilog="example:\n  foilcosim report --out results\n")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                   help="results root (default: %(default)s)")
+    return parser
+
+
+# ---------------------------------------------------------------------------------------------
+# commands
+# ---------------------------------------------------------------------------------------------
+def ensure_fmus(fmu_dir: Path) -> list[Path]:
+    """Build the stale FMUs into `fmu_dir` under a file lock (shared with the test fixture)."""
+    from foilcosim.fmubuild import build_all
+
+    fmu_dir = Path(fmu_dir)
+    fmu_dir.mkdir(parents=True, exist_ok=True)
+    with open(fmu_dir / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return build_all(fmu_dir)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _cmd_ssp(args) -> int:
+    from foilcosim.system import pack_all, write_sources
+
+    if not args.no_build:
+        for fmu in ensure_fmus(args.fmu_dir):
+            print(f"built {fmu}")
+    folder = write_sources(args.fmu_dir, args.sources)
+    print(f"wrote {folder}")
+    for archive in pack_all(args.fmu_dir, args.build_dir):
+        print(f"packed {archive}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from foilcosim.master import ConfigurationError, SimulationError
+    from foilcosim.observers import CsvRecorder, ProgressBar
+    from foilcosim.studies import Case, case_metrics, simulate_case
+
+    if not args.no_build:
+        ensure_fmus(args.fmu_dir)
+    window = args.window if args.window < args.stop else 0.0
+    try:
+        case = Case(controller=args.controller, angle_deg=args.angle, hs=args.hs,
+                    seed=args.seed, stop=args.stop, step=args.step, window_start=window,
+                    overrides=dict(args.set), step_time=args.step_time,
+                    ordering=args.ordering)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    observers = [ProgressBar()]
+    if args.output is not None:
+        observers.append(CsvRecorder(args.output))
+    wall0 = _time.perf_counter()
+    try:
+        data = simulate_case(case, args.fmu_dir, observers)
+    except ConfigurationError as e:
+        raise UsageError(str(e)) from None
+    except SimulationError as e:
+        print(f"foilcosim run: run failed: {e}", file=sys.stderr)
+        if args.output is not None:
+            print(f"foilcosim run: samples up to the failure are in {args.output}",
+                  file=sys.stderr)
+        return 1
+    wall = _time.perf_counter() - wall0
+    m = case_metrics(case, data)
+    print(f"{case.describe()}: {len(data['time']) - 1} steps of {case.step:g} s in {wall:.2f} s")
+    print(f"metrics over t >= {window:g} s (paper eq 38):")
+    rows = [
+        ("heave RMSE", m["heave_rmse"], "m"), ("heave mean |e|", m["heave_mean_abs"], "m"),
+        ("pitch RMSE", m["pitch_rmse"], "deg"), ("pitch mean |e|", m["pitch_mean_abs"], "deg"),
+        ("flap RMS fore/aft", (m["flap_fore_rms"], m["flap_aft_rms"]), "deg"),
+        ("flap max fore/aft", (m["flap_fore_max"], m["flap_aft_max"]), "deg"),
+        ("RMS flap rate fore/aft", (m["flap_fore_rate_rms"], m["flap_aft_rate_rms"]), "deg/s"),
+        ("saturated fore/aft", (m["sat_fore"], m["sat_aft"]), "fraction"),
+        ("observer RMSE force", m["obs_force_rmse"], "m/s2"),
+        ("observer RMSE moment", m["obs_moment_rmse"], "rad/s2"),
+    ]
+    if case.step_time is not None:
+        rows += [("settling time (0.01 m band)", m["settle_time"], "s"),
+                 ("reaching time", m["reach_time"], "s")]
+    for label, value, unit in rows:
+        text = " / ".join(f"{v:.6g}" for v in value) if isinstance(value, tuple) else (
+            f"{value:.6g}")
+        print(f"  {label:28s} {text} {unit}")
+    if args.output is not None:
+        print(f"wrote {args.output}")
+    return 0
+
+
+def _settings(args, study: str):
+    """StudySettings of `study` from the options (tracking: --stop is the time after the step;
+    under ``compare`` tracking keeps its own 30 s)."""
+    from foilcosim.studies import QUICK, StudySettings
+
+    seeds_n = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
+    seeds = tuple(range(args.first_seed, args.first_seed + seeds_n))
+    window = args.window if args.window is not None else (
+        QUICK["window_start"] if args.quick else 20.0)
+    angles = getattr(args, "angles", None)
+    if angles is None:
+        angles = (60.0,) if args.quick else (30.0, 60.0, 90.0, 120.0, 150.0)
+    if not angles:
+        raise UsageError("--angles: at least one angle is required")
+    if study == "tracking":
+        stop = None if args.command == "compare" else args.stop
+    else:
+        stop = args.stop if args.stop is not None else (None if args.quick else DEFAULT_STOP)
+    settings = StudySettings(
+        seeds=seeds, stop=stop, step=args.step, window_start=window, jobs=args.jobs,
+        out=args.out, fmu_dir=args.fmu_dir, angles=tuple(angles), quick=args.quick,
+        progress=None if args.quiet else sys.stderr,
+    )
+    if study != "tracking" and settings.window_start >= settings.run_stop():
+        raise UsageError(
+            f"--window {settings.window_start:g}: must be < the run length "
+            f"{settings.run_stop():g} s"
+        )
+    from foilcosim.master import ConfigurationError, steps_between
+    from foilcosim.studies import CASE_BUILDERS
+
+    try:
+        for case in CASE_BUILDERS[study](settings):
+            steps_between(case.start, case.stop, case.step)
+    except (ConfigurationError, ValueError) as e:
+        raise UsageError(f"--stop/--step: {e}") from None
+    return settings
+
+
+def _run_studies(args, studies: list[str]) -> tuple[int, float]:
+    from foilcosim.studies import STUDY_FUNCTIONS
+
+    settings = {study: _settings(args, study) for study in studies}  # check options first
+    if not args.no_build:
+        ensure_fmus(args.fmu_dir)
+    wall0 = _time.perf_counter()
+    failed = 0
+    for study in studies:
+        s = settings[study]
+        if s.progress is not None:
+            print(f"== {study} ({len(s.seeds)} seed(s), jobs {s.jobs}) ==", file=s.progress)
+        output = STUDY_FUNCTIONS[study](s)
+        print(output.text())
+        print(f"[{study}: {len(output.results)} runs, {len(output.failures)} failed, "
+              f"{output.wall_time:.1f} s; files in {Path(s.out) / study}]\n", flush=True)
+        failed += len(output.failures)
+    return (1 if failed else 0), _time.perf_counter() - wall0
+
+
+_STUDY_OF = {"observer-study": "observer", "compare-controllers": "comparison",
+             "tracking": "tracking", "saturation": "saturation"}
+
+
+def _cmd_study(args) -> int:
+    code, _ = _run_studies(args, [_STUDY_OF[args.command]])
+    return code
+
+
+def _cmd_compare(args) -> int:
+    from foilcosim.report import write_report
+
+    code, wall = _run_studies(args, ["observer", "comparison", "tracking", "saturation"])
+    path = write_report(args.out, compare_wall_time=wall)
+    print(f"wrote {path} (foilcosim compare: {wall:.1f} s)")
+    return code
+
+
+def _cmd_report(args) -> int:
+    from foilcosim.report import write_report
+
+    path = write_report(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
+COMMANDS = {
+    "ssp": _cmd_ssp, "run": _cmd_run, "observer-study": _cmd_study,
+    "compare-controllers": _cmd_study, "tracking": _cmd_study, "saturation": _cmd_study,
+    "report": _cmd_report, "compare": _cmd_compare,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``foilcosim`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits 2 with a message on a bad option value
+    try:
+        return COMMANDS[args.command](args)
+    except UsageError as e:
+        parser.exit(2, f"foilcosim {args.command}: error: {e}\n")
+    except KeyboardInterrupt:
+        print("foilcosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
