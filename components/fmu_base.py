@@ -126,6 +126,8 @@ class _UnitReal(Real):
     def to_xml(self) -> Element:
         node = super().to_xml()
         real = node.find("Real")
+        if self.start is not None:  # repr: shortest exact round trip (pythonfmu writes %.16g)
+            real.set("start", repr(float(self.start)))
         if self._unit != "1":
             real.set("unit", self._unit)
             if self._unit in DISPLAY_UNITS:

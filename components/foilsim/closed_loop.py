@@ -4,10 +4,11 @@ The same sequence and semantics as the FMI master in Gauss-Seidel order, on the 
 it is the reference result for the co-simulation and the baseline of its overhead. Macro step h
 (default 5 ms), plant internal RK4 step 1 ms (DESIGN section 8), integer time t_k = t0 + k h.
 
-Initialisation at t0: measurement y_0 from the plant state x0, ref_0, d_hat_0 = observer(y_0)
-(= 0), cmd_0 = controller(y_0, ref_0, d_hat_0, excess = 0), flap_0 = actuator output for cmd_0
-(ideal servo: sat(cmd_0) at the same instant; with lag or rate limit: its initial state),
-excess_0 = flap_0 - cmd_0. Macro step k = 0 .. N-1 (values at t_{k+1}):
+Initialisation at t0, as in the FMUs (docs/decisions.md, sampling semantics): measurement y_0
+from the plant state x0 and ref_0; the observer and the controller have not sampled yet, so
+d_hat_0 = 0 and cmd_0 = 0 (their outputs' start values), flap_0 = actuator output for cmd_0,
+excess_0 = flap_0 - cmd_0. The first samples of the observer and the controller are taken at t_1.
+Macro step k = 0 .. N-1 (values at t_{k+1}):
 
     plant.advance(flap_k, n_sub)                       -> y_{k+1} (outputs with flap_k applied)
     ref_{k+1}   = reference(t_{k+1})
@@ -38,16 +39,19 @@ from foilsim.controllers import (
     AdaptiveGains,
     AntiWindupGains,
     ControllerGains,
+    ControllerOutput,
     FractionalGains,
     TsmcGains,
     make_controller,
 )
 from foilsim.observer import DisturbanceObserver, ObserverParameters
-from foilsim.plant import NOMINAL, PlantLimits, PlantModel, perturbed_coefficients
+from foilsim.plant import NOMINAL, PlantDiverged, PlantLimits, PlantModel, perturbed_coefficients
 from foilsim.reference import HeightReference, ReferenceParameters
 from foilsim.waves import SeaState, WaveField
 
-__all__ = ["LoopOptions", "RESULT_KEYS", "convergence_time", "metrics", "run_closed_loop"]
+__all__ = [
+    "LoopOptions", "RESULT_KEYS", "compare", "convergence_time", "metrics", "run_closed_loop",
+]
 
 RESULT_KEYS = (
     "time", "z", "theta", "z_dot", "theta_dot", "z_ref", "theta_ref", "dist_z", "dist_theta",
@@ -237,10 +241,11 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
         rec["gain_hat"][k] = out.gain_hat
         rec["wave_elevation"][k] = y.wave_elevation
 
+    # t0: the sampled components have not sampled yet (their FMU outputs hold their start
+    # values, 0): d_hat_0 = 0, cmd_0 = 0, so flap_0 = actuator(0).
     zero = np.zeros(2)
     t, y, x1, x2, ref, ref_dot, ref_ddot = sample(0, zero)
-    d_hat = observer.step(x1, x2, zero, ref, ref_dot, ref_ddot)
-    out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, zero)
+    d_hat, out = zero, ControllerOutput(cmd=zero, s=zero, gain_hat=0.0)
     act = servo.evaluate(out.cmd)
     flap, excess = act.flap, act.excess
     record(0, t, y, ref, d_hat, out, flap)
@@ -350,3 +355,27 @@ def convergence_time(time, y, y_final: float, t_step: float, step_height: float,
     if idx.size == 0:
         return 0.0
     return float(t[idx[-1] + 1] - t_step)
+
+
+def compare(variants: dict, t_start: float = 20.0) -> dict:
+    """Run several loop variants and return their :func:`metrics` (the report's tables).
+
+    Parameters
+    ----------
+    variants : dict
+        name -> LoopOptions.
+    t_start : float
+        Start of the metric window [s].
+
+    Returns
+    -------
+    dict
+        name -> metrics dict, or name -> {"diverged": message} if the plant left its envelope.
+    """
+    out = {}
+    for name, opt in variants.items():
+        try:
+            out[name] = metrics(run_closed_loop(opt), t_start)
+        except PlantDiverged as exc:
+            out[name] = {"diverged": str(exc)}
+    return out

@@ -456,7 +456,12 @@ def _check_step(owner: str, step) -> float:
 
 
 class _SlidingModeBase:
-    """Shared machinery: inputs, nominal inversion, state bookkeeping."""
+    """Shared machinery: inputs, nominal inversion, state bookkeeping.
+
+    Attribute ``target_rate`` (ndarray (2,)) is the S_dot the last :meth:`step` demanded (the
+    reaching law R with the controller's extra terms); a diagnostic recomputed at every step, not
+    part of the state.
+    """
 
     kind = "base"
     _uses_dhat = True

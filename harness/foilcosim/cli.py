@@ -27,11 +27,12 @@ import time as _time
 from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.studies import STOP as DEFAULT_STOP
+from foilcosim.studies import WINDOW_START as DEFAULT_WINDOW
 
 DEFAULT_OUT = ROOT / "results"
 DEFAULT_FMU_DIR = ROOT / "fmus"
 DEFAULT_SEEDS = 5  # seeds per cell (issue 6: at least 5)
-DEFAULT_STOP = 60.0  # [s] run length of the observer, comparison and saturation studies
 
 EPILOG = """\
 examples:
@@ -124,7 +125,7 @@ def _study_options(p: argparse.ArgumentParser, stop_help: str) -> None:
     p.add_argument("--step", type=_number("--step", 0.0, 1.0, lo_open=True), default=0.005,
                    help="macro step [s] (default %(default)s)")
     p.add_argument("--window", type=_number("--window", 0.0, 1e5), default=None,
-                   help="metrics over t >= WINDOW [s] (default 20; --quick: 1)")
+                   help=f"metrics over t >= WINDOW [s] (default {DEFAULT_WINDOW:g}; --quick: 1)")
     p.add_argument("--jobs", type=_integer("--jobs", 1, 256), default=2,
                    help="worker processes (default %(default)s)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT,
@@ -191,12 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
         ("compare-controllers", "paper Tables 3-6 and Figs 7-14",
          f"run length [s] (default {DEFAULT_STOP:g})"),
         ("tracking", "paper Figs 15-16, convergence times",
-         "time simulated after each step [s] (default 30)"),
+         "time simulated after each step [s] (default 20)"),
         ("saturation", "saturation-active scenario (anti-windup)",
          f"run length [s] (default {DEFAULT_STOP:g})"),
         ("compare", "all four studies and the report (make compare)",
          f"run length [s] of the observer, comparison and saturation studies (default "
-         f"{DEFAULT_STOP:g}); tracking keeps its 30 s after the step"),
+         f"{DEFAULT_STOP:g}); tracking keeps its 20 s after the step"),
     ):
         p = sub.add_parser(name, help=help_, formatter_class=fmt,
                            epilog=f"examples:\n  foilcosim {name}\n  foilcosim {name} --quick "
@@ -307,7 +308,7 @@ def _settings(args, study: str):
     seeds_n = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
     seeds = tuple(range(args.first_seed, args.first_seed + seeds_n))
     window = args.window if args.window is not None else (
-        QUICK["window_start"] if args.quick else 20.0)
+        QUICK["window_start"] if args.quick else DEFAULT_WINDOW)
     angles = getattr(args, "angles", None)
     if angles is None:
         angles = (60.0,) if args.quick else (30.0, 60.0, 90.0, 120.0, 150.0)

@@ -22,6 +22,7 @@ import csv
 import json
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -68,7 +69,18 @@ PAPER: dict[str, Any] = {
 
 CLAIM_CRITERIA = {
     "ratio_range": (2.0, 4.0),  # "approximately threefold": TSMC/AFONTSMC RMSE ratio in [2, 4]
+    "margin": 0.01,  # "a better than b": a < (1 - margin) b; closer values count as a tie
 }
+
+
+def _better(a: float, b: float) -> bool:
+    """a is better (smaller) than b by more than the margin of CLAIM_CRITERIA (NaN: False)."""
+    return math.isfinite(a) and math.isfinite(b) and a < (1.0 - CLAIM_CRITERIA["margin"]) * b
+
+
+def _ordered(v: Sequence[float]) -> bool:
+    """v[0] better than v[1] better than v[2] ..."""
+    return all(_better(x, y) for x, y in zip(v, v[1:], strict=False))
 
 _LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
 _KEYS = {v: k for k, v in _LABELS.items()}
@@ -93,9 +105,13 @@ def _f(x: float, digits: int = 3) -> str:
     return "n/a" if x is None or math.isnan(x) else f"{x:.{digits}f}"
 
 
+def _cell(value: Any) -> str:
+    return str(value).replace("|", "\\|")
+
+
 def _md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    lines = ["| " + " | ".join(map(_cell, header)) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(map(_cell, r)) + " |" for r in rows]
     return "\n".join(lines)
 
 
@@ -103,7 +119,10 @@ def _figures(out: Path, study: str) -> list[str]:
     folder = out / study
     if not folder.is_dir():
         return []
-    return [f"![{p.stem}]({study}/{p.name})" for p in sorted(folder.glob("*.png"))]
+    def key(p: Path):
+        return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", p.stem)]
+
+    return [f"![{p.stem}]({study}/{p.name})" for p in sorted(folder.glob("*.png"), key=key)]
 
 
 def _info(out: Path, study: str) -> dict | None:
@@ -137,7 +156,7 @@ def _seed_orderings(out: Path, metric: str) -> dict[float, tuple[int, int]]:
         v = [vals.get(k, math.nan) for k in _ORDER]
         if all(math.isfinite(x) for x in v):
             c[1] += 1
-            c[0] += int(v[0] < v[1] < v[2])
+            c[0] += int(_ordered(v))
     return {a: (c[0], c[1]) for a, c in sorted(counts.items())}
 
 
@@ -157,8 +176,8 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
         claims.append({"claim": claim, "holds": holds, "evidence": evidence})
 
     means = _comparison_means(out)
-    metrics = (("heave_rmse", "heave RMSE", "m"), ("heave_mean_abs", "heave mean |e|", "m"),
-               ("pitch_rmse", "pitch RMSE", "deg"), ("pitch_mean_abs", "pitch mean |e|", "deg"))
+    metrics = (("heave_rmse", "heave RMSE", "m"), ("heave_mean_abs", "heave mean abs(e)", "m"),
+               ("pitch_rmse", "pitch RMSE", "deg"), ("pitch_mean_abs", "pitch mean abs(e)", "deg"))
     if means is None:
         add("AFONTSMC < FOTSMC < TSMC (Tables 3-6)", None, "comparison study not run")
     else:
@@ -169,7 +188,7 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
             ok_all = True
             for a in angles:
                 v = [m.get((c, a), math.nan) for c in _ORDER]
-                ok = all(math.isfinite(x) for x in v) and v[0] < v[1] < v[2]
+                ok = _ordered(v)
                 ok_all &= ok
                 per.append(f"{a:g} deg: {' / '.join(_f(x, 4) for x in v)} "
                            f"{'ok' if ok else 'NO'}")
@@ -194,7 +213,8 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
         rate_aft = {c: [means["flap_aft_rate_rms"].get((c, a), math.nan) for a in angles]
                     for c in _ORDER}
         smoother = all(
-            rate["afontsmc"][i] < rate["tsmc"][i] and rate_aft["afontsmc"][i] < rate_aft["tsmc"][i]
+            _better(rate["afontsmc"][i], rate["tsmc"][i])
+            and _better(rate_aft["afontsmc"][i], rate_aft["tsmc"][i])
             for i in range(len(angles))
         )
         add("AFONTSMC flaps smoother than TSMC's (lower RMS flap rate, both flaps, every angle)",
@@ -208,17 +228,24 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
         add("Convergence times AFONTSMC < FOTSMC < TSMC (Figs 15-16)", None,
             "tracking study not run")
     else:
-        for cond, col, what in (("calm", "settle_mean", "settling time (stays in band)"),
-                                ("waves", "reach_mean", "reaching time (first in band)")):
-            for case in sorted({r["case"] for r in conv}):
-                t = {_KEYS[r["controller"]]: _num(r[col]) for r in conv
-                     if r["case"] == case and r["condition"] == cond}
-                v = [t.get(c, math.nan) for c in _ORDER]
-                ok = all(math.isfinite(x) for x in v) and v[0] < v[1] < v[2]
-                paper = PAPER["convergence"].get(case, {})
-                add(f"{case}, {cond}: {what} AFONTSMC < FOTSMC < TSMC", ok,
-                    f"AFONTSMC / FOTSMC / TSMC: {' / '.join(_f(x, 2) for x in v)} s (paper "
-                    f"{' / '.join(_f(paper.get(c, math.nan), 1) for c in _ORDER)} s)")
+        cells = []
+        for r in conv:
+            if (r["case"], r["condition"]) not in cells:
+                cells.append((r["case"], r["condition"]))
+        for case, cond in cells:
+            rows = {_KEYS[r["controller"]]: r for r in conv
+                    if r["case"] == case and r["condition"] == cond}
+            v = [_num(rows[c]["settle_mean"]) if c in rows else math.nan for c in _ORDER]
+            settled = [f"{rows[c]['settled']}/{rows[c]['runs']}" if c in rows else "0/0"
+                       for c in _ORDER]
+            peak = [_num(rows[c]["peak_error_mean"]) if c in rows else math.nan
+                    for c in _ORDER]
+            ok = _ordered(v)
+            paper = PAPER["convergence"].get(case, {})
+            add(f"{case}, {cond}: settling time AFONTSMC < FOTSMC < TSMC", ok,
+                f"AFONTSMC / FOTSMC / TSMC: {' / '.join(_f(x, 2) for x in v)} s (settled "
+                f"{', '.join(settled)} runs; peak abs(e) {' / '.join(_f(x, 4) for x in peak)} m); "
+                f"paper {' / '.join(_f(paper.get(c, math.nan), 1) for c in _ORDER)} s")
     obs = _read(out / "observer" / "fndob_vs_dob.csv")
     if obs is None:
         add("FNDOB estimates better than DOB (Figs 4, 6)", None, "observer study not run")
@@ -227,7 +254,7 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
         f = [_num(by[k]["force_rmse_mean"]) for k in ("FNDOB", "DOB")]
         mo = [_num(by[k]["moment_rmse_mean"]) for k in ("FNDOB", "DOB")]
         add("FNDOB estimation error below DOB's in both channels (Figs 4, 6)",
-            f[0] < f[1] and mo[0] < mo[1],
+            _better(f[0], f[1]) and _better(mo[0], mo[1]),
             f"RMSE FNDOB vs DOB: force {_f(f[0], 5)} vs {_f(f[1], 5)} m/s^2, moment "
             f"{_f(mo[0], 5)} vs {_f(mo[1], 5)} rad/s^2")
         t2 = _read(out / "observer" / "table2.csv") or []
@@ -244,20 +271,26 @@ def check_claims(out: str | os.PathLike) -> list[dict[str, Any]]:
         add("Anti-windup helps under saturation (AFONTSMC better than FOTSMC)", None,
             "saturation study not run")
     else:
-        by = {r["variant"]: r for r in sat}
-        h = {k: _num(r["heave_rmse_mean"]) for k, r in by.items()}
-        p = {k: _num(r["pitch_rmse_mean"]) for k, r in by.items()}
-        a, fo = "AFONTSMC", "FOTSMC"
-        add("Saturation scenario: AFONTSMC heave and pitch RMSE below FOTSMC's",
-            h.get(a, math.nan) < h.get(fo, math.nan) and p.get(a, math.nan) < p.get(fo, math.nan),
-            "heave RMSE [m] / pitch RMSE [deg]: " + "; ".join(
-                f"{k}: {_f(h[k], 4)} / {_f(p[k], 3)}" for k in by))
-        noaw = "AFONTSMC w/o anti-windup"
-        if noaw in by:
-            add("Saturation scenario: AFONTSMC with anti-windup better than without (heave and "
-                "pitch RMSE)", h[a] < h[noaw] and p[a] < p[noaw],
-                f"with: {_f(h[a], 4)} m / {_f(p[a], 3)} deg; without: {_f(h[noaw], 4)} m / "
-                f"{_f(p[noaw], 3)} deg")
+        scenarios = []
+        for r in sat:
+            if r["scenario"] not in scenarios:
+                scenarios.append(r["scenario"])
+        a, fo, noaw = "AFONTSMC", "FOTSMC", "AFONTSMC w/o anti-windup"
+        for sc in scenarios:
+            by = {r["variant"]: r for r in sat if r["scenario"] == sc}
+            h = {k: _num(r["heave_rmse_mean"]) for k, r in by.items()}
+            p = {k: _num(r["pitch_rmse_mean"]) for k, r in by.items()}
+            nan = math.nan
+            add(f"Saturation '{sc}': AFONTSMC heave and pitch RMSE below FOTSMC's",
+                _better(h.get(a, nan), h.get(fo, nan)) and _better(p.get(a, nan), p.get(fo, nan)),
+                "heave RMSE [m] / pitch RMSE [deg]: " + "; ".join(
+                    f"{k}: {_f(h[k], 4)} / {_f(p[k], 4)}" for k in by))
+            if noaw in by:
+                add(f"Saturation '{sc}': AFONTSMC with anti-windup better than without "
+                    "(heave and pitch RMSE)",
+                    _better(h.get(a, nan), h[noaw]) and _better(p.get(a, nan), p[noaw]),
+                    f"with: {_f(h.get(a, nan), 4)} m / {_f(p.get(a, nan), 4)} deg; without: "
+                    f"{_f(h[noaw], 4)} m / {_f(p[noaw], 4)} deg")
     return claims
 
 
@@ -282,7 +315,7 @@ def _settings_section(out: Path, studies: Sequence[str], compare_wall: float | N
         st = info["settings"]
         horizon = info.get("stop_s", "")
         if s == "tracking":
-            horizon = f"t_s + {info.get('after_s', '')}" if "after_s" in info else "t_s + 30"
+            horizon = f"t_s - {info.get('lead_s')} to t_s + {info.get('after_s')}"
         rows.append([s, info["n_runs"], ",".join(map(str, st["seeds"])), st["step_s"],
                      st["window_start_s"], horizon, f"{info['wall_time_s']:.1f}"])
         failures += [f"- {s}: {f}" for f in info["failures"]]
@@ -372,17 +405,24 @@ def _tracking_section(out: Path) -> str:
     info = _info(out, "tracking") or {}
     band = info.get("band_m", 0.01)
     text = [
-        f"z_ref = 0.1 tanh((t - t_s)/0.1), the plant starting on the reference (z0 = -0.1 m); "
-        f"calm water and waves (Hs {info.get('hs_m_waves', 1.5)} m, chi "
-        f"{info.get('angle_deg_waves', 60)} deg). Band |z - z_ref| <= {band:g} m (5 % of the "
-        "0.2 m step). Settling time: from t_s until the error stays in the band to the end of "
-        "the run (n/a: never). Reaching time: from t_s to the first sample in the band at or "
-        "after t_s + 0.3 s. Mean ± std over seeds; paper's convergence time beside.",
+        f"z_ref = 0.1 tanh((t - t_s)/0.1) (t_s = 30 s case 1, 50 s case 2); each run starts "
+        f"{info.get('lead_s', 5)} s before the step with the craft at rest on the reference "
+        f"(z0 = -0.1 m) and ends {info.get('after_s', 20)} s after it. Conditions: 'waves' = "
+        f"Hs {info.get('hs_m_waves', 1.5)} m, chi {info.get('angle_deg_waves', 60)} deg, the "
+        "system as wired (the reference's first and second derivatives feed the controller and "
+        "the observer); '*_setpoint' = the same step with those derivative connections removed "
+        "(a set-point step without feed-forward). "
+        f"Band |z - z_ref| <= {band:g} m (5 % of the 0.2 m step). Settling time: from t_s "
+        "until the error stays in the band to the end of the run (n/a: never). Reaching time: "
+        "0 if the error never leaves the band while the reference moves, else from t_s to the "
+        "first sample in the band at or after t_s + 0.3 s. Mean ± std over seeds; the paper's "
+        "convergence time beside.",
         "",
-        _md_table(["case", "condition", "controller", "settling [s]", "reaching [s]",
-                   "RMSE after t_s + 5 s [m]", "paper [s]"],
-                  [[r["case"], r["condition"], r["controller"], _pm(r, "settle", 2),
-                    _pm(r, "reach", 2), _f(_num(r["track_rmse_mean"]), 4),
+        _md_table(["case", "condition", "controller", "settled/runs", "settling [s]",
+                   "reaching [s]", "peak abs(e) [m]", "RMSE after t_s + 5 s [m]", "paper [s]"],
+                  [[r["case"], r["condition"], r["controller"], f"{r['settled']}/{r['runs']}",
+                    _pm(r, "settle", 2), _pm(r, "reach", 2),
+                    _f(_num(r["peak_error_mean"]), 4), _f(_num(r["track_rmse_mean"]), 5),
                     _f(_num(r["paper_time"]), 1)] for r in conv]),
         "", *_figures(out, "tracking"),
     ]
@@ -394,19 +434,25 @@ def _saturation_section(out: Path) -> str:
     if sat is None:
         return "Not run (`foilcosim saturation`)."
     info = _info(out, "saturation") or {}
+    sc = info.get("scenarios", {})
+    desc = "; ".join(
+        f"'{k}': Hs {v['hs_m']} m, " + ("the case-1 tanh step (as wired), metrics from t_s"
+                                        if v["tanh_step"] else
+                                        f"regulation, {info.get('stop_s')} s runs")
+        for k, v in sc.items())
     text = [
-        f"Beyond the paper (DESIGN section 4): flap limit ±{info.get('limit_deg')} deg, rate "
-        f"limit {info.get('rate_limit_deg_s')} deg/s, Hs {info.get('hs_m')} m, chi "
-        f"{info.get('angle_deg')} deg, regulation, {info.get('stop_s')} s runs. Anti-windup "
-        f"switch of the AFONTSMC FMU: {info.get('antiwindup_switch') or 'none exposed'}.",
+        f"Beyond the paper (DESIGN section 4): flap limit ±{info.get('limit_deg')} deg and rate "
+        f"limit {info.get('rate_limit_deg_s')} deg/s on both flaps, chi {info.get('angle_deg')} "
+        f"deg. Scenarios: {desc}. Anti-windup switch of the AFONTSMC FMU: "
+        f"`{info.get('antiwindup_switch') or 'none exposed'}`.",
         "",
-        _md_table(["variant", "heave RMSE [m]", "heave mean [m]", "pitch RMSE [deg]",
-                   "pitch mean [deg]", "RMS rate fore [deg/s]", "RMS rate aft [deg/s]",
-                   "saturated fore", "saturated aft"],
-                  [[r["variant"], _pm(r, "heave_rmse", 4), _pm(r, "heave_mean_abs", 4),
-                    _pm(r, "pitch_rmse", 3), _pm(r, "pitch_mean_abs", 3),
+        _md_table(["scenario", "variant", "heave RMSE [m]", "pitch RMSE [deg]",
+                   "RMS rate fore [deg/s]", "RMS rate aft [deg/s]", "saturated fore",
+                   "saturated aft", "settling [s]", "peak abs(e) [m]"],
+                  [[r["scenario"], r["variant"], _pm(r, "heave_rmse", 4), _pm(r, "pitch_rmse", 4),
                     _pm(r, "flap_fore_rate_rms", 1), _pm(r, "flap_aft_rate_rms", 1),
-                    _pm(r, "sat_fore", 3), _pm(r, "sat_aft", 3)] for r in sat]),
+                    _pm(r, "sat_fore", 3), _pm(r, "sat_aft", 3), _pm(r, "settle_time", 2),
+                    _pm(r, "peak_error", 4)] for r in sat]),
         "", *_figures(out, "saturation"),
     ]
     return "\n".join(text)
@@ -449,6 +495,12 @@ def write_report(
         "(docs/decisions.md).",
         "",
         "## Claims of the paper, checked",
+        "",
+        f"Criteria fixed in advance: 'A better (smaller) than B' means A < (1 - "
+        f"{CLAIM_CRITERIA['margin']:g}) B on the means over seeds (closer values are a tie, so "
+        f"the claim is FALSE); 'about 3 times' means a ratio in "
+        f"[{CLAIM_CRITERIA['ratio_range'][0]:g}, {CLAIM_CRITERIA['ratio_range'][1]:g}]. The "
+        "per-seed counts show how robust an ordering is.",
         "",
         _md_table(["claim", "measured", "evidence"], claim_rows),
         "",

@@ -19,19 +19,28 @@ Studies (DESIGN section 8, paper Sec. 4; choices in docs/decisions/studies.md):
 2. ``comparison`` (Tables 3-6, Figs 7-14): TSMC, FOTSMC, AFONTSMC at chi = 30..150 deg, Hs 1.5 m,
    regulation; heave RMSE and mean |e| [m], pitch RMSE and mean |e| [deg] per eq (38),
    flap RMS and RMS flap rate [deg, deg/s] (chattering), fraction of time saturated.
-3. ``tracking`` (Figs 15-16): z_ref = 0.1 tanh((t - t_s)/0.1), t_s = 30 s and 50 s, runs to
-   t_s + 30 s, in calm water and in waves (Hs 1.5 m, 60 deg). The plant starts on the reference
-   (z0 = -0.1 m). Band: 5 % of the 0.2 m step, |z - z_ref| <= 0.01 m. Settling time
-   T_settle = time from t_s until the error stays in the band to the end of the run (NaN if it
-   never does); reaching time T_reach = time from t_s to the first sample at or after
-   t_s + 3 w (w = 0.1 s: the reference has done 99.5 % of its step) inside the band.
+3. ``tracking`` (Figs 15-16): z_ref = 0.1 tanh((t - t_s)/0.1), t_s = 30 s (case 1) and 50 s
+   (case 2). Each run starts 5 s before the step with the craft at rest on the reference
+   (z0 = -0.1 m) and ends 20 s after it. Conditions: 'waves' (Hs 1.5 m, 60 deg; the system as
+   wired, the reference's derivatives fed forward to controller and observer), 'calm_setpoint'
+   and 'waves_setpoint' (the same step without those derivative connections: a set-point step).
+   Band: 5 % of the 0.2 m step, |z - z_ref| <= 0.01 m. Settling time T_settle = time from t_s
+   until the error stays in the band to the end of the run (NaN if it never does); reaching
+   time T_reach = 0 if the error never leaves the band during [t_s, t_s + 3 w] (w = 0.1 s),
+   else the time from t_s to the first sample at or after t_s + 3 w inside the band.
 4. ``saturation`` (beyond the paper, DESIGN section 4): flap limit +-5 deg and a 30 deg/s rate
-   limit at Hs 2.5 m, 60 deg, with the three controllers and AFONTSMC without its anti-windup.
+   limit, chi 60 deg, with the three controllers and AFONTSMC without its anti-windup (the FMU's
+   ``antiwindup`` switch): scenario 'step' = the case-1 tanh step in Hs 1.5 m (as wired), and
+   'sea' = regulation in Hs 3.5 m.
 
-Metrics (eq 38) over the window t >= ``window_start`` (default 20 s, DESIGN section 8):
-E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; angles reported in deg. RMS flap rate
-= RMS of the backward difference of the applied flap divided by h [deg/s]. Signs: z DOWN, theta
-BOW UP, positive flap = more lift (DESIGN section 2).
+Metrics (eq 38) over the window t >= ``window_start`` (default 10 s; the tracking and step
+cases: t >= t_s): E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; angles in deg. RMS
+flap rate = RMS of the backward difference of the applied flap divided by h [deg/s]
+(:func:`foilsim.closed_loop.metrics`, the in-process loop's functions, on the recorded signals).
+Default horizons (40 s runs, 10 s exclusion, tracking 5 s + 20 s) are shorter than DESIGN
+section 8's (100 s, 20 s, 30 s) so that ``foilcosim compare`` with 5 seeds per cell finishes in
+minutes on 2 cores; ``--stop``/``--window`` restore the longer ones (docs/decisions/studies.md).
+Signs: z DOWN, theta BOW UP, positive flap = more lift (DESIGN section 2).
 
 Every study writes CSV tables, one representative time-series CSV per cell (the first seed,
 decimated) and PNG figures (matplotlib, Agg) under ``<out>/<study>/``, plus ``run_info.json``
@@ -108,20 +117,28 @@ IN_LOOP_GAIN = (10.0, 12.0)  # the observer in the loop, paper Sec. 4.1
 DOB_NAME = "obs_dob"  # DOB (no fractional term) at g = IN_LOOP_GAIN, paper Figs 4-6
 CONTROLLER_ORDER = ("tsmc", "fotsmc", "afontsmc")
 CONTROLLER_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
-WINDOW_START = 20.0  # metrics over t >= 20 s [s], DESIGN section 8
-STOP = 100.0  # run length [s], DESIGN section 8
+WINDOW_START = 10.0  # metrics over t >= 10 s [s]; DESIGN: 20 s, docs/decisions/studies.md
+STOP = 40.0  # run length [s]; DESIGN: 100 s, shortened for the wall time, docs/decisions
 STEP = 0.005  # macro step [s], DESIGN section 8
 TRACKING_STEP_TIMES = {"case1": 30.0, "case2": 50.0}  # t_s [s], paper Sec. 4.2
 TRACKING_AMPLITUDE = 0.1  # half-height of the tanh step [m], paper Sec. 4.2
 TRACKING_WIDTH = 0.1  # time scale of the tanh step [s], paper Sec. 4.2
-TRACKING_AFTER = 30.0  # run length past the step [s], DESIGN section 8
-TRACKING_LEAD = 10.0  # runs start this long before the step [s], docs/decisions/studies.md
+TRACKING_AFTER = 20.0  # run length past the step [s]; DESIGN: 30 s, docs/decisions/studies.md
+TRACKING_LEAD = 5.0  # runs start this long before the step [s], docs/decisions/studies.md
 TRACKING_BAND_FRACTION = 0.05  # band = 5 % of the 0.2 m step = 0.01 m, docs/decisions/studies.md
 TRACKING_ANGLE_DEG = 60.0  # sea of the tracking runs in waves [deg], docs/decisions/studies.md
+# Tracking cells: case -> (condition, Hs [m], reference feed-forward), docs/decisions/studies.md.
+TRACKING_CONDITIONS = {
+    "case1": (("waves", HS, True), ("calm_setpoint", 0.0, False),
+              ("waves_setpoint", HS, False)),
+    "case2": (("waves_setpoint", HS, False),),
+}
 SATURATION_LIMIT_DEG = 5.0  # flap position limit [deg], DESIGN section 4
 SATURATION_RATE_DEG = 30.0  # flap rate limit [deg/s], docs/decisions/studies.md
-SATURATION_HS = 2.5  # [m], docs/decisions/studies.md
 SATURATION_ANGLE_DEG = 60.0  # [deg]
+# Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions/studies.md.
+SATURATION_SCENARIOS = {"step": (HS, True), "sea": (3.5, False)}
+FEEDFORWARD = ("z_ref_dot", "z_ref_ddot", "theta_ref_dot", "theta_ref_ddot")
 SERIES_INTERVAL = 0.05  # sample interval of the time-series CSVs [s] (keeps results small)
 QUICK = {"stop": 5.0, "window_start": 1.0, "step_time": 2.0, "after": 3.0}  # --quick horizons
 
@@ -177,6 +194,10 @@ class Case:
         driving nothing; their ``dhat_z``, ``dhat_theta`` are recorded.
     step_time : float or None
         Tracking: time t_s [s] of the reference tanh step (reference mode 1); None = regulation.
+    feedforward : bool
+        True (the system as wired): the reference's derivatives z_ref_dot, z_ref_ddot,
+        theta_ref_dot, theta_ref_ddot drive the controller and the observer. False: those
+        connections are removed (the inputs stay 0): a set-point step without feed-forward.
     ordering : {'gauss-seidel', 'jacobi'}
     keep_series : bool
         Return the recorded time series (for figures) in the result.
@@ -195,6 +216,7 @@ class Case:
     overrides: Mapping[str, Any] = field(default_factory=dict)
     extra_observers: tuple = ()
     step_time: float | None = None
+    feedforward: bool = True
     ordering: str = "gauss-seidel"
     keep_series: bool = False
     tag: str = ""
@@ -325,6 +347,11 @@ def case_system(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR):
 
     system = closed_loop(case.controller, Path(fmu_dir), case.step, case.stop,
                          case_parameters(case))
+    if not case.feedforward:
+        system = dataclasses.replace(system, connections=tuple(
+            c for c in system.connections
+            if not (c.start_element == "reference" and c.start_connector in FEEDFORWARD)
+        ))
     if case.extra_observers:
         base = system.component("observer")
         base_set = system.parameter_sets["observer"]
@@ -424,12 +451,17 @@ def settling_time(t: np.ndarray, e: np.ndarray, t_step: float, band: float) -> f
 def reaching_time(
     t: np.ndarray, e: np.ndarray, t_step: float, band: float, delay: float = 3 * TRACKING_WIDTH
 ) -> float:
-    """Time from `t_step` to the first sample at or after t_step + delay with |e| <= band [s].
+    """Time from `t_step` until the craft first reaches the band around the new level [s].
 
-    NaN if no such sample. The delay (default 3 w = 0.3 s) lets the tanh reference complete
-    99.5 % of its step, so the measure is the time for the craft to reach the new level.
+    0 if |e| <= band throughout [t_step, t_step + delay] (the error never left the band while
+    the reference moved); otherwise the time of the first sample at or after t_step + delay
+    with |e| <= band (NaN: none). The delay (default 3 w = 0.3 s) lets the tanh reference do
+    99.5 % of its step, so a sample before the craft has moved does not count.
     """
     t, e = np.asarray(t), np.asarray(e)
+    during = (t >= t_step - 1e-12) & (t <= t_step + delay + 1e-12)
+    if during.any() and np.all(np.abs(e[during]) <= band):
+        return 0.0
     idx = np.flatnonzero((t >= t_step + delay - 1e-12) & (np.abs(e) <= band))
     return float(t[idx[0]] - t_step) if idx.size else math.nan
 
@@ -445,8 +477,8 @@ def case_metrics(case: Case, data: Mapping[str, np.ndarray]) -> dict[str, float]
         flap_fore_rate_rms, flap_aft_rate_rms [deg/s]; sat_fore, sat_aft [fraction of samples];
         obs_force_rmse [m/s^2], obs_moment_rmse [rad/s^2] of the in-loop observer and
         ``<name>_force_rmse``, ``<name>_moment_rmse`` (and ``_mean_abs``) of each extra
-        observer; for tracking cases settle_time, reach_time [s], and track_rmse [m] over
-        [t_s + 5 s, stop].
+        observer; for tracking cases settle_time, reach_time [s], track_rmse [m] over
+        [t_s + 5 s, stop] and peak_error = max |z - z_ref| over [t_s, stop] [m].
     """
     t = np.asarray(data["time"])
     w = t >= case.window_start - 1e-12
@@ -479,6 +511,7 @@ def case_metrics(case: Case, data: Mapping[str, np.ndarray]) -> dict[str, float]
         m["reach_time"] = reaching_time(t, ez, case.step_time, band)
         post = t >= case.step_time + 5.0 - 1e-12
         m["track_rmse"] = rms(ez[post])
+        m["peak_error"] = float(np.max(np.abs(ez[t >= case.step_time - 1e-12])))
     return m
 
 
@@ -491,7 +524,7 @@ def _nan_metrics(case: Case) -> dict[str, float]:
         for label in ("force", "moment"):
             names += [f"{obs}_{label}_rmse", f"{obs}_{label}_mean_abs"]
     if case.step_time is not None:
-        names += ["settle_time", "reach_time", "track_rmse"]
+        names += ["settle_time", "reach_time", "track_rmse", "peak_error"]
     return dict.fromkeys(names, math.nan)
 
 
@@ -1052,25 +1085,30 @@ def _tracking_after(settings: StudySettings) -> float:
 
 
 def tracking_cases(settings: StudySettings) -> list[Case]:
-    """Cases 1-2 in waves and case 1 in calm water, x controllers x seeds (paper Figs 15-16).
+    """The cells of :data:`TRACKING_CONDITIONS` x controllers x seeds (paper Figs 15-16).
 
-    Each run starts TRACKING_LEAD s before the step (quick: at 0) on the reference, at rest.
-    In calm water the closed loop is time-invariant, so case 2 (the same step 20 s later, from
-    the same relative start) would repeat case 1 exactly: it is run in waves only.
+    Each run starts TRACKING_LEAD s before the step (quick: at 0), the craft at rest on the
+    reference. Conditions: 'waves' = the system as wired (the reference's derivatives fed
+    forward); '*_setpoint' = the same step with the derivative connections removed (a
+    set-point step without feed-forward, see :class:`Case`). In calm water the loop is
+    time-invariant, so case 2 in calm water would repeat case 1: it is run in waves only.
     """
     after = _tracking_after(settings)
-    steps = {"case1": QUICK["step_time"]} if settings.quick else dict(TRACKING_STEP_TIMES)
-    lead = QUICK["step_time"] if settings.quick else TRACKING_LEAD
+    if settings.quick:
+        steps = {"case1": QUICK["step_time"]}
+        lead = QUICK["step_time"]
+    else:
+        steps, lead = dict(TRACKING_STEP_TIMES), TRACKING_LEAD
     cases = []
     for name, ts in steps.items():
-        conditions = (("calm", 0.0), ("waves", HS)) if name == "case1" else (("waves", HS),)
-        for cond, hs in conditions:
+        for cond, hs, ff in TRACKING_CONDITIONS[name]:
             for ctrl in CONTROLLER_ORDER:
                 for i, seed in enumerate(settings.seeds):
                     cases.append(Case(
                         controller=ctrl, angle_deg=TRACKING_ANGLE_DEG, hs=hs, seed=seed,
                         stop=ts + after, step=settings.step, start=ts - lead, window_start=ts,
-                        step_time=ts, keep_series=(i == 0), tag=f"{name}/{cond}"))
+                        step_time=ts, feedforward=ff, keep_series=(i == 0),
+                        tag=f"{name}/{cond}"))
     return cases
 
 
@@ -1083,8 +1121,8 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
     results = run_cases(cases, settings.fmu_dir, settings.jobs, settings.progress)
     out_dir = Path(settings.out) / "tracking"
     files: list[Path] = []
-    metrics = ("settle_time", "reach_time", "track_rmse", "heave_rmse", "flap_fore_max",
-               "flap_aft_max", "sat_fore", "sat_aft")
+    metrics = ("settle_time", "reach_time", "peak_error", "track_rmse", "heave_rmse",
+               "pitch_rmse", "flap_fore_max", "flap_aft_max", "sat_fore", "sat_aft")
     long = _long_table("Tracking, per run", results, ["case", "controller", "seed"], metrics)
     files.append(long.write_csv(out_dir / "metrics.csv"))
     band = TRACKING_BAND_FRACTION * 2 * TRACKING_AMPLITUDE
@@ -1093,8 +1131,8 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
         f"{100 * TRACKING_BAND_FRACTION:g} % of the step), mean and std over "
         f"{len(settings.seeds)} seed(s); paper beside",
         ["case", "condition", "controller", "runs", "settled", "settle_mean", "settle_std",
-         "settle_min", "settle_max", "reach_mean", "reach_std", "track_rmse_mean",
-         "paper_time"])
+         "settle_min", "settle_max", "reach_mean", "reach_std", "peak_error_mean",
+         "track_rmse_mean", "paper_time"])
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
@@ -1103,10 +1141,11 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
         st = summarize(r.metrics["settle_time"] for r in rs)
         re = summarize(r.metrics["reach_time"] for r in rs)
         tr = summarize(r.metrics["track_rmse"] for r in rs)
+        pk = summarize(r.metrics["peak_error"] for r in rs)
         runs = sum(r.ok for r in rs)
         conv.rows.append([name, cond, CONTROLLER_LABELS[ctrl], runs, st["n"], st["mean"],
-                          st["std"], st["min"], st["max"], re["mean"], re["std"], tr["mean"],
-                          PAPER["convergence"][name][ctrl]])
+                          st["std"], st["min"], st["max"], re["mean"], re["std"], pk["mean"],
+                          tr["mean"], PAPER["convergence"][name][ctrl]])
     files.append(conv.write_csv(out_dir / "convergence.csv"))
     reps: dict[str, dict[str, CaseResult]] = {}
     for r in results:
@@ -1125,6 +1164,7 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
     return _finish("tracking", settings, results, {"convergence": conv}, files, wall0,
                    {"angle_deg_waves": TRACKING_ANGLE_DEG, "hs_m_waves": HS,
                     "band_m": band, "after_s": _tracking_after(settings),
+                    "lead_s": QUICK["step_time"] if settings.quick else TRACKING_LEAD,
                     "step_times_s": sorted({c.step_time for c in cases})})
 
 
@@ -1134,24 +1174,31 @@ def _tracking_figures(reps, out_dir: Path, files: list[Path], band: float) -> No
     names = sorted({tag.split("/")[0] for tag in reps})
     for name in names:
         num = 15 if name == "case1" else 16
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3), sharey=True)
-        for ax, cond in zip(axes, ("calm", "waves"), strict=True):
-            by = reps.get(f"{name}/{cond}", {})
-            if not by:
-                continue
+        conds = [c for c, _, _ in TRACKING_CONDITIONS[name] if f"{name}/{c}" in reps]
+        fig, axes = plt.subplots(2, len(conds), figsize=(3.6 * len(conds) + 1, 5),
+                                 sharex="col", squeeze=False)
+        for j, cond in enumerate(conds):
+            by = reps[f"{name}/{cond}"]
             ts = next(iter(by.values())).case.step_time
             s0 = next(iter(by.values())).series
+            ax, ax_e = axes[0, j], axes[1, j]
             ax.plot(s0["time"], s0["reference.z_ref"], "k--", lw=1, label="z_ref")
             for ctrl in CONTROLLER_ORDER:
                 if ctrl in by:
                     s = by[ctrl].series
                     ax.plot(s["time"], s["plant.z"], styles[ctrl], lw=0.8,
                             label=CONTROLLER_LABELS[ctrl])
-            ax.set_xlim(ts - 2.0, ts + 10.0)
-            ax.set(xlabel="t [s]", title=f"{cond} (band +-{band:g} m)")
-        axes[0].set(ylabel="z [m] (down)")
-        axes[0].legend(loc="lower right")
-        fig.suptitle(f"Fig. {num}: tracking, {name}")
+                    ax_e.plot(s["time"], s["plant.z"] - s["reference.z_ref"], styles[ctrl],
+                              lw=0.8)
+            for sign in (-1, 1):
+                ax_e.axhline(sign * band, color="grey", lw=0.6, ls=":")
+            ax.set_xlim(ts - 1.0, ts + 8.0)
+            ax.set(title=cond.replace("_", ", "))
+            ax_e.set(xlabel="t [s]")
+        axes[0, 0].set(ylabel="z [m] (down)")
+        axes[1, 0].set(ylabel=f"z - z_ref [m] (band +-{band:g})")
+        axes[0, 0].legend(loc="lower right", fontsize=7)
+        fig.suptitle(f"Fig. {num}: tracking, {name} (first seed)")
         _save(fig, out_dir / f"fig{num}_tracking_{name}.png", files)
 
 
@@ -1167,80 +1214,111 @@ def antiwindup_switch(fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> str | Non
 
 
 def saturation_cases(settings: StudySettings) -> list[Case]:
-    """Tight flap limits, a rate limit and a heavier sea (DESIGN section 4), 4 variants."""
+    """Flap limit, rate limit; a tracking step in waves and a heavy sea (DESIGN section 4).
+
+    Scenarios (:data:`SATURATION_SCENARIOS`) x variants (the three controllers and, when the
+    AFONTSMC FMU exposes its switch, AFONTSMC without anti-windup) x seeds.
+    """
     lim, rate = SATURATION_LIMIT_DEG * DEG, SATURATION_RATE_DEG * DEG
     act = {"actuator.limit_fore": lim, "actuator.limit_aft": lim, "actuator.rate_limit": rate}
     variants = [(c, c, {}) for c in CONTROLLER_ORDER]
     switch = antiwindup_switch(settings.fmu_dir)
     if switch is not None:
         variants.append(("afontsmc_no_aw", "afontsmc", {f"controller.{switch}": False}))
-    return [
-        Case(controller=ctrl, angle_deg=SATURATION_ANGLE_DEG, hs=SATURATION_HS, seed=seed,
-             stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
-             overrides={**act, **extra}, keep_series=(i == 0), tag=name)
-        for name, ctrl, extra in variants for i, seed in enumerate(settings.seeds)
-    ]
+    cases = []
+    for scenario, (hs, with_step) in SATURATION_SCENARIOS.items():
+        if with_step:
+            ts = QUICK["step_time"] if settings.quick else TRACKING_STEP_TIMES["case1"]
+            lead = QUICK["step_time"] if settings.quick else TRACKING_LEAD
+            timing = dict(start=ts - lead, stop=ts + _tracking_after(settings), window_start=ts,
+                          step_time=ts)
+        else:
+            timing = dict(stop=settings.run_stop(), window_start=settings.run_window())
+        for name, ctrl, extra in variants:
+            for i, seed in enumerate(settings.seeds):
+                cases.append(Case(
+                    controller=ctrl, angle_deg=SATURATION_ANGLE_DEG, hs=hs, seed=seed,
+                    step=settings.step, overrides={**act, **extra}, keep_series=(i == 0),
+                    tag=f"{scenario}/{name}", **timing))
+    return cases
 
 
 SATURATION_LABELS = {**CONTROLLER_LABELS, "afontsmc_no_aw": "AFONTSMC w/o anti-windup"}
+SATURATION_COLUMNS = (
+    "heave_rmse", "heave_mean_abs", "pitch_rmse", "pitch_mean_abs", "flap_fore_rate_rms",
+    "flap_aft_rate_rms", "sat_fore", "sat_aft", "settle_time", "peak_error",
+)
 
 
 def saturation_study(settings: StudySettings) -> StudyOutput:
-    """Saturation-active scenario (DESIGN section 4): same metrics + fraction saturated."""
+    """Saturation-active scenarios (DESIGN section 4): same metrics + fraction saturated."""
     wall0 = _time.perf_counter()
     cases = saturation_cases(settings)
     results = run_cases(cases, settings.fmu_dir, settings.jobs, settings.progress)
     out_dir = Path(settings.out) / "saturation"
     files: list[Path] = []
-    long = _long_table("Saturation scenario, per run", results, ["variant", "seed"],
-                       SUMMARY_METRICS)
+    metrics = (*SUMMARY_METRICS, "settle_time", "reach_time", "peak_error", "track_rmse")
+    long = _long_table("Saturation scenarios, per run", results, ["case", "controller", "seed"],
+                       metrics)
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
-        groups.setdefault((r.case.tag,), []).append(r)
-    summary = _summary_table("Saturation scenario, over seeds", groups, ["variant"],
-                             SUMMARY_METRICS)
-    cols = ["heave_rmse", "heave_mean_abs", "pitch_rmse", "pitch_mean_abs", "flap_fore_rate_rms",
-            "flap_aft_rate_rms", "sat_fore", "sat_aft"]
+        groups.setdefault(tuple(r.case.tag.split("/")), []).append(r)
+    summary = _summary_table("Saturation scenarios, over seeds", groups,
+                             ["scenario", "variant"], metrics)
     table = Table(
-        f"Saturation scenario: flap limit +-{SATURATION_LIMIT_DEG:g} deg, rate limit "
-        f"{SATURATION_RATE_DEG:g} deg/s, Hs {SATURATION_HS:g} m, chi {SATURATION_ANGLE_DEG:g} "
-        f"deg; mean (std) over {len(settings.seeds)} seed(s), t >= {settings.run_window():g} s",
-        ["variant", "n", *(f"{c}_{s}" for c in cols for s in ("mean", "std"))])
-    for (tag,), rs in groups.items():
-        row: list[Any] = [SATURATION_LABELS[tag]]
-        n = summarize(r.metrics["heave_rmse"] for r in rs)["n"]
-        row.append(n)
-        for c in cols:
-            s = summarize(r.metrics[c] for r in rs)
-            row += [s["mean"], s["std"]]
+        f"Saturation scenarios: flap limit +-{SATURATION_LIMIT_DEG:g} deg, rate limit "
+        f"{SATURATION_RATE_DEG:g} deg/s, chi {SATURATION_ANGLE_DEG:g} deg; 'step': case-1 tanh "
+        f"step in Hs {SATURATION_SCENARIOS['step'][0]:g} m (metrics from t_s); 'sea': "
+        f"regulation in Hs {SATURATION_SCENARIOS['sea'][0]:g} m (t >= "
+        f"{settings.run_window():g} s); mean and std over {len(settings.seeds)} seed(s)",
+        ["scenario", "variant", "n",
+         *(f"{c}_{s}" for c in SATURATION_COLUMNS for s in ("mean", "std"))])
+    for (scenario, tag), rs in groups.items():
+        row: list[Any] = [scenario, SATURATION_LABELS[tag],
+                          summarize(r.metrics["heave_rmse"] for r in rs)["n"]]
+        for c in SATURATION_COLUMNS:
+            st = summarize(r.metrics.get(c, math.nan) for r in rs)
+            row += [st["mean"], st["std"]]
         table.rows.append(row)
     files += [long.write_csv(out_dir / "metrics.csv"), summary.write_csv(out_dir / "summary.csv"),
               table.write_csv(out_dir / "saturation.csv")]
     reps = {r.case.tag: r for r in results if r.case.keep_series and r.ok}
-    series_cols = {"z": "plant.z", "theta": "plant.theta", "flap_fore": "actuator.flap_fore",
-                   "flap_aft": "actuator.flap_aft", "cmd_fore": "controller.cmd_fore",
-                   "cmd_aft": "controller.cmd_aft"}
+    series_cols = {"z_ref": "reference.z_ref", "z": "plant.z", "theta": "plant.theta",
+                   "flap_fore": "actuator.flap_fore", "flap_aft": "actuator.flap_aft",
+                   "cmd_fore": "controller.cmd_fore", "cmd_aft": "controller.cmd_aft"}
     for tag, r in reps.items():
-        files.append(_write_series(out_dir / f"series_{tag}_seed{r.case.seed}.csv", r.series,
-                                   series_cols, r.case.step))
-    if reps:
-        plt = _plt()
+        files.append(_write_series(
+            out_dir / f"series_{tag.replace('/', '_')}_seed{r.case.seed}.csv", r.series,
+            series_cols, r.case.step))
+    _saturation_figures(reps, out_dir, files)
+    return _finish("saturation", settings, results, {"saturation": table}, files, wall0, {
+        "limit_deg": SATURATION_LIMIT_DEG, "rate_limit_deg_s": SATURATION_RATE_DEG,
+        "scenarios": {k: {"hs_m": v[0], "tanh_step": v[1]} for k, v in
+                      SATURATION_SCENARIOS.items()},
+        "angle_deg": SATURATION_ANGLE_DEG, "stop_s": settings.run_stop(),
+        "antiwindup_switch": antiwindup_switch(settings.fmu_dir)})
+
+
+def _saturation_figures(reps, out_dir: Path, files: list[Path]) -> None:
+    plt = _plt()
+    for scenario in SATURATION_SCENARIOS:
+        mine = {tag.split("/")[1]: r for tag, r in reps.items()
+                if tag.split("/")[0] == scenario}
+        if not mine:
+            continue
         fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
-        for i, (tag, r) in enumerate(reps.items()):
+        for i, (variant, r) in enumerate(mine.items()):
             s = r.series
-            axes[0].plot(s["time"], s["plant.z"], f"C{i}", lw=0.7, label=SATURATION_LABELS[tag])
+            e = s["plant.z"] - s["reference.z_ref"]
+            axes[0].plot(s["time"], e, f"C{i}", lw=0.7, label=SATURATION_LABELS[variant])
             axes[1].plot(s["time"], s["plant.theta"] / DEG, f"C{i}", lw=0.7)
             axes[2].plot(s["time"], s["actuator.flap_aft"] / DEG, f"C{i}", lw=0.7)
-        axes[0].set(ylabel="z [m]", title="Saturation scenario (first seed)")
+        axes[0].set(ylabel="z - z_ref [m]", title=f"Saturation scenario '{scenario}' "
+                    "(first seed)")
         axes[1].set(ylabel="theta [deg]")
         axes[2].set(ylabel="aft flap [deg]", xlabel="t [s]")
         axes[0].legend(loc="upper right", fontsize=7)
-        _save(fig, out_dir / "saturation_series.png", files)
-    return _finish("saturation", settings, results, {"saturation": table}, files, wall0, {
-        "limit_deg": SATURATION_LIMIT_DEG, "rate_limit_deg_s": SATURATION_RATE_DEG,
-        "hs_m": SATURATION_HS, "angle_deg": SATURATION_ANGLE_DEG,
-        "stop_s": settings.run_stop(),
-        "antiwindup_switch": antiwindup_switch(settings.fmu_dir)})
+        _save(fig, out_dir / f"saturation_{scenario}.png", files)
 
 
 CASE_BUILDERS: dict[str, Callable[[StudySettings], list[Case]]] = {

@@ -14,6 +14,7 @@ import pytest
 from foilsim.closed_loop import (
     RESULT_KEYS,
     LoopOptions,
+    compare,
     convergence_time,
     metrics,
     run_closed_loop,
@@ -85,6 +86,18 @@ def test_loop_options_are_validated():
         LoopOptions(step=5e-3, internal_step=2e-3)
     with pytest.raises(ValueError, match="stop_time"):
         LoopOptions(stop_time=-1.0)
+
+
+def test_compare_returns_metrics_and_reports_divergence():
+    # the bench tables' function, on a short horizon; a 0.01 deg flap limit cannot hold a 2 m
+    # offset of the unstable plant (divergence rate 0.825 1/s): it must be reported, not raised
+    res = compare({
+        "dob": LoopOptions(controller="fotsmc", observer_fractional=False, stop_time=1.0),
+        "lost": LoopOptions(controller="tsmc", significant_wave_height=0.0, z0=2.0,
+                            flap_limit=0.01 * DEG, stop_time=5.0),
+    }, t_start=0.5)
+    assert res["dob"]["heave_rmse"] < 0.01
+    assert "heave" in res["lost"]["diverged"]
 
 
 # -- stabilisation, waves, tracking --------------------------------------------------------------
@@ -177,15 +190,13 @@ def test_tight_flap_limit_antiwindup_against_none(tight_limit_runs):
         assert m[k]["heave_rmse"] < 0.01, k
         assert convergence_time(r["time"], r["z"], 0.1, 4.0, 0.2) < 3.3, k
     assert m["none"]["limited_fraction"] > 0.003  # the limit really bites (about 1 %)
-    # the compensator acts: commands differ from the run without it
-    diff = np.max(np.abs(tight_limit_runs["aw"]["cmd_aft"] - tight_limit_runs["none"]["cmd_aft"]))
-    assert diff > 1e-3
-    # eq 18 with its normalisation term stays at phi ~ 0 (Young's inequality), so it is the same
-    # as no compensator up to the regularisation (phi <= 2 eps_phi^2 / (rho |du|)): 1e-4 rad
-    np.testing.assert_allclose(
-        tight_limit_runs["paper-normalised"]["cmd_aft"], tight_limit_runs["none"]["cmd_aft"],
-        atol=1e-4,
-    )
+    # the compensator acts: the response differs from the run without it (measured 4 mm)
+    runs = tight_limit_runs
+    effect = np.max(np.abs(runs["aw"]["z"] - runs["none"]["z"]))
+    assert effect > 1e-4
+    # eq 18 with its normalisation term keeps phi ~ 0 (Young's inequality): the response is that
+    # of no compensator up to the regularisation eps_phi (measured 3e-6 m, below 1e-3 x effect)
+    assert np.max(np.abs(runs["paper-normalised"]["z"] - runs["none"]["z"])) < 1e-3 * effect
 
 
 # -- adaptive gain over a long run ----------------------------------------------------------------
@@ -195,9 +206,9 @@ def test_adaptive_gain_stays_bounded_over_a_long_run():
     fr, ad = FractionalGains(), AdaptiveGains()
     opt = LoopOptions(controller="afontsmc", stop_time=200.0, step=0.02, n_waves=30)
     r = run_closed_loop(opt)
-    k = r["gain_hat"]
+    k = r["gain_hat"][1:]  # t0: the controller has not sampled yet (output start value 0)
     assert np.all(k >= fr.k_tanh) and np.all(k <= ad.k_max)
-    t = r["time"]
+    t = r["time"][1:]
     late, mid = k[t >= 150.0], k[(t >= 100.0) & (t < 150.0)]
     assert abs(late.mean() - mid.mean()) < 0.1  # no drift: it follows the sea state
     # the paper's eq 34, K_dot = 2|P||W| + (mu + lambda |g|)|S| > 0, would have grown without

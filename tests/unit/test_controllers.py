@@ -1,4 +1,4 @@
-"""Core controllers: closed forms of single steps, reaching law, adaptive law, anti-windup, state."""
+"""Core controllers: closed forms of single steps, reaching law, adaptive law, anti-windup."""
 
 import json
 import math

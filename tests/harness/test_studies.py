@@ -1,0 +1,234 @@
+"""Tests of foilcosim.studies and foilcosim.report: metrics against closed forms, case records,
+the campaign runner (order, determinism, failures), the observer study's extra observers, and the
+report on a short horizon."""
+
+from __future__ import annotations
+
+import csv
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from foilcosim import report, studies
+from foilcosim.studies import Case, StudySettings, Table, summarize
+
+H = 0.005  # macro step of the synthetic signals [s]
+
+
+# ------------------------------------------------------------------------------------------
+# metrics against closed forms (no FMUs)
+# ------------------------------------------------------------------------------------------
+def test_settling_time_of_an_exponential_matches_the_closed_form():
+    # e = 0.2 exp(-(t - ts)/tau) after the step: |e| <= 0.01 from t - ts = tau ln(20) on.
+    ts, tau = 3.0, 0.7
+    t = np.arange(0, 4001) * H
+    e = np.where(t >= ts, 0.2 * np.exp(-(t - ts) / tau), 0.0)
+    got = studies.settling_time(t, e, ts, 0.01)
+    # the first sample at or after the exact crossing: within one macro step above it
+    exact = tau * math.log(20.0)
+    assert exact <= got < exact + H + 1e-12
+
+
+def test_settling_time_is_nan_when_the_error_ends_outside_and_zero_when_never_outside():
+    t = np.arange(0, 1001) * H
+    assert math.isnan(studies.settling_time(t, np.full_like(t, 0.02), 1.0, 0.01))
+    assert studies.settling_time(t, np.full_like(t, 0.005), 1.0, 0.01) == 0.0
+
+
+def test_reaching_time_counts_from_the_step_and_ignores_the_first_three_widths():
+    ts = 2.0
+    t = np.arange(0, 2001) * H
+    # the error leaves the band at ts and returns linearly at ts + 1.5 s
+    e = np.where((t >= ts) & (t < ts + 1.5), 0.1, 0.0)
+    assert studies.reaching_time(t, e, ts, 0.01) == pytest.approx(1.5, abs=H / 2)  # grid point
+    # an error that stays in the band while the reference moves reaches it at once
+    assert studies.reaching_time(t, np.zeros_like(t), ts, 0.01) == 0.0
+    assert math.isnan(studies.reaching_time(t, np.where(t >= ts, 0.1, 0.0), ts, 0.01))
+
+
+def test_rms_and_summarize_against_hand_values():
+    assert studies.rms(np.array([3.0, -4.0])) == pytest.approx(math.sqrt(12.5), rel=1e-15)
+    s = summarize([1.0, 2.0, 4.0, math.nan])  # NaN = a failed seed: not counted
+    assert s["n"] == 3
+    assert s["mean"] == pytest.approx(7.0 / 3.0, rel=1e-15)  # float rounding only
+    assert s["std"] == pytest.approx(math.sqrt(7.0 / 3.0), rel=1e-14)  # sample std, ddof 1
+    assert (s["min"], s["max"]) == (1.0, 4.0)
+    assert math.isnan(summarize([1.0])["std"])  # no spread from one seed
+    assert summarize([])["n"] == 0
+
+
+def test_table_csv_and_text(tmp_path):
+    t = Table("title", ["a", "b"], [["x", 0.1234567891], [1, math.nan]])
+    path = t.write_csv(tmp_path / "t.csv")
+    assert path.read_text() == "a,b\nx,0.123457\n1,nan\n"
+    assert t.to_text().splitlines()[0] == "title"
+
+
+# ------------------------------------------------------------------------------------------
+# cases
+# ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [({"controller": "pid"}, "controller"), ({"angle_deg": 400.0}, "angle_deg"),
+     ({"seed": -1}, "seed"), ({"hs": -1.0}, "hs"), ({"stop": 5.0, "window_start": 5.0},
+                                                     "window_start"),
+     ({"ordering": "random"}, "ordering"), ({"extra_observers": (("a.b", {}),)}, "name")],
+)
+def test_case_rejects_bad_values_naming_the_field(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        Case(**kwargs)
+
+
+def test_case_is_picklable_and_describes_itself():
+    c = Case("tsmc", 30.0, 1.5, 3, 10.0, window_start=2.0, overrides={"actuator.rate_limit": 1.0},
+             extra_observers=(("obs_x", {"g_z": 5.0}),))
+    assert pickle.loads(pickle.dumps(c)) == c
+    assert "tsmc" in c.describe() and "seed=3" in c.describe()
+    assert c.to_dict()["extra_observers"] == [["obs_x", {"g_z": 5.0}]]
+
+
+def test_paper_numbers_are_the_published_ones():
+    p = report.PAPER
+    assert p["table3"]["rows"]["tsmc"][60] == 0.076  # paper Table 3
+    assert p["table5"]["rows"]["afontsmc"][30] == 0.283  # paper Table 5 (FO-TSMC2)
+    assert p["table6"]["rows"]["fotsmc"][150] == 0.319  # paper Table 6
+    i = p["table2"]["g"].index((10.0, 12.0))
+    assert p["table2"]["rows"][i] == (0.1858, 0.1586)  # paper Table 2
+    assert p["convergence"]["case2"] == {"afontsmc": 2.8, "fotsmc": 3.1, "tsmc": 3.3}
+    for key in ("table3", "table4", "table5", "table6"):
+        assert sorted(p[key]["rows"]) == ["afontsmc", "fotsmc", "tsmc"]
+        assert all(sorted(r) == [30, 60, 90, 120, 150] for r in p[key]["rows"].values())
+
+
+def _write(path, columns, rows):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        w.writerows(rows)
+
+
+@pytest.mark.parametrize("fotsmc_60, holds", [(0.045, True), (0.0302, False), (0.10, False)])
+def test_claims_check_can_come_out_either_way(tmp_path, fotsmc_60, holds):
+    # Synthetic summary: AFONTSMC 0.03 < FOTSMC < TSMC 0.09 at 30 and 60 deg. FOTSMC at 60 deg:
+    # 0.045 keeps the order, 0.0302 is within the 1 % margin of AFONTSMC (a tie), 0.10 > TSMC.
+    rows = []
+    for angle in (30.0, 60.0):
+        for ctrl, v in (("afontsmc", 0.03), ("fotsmc", 0.045), ("tsmc", 0.09)):
+            if ctrl == "fotsmc" and angle == 60.0:
+                v = fotsmc_60
+            for m in studies.SUMMARY_METRICS:
+                rows.append([ctrl, angle, m, 1, v, "nan", v, v])
+    _write(tmp_path / "comparison" / "summary.csv",
+           ["controller", "angle_deg", "metric", "n", "mean", "std", "min", "max"], rows)
+    claims = report.check_claims(tmp_path)
+    first = claims[0]
+    assert first["claim"].startswith("AFONTSMC < FOTSMC < TSMC in heave RMSE")
+    assert first["holds"] is holds
+    assert any(c["holds"] is None for c in claims)  # the studies not run are 'not measured'
+
+
+# ------------------------------------------------------------------------------------------
+# through the FMUs
+# ------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def short_results(fmu_dir, tmp_path_factory):
+    """All four studies on a 2 s horizon (quick settings, 1 seed, 60 deg), both cores."""
+    out = tmp_path_factory.mktemp("studies")
+    settings = StudySettings.quick_settings(out, fmu_dir, jobs=2)
+    settings.stop, settings.window_start = 2.0, 0.5
+    outputs = {name: fn(settings) for name, fn in studies.STUDY_FUNCTIONS.items()}
+    return out, settings, outputs
+
+
+@pytest.mark.fmu
+def test_case_system_wires_the_extra_observers_like_the_loop_observer(fmu_dir):
+    case = studies.observer_cases(StudySettings.quick_settings("/tmp", fmu_dir))[0]
+    system, options = studies.case_system(case, fmu_dir)
+    names = system.component_names
+    assert names[:3] == ["reference", "plant", "observer"]
+    assert names[3:12] == [n for n, _ in case.extra_observers]  # right after 'observer'
+    loop_inputs = sorted((c.start_element, c.start_connector, c.end_connector)
+                         for c in system.connections if c.end_element == "observer")
+    for name, params in case.extra_observers:
+        inputs = sorted((c.start_element, c.start_connector, c.end_connector)
+                        for c in system.connections if c.end_element == name)
+        assert inputs == loop_inputs
+        assert not [c for c in system.connections if c.start_element == name]  # drives nothing
+        values = system.parameter_sets[name].values
+        assert all(values[k][1] == v for k, v in params.items())
+        assert f"{name}.dhat_z" in options.record
+
+
+@pytest.mark.fmu
+def test_setpoint_cases_drop_only_the_reference_derivative_connections(fmu_dir):
+    ff, _ = studies.case_system(Case(stop=1.0, window_start=0.0, step_time=0.5), fmu_dir)
+    sp, _ = studies.case_system(Case(stop=1.0, window_start=0.0, step_time=0.5,
+                                     feedforward=False), fmu_dir)
+    dropped = set(ff.connections) - set(sp.connections)
+    assert {c.start_connector for c in dropped} == set(studies.FEEDFORWARD)
+    assert {c.end_element for c in dropped} == {"controller", "observer"}
+    assert set(sp.connections) < set(ff.connections)
+
+
+@pytest.mark.fmu
+def test_extra_observer_with_the_loop_gain_equals_the_loop_observer_bit_for_bit(short_results):
+    _, _, outputs = short_results
+    s = outputs["observer"].results[0].series
+    for chan in ("dhat_z", "dhat_theta"):
+        assert np.array_equal(s[f"obs_g10_12.{chan}"], s[f"observer.{chan}"])  # same signals
+        # and the test can fail: a different gain gives a different estimate
+        assert not np.array_equal(s[f"obs_g2_12.{chan}"] if chan == "dhat_z"
+                                  else s[f"obs_g10_5.{chan}"], s[f"observer.{chan}"])
+
+
+@pytest.mark.fmu
+def test_run_cases_is_independent_of_workers_and_reports_a_failure_with_its_case(fmu_dir):
+    cases = [
+        Case("tsmc", 90.0, 1.5, 1, 1.0, window_start=0.2),
+        Case("afontsmc", 30.0, 1.0, 2, 1.0, window_start=0.2,
+             overrides={"actuator.limit_fore": 5.0}),  # outside the FMU's range: fails
+        Case("fotsmc", 150.0, 2.0, 3, 1.0, window_start=0.2),
+    ]
+    serial = studies.run_cases(cases, fmu_dir, jobs=1)
+    parallel = studies.run_cases(cases, fmu_dir, jobs=2)
+    assert [r.case for r in parallel] == cases  # input order, whatever finished first
+    assert [r.status for r in parallel] == ["ok", "error", "ok"]
+    for a, b in zip(serial, parallel, strict=True):
+        assert a.metrics.keys() == b.metrics.keys()
+        assert all(a.metrics[k] == b.metrics[k] or (math.isnan(a.metrics[k])
+                                                   and math.isnan(b.metrics[k]))
+                   for k in a.metrics)  # bit-identical: a run is a pure function of its case
+    err = parallel[1].error
+    assert "'actuator'" in err and "t = 0.0" in err and "limit_fore" in err
+    assert math.isnan(parallel[1].metrics["heave_rmse"])
+
+
+@pytest.mark.fmu
+def test_studies_write_their_tables_and_the_report_contains_every_table(short_results):
+    out, _, outputs = short_results
+    expected = {
+        "observer": ["table2.csv", "fndob_vs_dob.csv", "metrics.csv", "series_seed0.csv",
+                     "fig3_disturbance_force.png", "fig6_error_moment.png"],
+        "comparison": ["table3_heave_rmse.csv", "table4_heave_mean_abs.csv",
+                       "table5_pitch_rmse.csv", "table6_pitch_mean_abs.csv", "flaps.csv",
+                       "summary.csv", "fig7_z.png", "fig13_heave_rmse.png"],
+        "tracking": ["convergence.csv", "metrics.csv", "fig15_tracking_case1.png"],
+        "saturation": ["saturation.csv", "summary.csv", "saturation_step.png"],
+    }
+    for study, files in expected.items():
+        assert not outputs[study].failures, outputs[study].failures
+        for name in files:
+            assert (out / study / name).is_file(), f"{study}/{name}"
+    table2 = list(csv.DictReader(open(out / "observer" / "table2.csv")))
+    assert len(table2) == 8  # the eight gains of paper Table 2
+    path = report.write_report(out, compare_wall_time=1.0)
+    text = path.read_text()
+    for heading in ("Claims of the paper", "Run settings", "**Table 2**", "**Table 3**",
+                    "**Table 4**", "**Table 5**", "**Table 6**", "Flaps (chattering)",
+                    "Tracking (Figs 15-16)", "Saturation-active", "0.076", "0.1858"):
+        assert heading in text, heading
+    assert "not measured" not in text  # every claim measured on these results
+    assert "observer/fig3_disturbance_force.png" in text
