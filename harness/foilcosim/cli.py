@@ -7,7 +7,7 @@ Subcommands (``foilcosim <command> --help`` for the options of each):
     observer-study       paper Table 2, Figs 3-6 (observer gains, FNDOB vs DOB)
     compare-controllers  paper Tables 3-6, Figs 7-14 (TSMC / FOTSMC / AFONTSMC, five angles)
     tracking             paper Figs 15-16 (tanh steps, convergence times)
-    saturation           tight flap limit, rate limit, heavy sea (anti-windup; beyond the paper)
+    saturation           tight flap limit and rate limit (anti-windup; beyond the paper)
     report               write <out>/report.md from the study results
     compare              all four studies, then the report (what ``make compare`` runs)
 
@@ -139,7 +139,7 @@ def _study_options(p: argparse.ArgumentParser, stop_help: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of ``foilcosim`` (one subparser per command)."""
     parser = argparse.ArgumentParser(
-        prog="foilcosim", description=__doc__.splitlines()[0], epilog=EPILOG,
+        prog="foilcosim", description=__doc__.splitlines()[0].replace("``", ""), epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="command", required=True)
@@ -194,10 +194,10 @@ def build_parser() -> argparse.ArgumentParser:
         ("tracking", "paper Figs 15-16, convergence times",
          "time simulated after each step [s] (default 20)"),
         ("saturation", "saturation-active scenario (anti-windup)",
-         f"run length [s] (default {DEFAULT_STOP:g})"),
+         "time simulated after the step [s] (default 20)"),
         ("compare", "all four studies and the report (make compare)",
-         f"run length [s] of the observer, comparison and saturation studies (default "
-         f"{DEFAULT_STOP:g}); tracking keeps its 20 s after the step"),
+         f"run length [s] of the observer and comparison runs (default {DEFAULT_STOP:g}); "
+         "tracking and saturation keep their 20 s after the step"),
     ):
         p = sub.add_parser(name, help=help_, formatter_class=fmt,
                            epilog=f"examples:\n  foilcosim {name}\n  foilcosim {name} --quick "
@@ -314,7 +314,7 @@ def _settings(args, study: str):
         angles = (60.0,) if args.quick else (30.0, 60.0, 90.0, 120.0, 150.0)
     if not angles:
         raise UsageError("--angles: at least one angle is required")
-    if study == "tracking":
+    if study in ("tracking", "saturation"):  # --stop = the time after the step
         stop = None if args.command == "compare" else args.stop
     else:
         stop = args.stop if args.stop is not None else (None if args.quick else DEFAULT_STOP)
@@ -323,11 +323,16 @@ def _settings(args, study: str):
         out=args.out, fmu_dir=args.fmu_dir, angles=tuple(angles), quick=args.quick,
         progress=None if args.quiet else sys.stderr,
     )
-    if study != "tracking" and settings.window_start >= settings.run_stop():
+    if study in ("observer", "comparison") and settings.window_start >= settings.run_stop():
         raise UsageError(
             f"--window {settings.window_start:g}: must be < the run length "
             f"{settings.run_stop():g} s"
         )
+    return settings
+
+
+def _check_cases(settings, study: str) -> None:
+    """Every run of the study must end on the step grid (needs the FMUs: after the build)."""
     from foilcosim.master import ConfigurationError, steps_between
     from foilcosim.studies import CASE_BUILDERS
 
@@ -336,7 +341,6 @@ def _settings(args, study: str):
             steps_between(case.start, case.stop, case.step)
     except (ConfigurationError, ValueError) as e:
         raise UsageError(f"--stop/--step: {e}") from None
-    return settings
 
 
 def _run_studies(args, studies: list[str]) -> tuple[int, float]:
@@ -345,6 +349,8 @@ def _run_studies(args, studies: list[str]) -> tuple[int, float]:
     settings = {study: _settings(args, study) for study in studies}  # check options first
     if not args.no_build:
         ensure_fmus(args.fmu_dir)
+    for study in studies:
+        _check_cases(settings[study], study)
     wall0 = _time.perf_counter()
     failed = 0
     for study in studies:

@@ -313,14 +313,15 @@ def _settings_section(out: Path, studies: Sequence[str], compare_wall: float | N
             rows.append([s, "not run", "", "", "", "", ""])
             continue
         st = info["settings"]
-        horizon = info.get("stop_s", "")
-        if s == "tracking":
+        horizon, window = f"0 to {info.get('stop_s', '')}", st["window_start_s"]
+        if s in ("tracking", "saturation"):
             horizon = f"t_s - {info.get('lead_s')} to t_s + {info.get('after_s')}"
+            window = "t_s"
         rows.append([s, info["n_runs"], ",".join(map(str, st["seeds"])), st["step_s"],
-                     st["window_start_s"], horizon, f"{info['wall_time_s']:.1f}"])
+                     window, horizon, f"{info['wall_time_s']:.1f}"])
         failures += [f"- {s}: {f}" for f in info["failures"]]
     text = [_md_table(["study", "runs", "seeds", "macro step [s]", "metrics window t >= [s]",
-                       "stop [s]", "wall time [s]"], rows)]
+                       "runs span [s]", "wall time [s]"], rows)]
     if compare_wall is not None:
         text.append(f"\nTotal wall time of `foilcosim compare`: {compare_wall:.1f} s.")
     text.append("\nFailed runs: " + ("none." if not failures else "\n" + "\n".join(failures)))
@@ -361,7 +362,7 @@ def _observer_section(out: Path) -> str:
 def _pm(r: Mapping[str, str], base: str, digits: int) -> str:
     mean, std = _num(r.get(f"{base}_mean")), _num(r.get(f"{base}_std"))
     if math.isnan(mean):
-        return "failed"
+        return "n/a"
     return _f(mean, digits) if math.isnan(std) else f"{_f(mean, digits)} ± {_f(std, digits)}"
 
 
@@ -436,9 +437,9 @@ def _saturation_section(out: Path) -> str:
     info = _info(out, "saturation") or {}
     sc = info.get("scenarios", {})
     desc = "; ".join(
-        f"'{k}': Hs {v['hs_m']} m, " + ("the case-1 tanh step (as wired), metrics from t_s"
-                                        if v["tanh_step"] else
-                                        f"regulation, {info.get('stop_s')} s runs")
+        f"'{k}': Hs {v['hs_m']} m, " + (
+            f"the case-1 tanh step (as wired), runs from t_s - {info.get('lead_s')} s to t_s + "
+            f"{info.get('after_s')} s, metrics from t_s" if v["tanh_step"] else "regulation")
         for k, v in sc.items())
     text = [
         f"Beyond the paper (DESIGN section 4): flap limit ±{info.get('limit_deg')} deg and rate "
@@ -451,7 +452,8 @@ def _saturation_section(out: Path) -> str:
                    "saturated aft", "settling [s]", "peak abs(e) [m]"],
                   [[r["scenario"], r["variant"], _pm(r, "heave_rmse", 4), _pm(r, "pitch_rmse", 4),
                     _pm(r, "flap_fore_rate_rms", 1), _pm(r, "flap_aft_rate_rms", 1),
-                    _pm(r, "sat_fore", 3), _pm(r, "sat_aft", 3), _pm(r, "settle_time", 2),
+                    _pm(r, "sat_fore", 3), _pm(r, "sat_aft", 3),
+                    f"{_pm(r, 'settle_time', 2)} ({r.get('settled', '?')}/{r['n']} settled)",
                     _pm(r, "peak_error", 4)] for r in sat]),
         "", *_figures(out, "saturation"),
     ]

@@ -30,8 +30,8 @@ Studies (DESIGN section 8, paper Sec. 4; choices in docs/decisions/studies.md):
    else the time from t_s to the first sample at or after t_s + 3 w inside the band.
 4. ``saturation`` (beyond the paper, DESIGN section 4): flap limit +-5 deg and a 30 deg/s rate
    limit, chi 60 deg, with the three controllers and AFONTSMC without its anti-windup (the FMU's
-   ``antiwindup`` switch): scenario 'step' = the case-1 tanh step in Hs 1.5 m (as wired), and
-   'sea' = regulation in Hs 3.5 m.
+   ``antiwindup`` switch): scenario 'step' = the case-1 tanh step in Hs 1.5 m (as wired),
+   metrics from t_s.
 
 Metrics (eq 38) over the window t >= ``window_start`` (default 10 s; the tracking and step
 cases: t >= t_s): E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; angles in deg. RMS
@@ -96,6 +96,10 @@ __all__ = [
     "saturation_study",
     "settling_time",
     "simulate_case",
+    "case_parameters",
+    "antiwindup_switch",
+    "CASE_BUILDERS",
+    "STUDY_FUNCTIONS",
     "summarize",
     "tracking_cases",
     "tracking_study",
@@ -136,8 +140,10 @@ TRACKING_CONDITIONS = {
 SATURATION_LIMIT_DEG = 5.0  # flap position limit [deg], DESIGN section 4
 SATURATION_RATE_DEG = 30.0  # flap rate limit [deg/s], docs/decisions/studies.md
 SATURATION_ANGLE_DEG = 60.0  # [deg]
-# Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions/studies.md.
-SATURATION_SCENARIOS = {"step": (HS, True), "sea": (3.5, False)}
+# Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions/studies.md
+# (a heavy-sea regulation scenario, e.g. "sea": (3.5, False), is supported but not run by
+# default: at Hs 3-3.5 m a 5 deg flap loses control authority on some seeds).
+SATURATION_SCENARIOS = {"step": (HS, True)}
 FEEDFORWARD = ("z_ref_dot", "z_ref_ddot", "theta_ref_dot", "theta_ref_ddot")
 SERIES_INTERVAL = 0.05  # sample interval of the time-series CSVs [s] (keeps results small)
 QUICK = {"stop": 5.0, "window_start": 1.0, "step_time": 2.0, "after": 3.0}  # --quick horizons
@@ -581,6 +587,11 @@ def run_cases(
     -------
     list of CaseResult
         A worker that dies or raises gives a failed result for its case, with the message.
+
+    Notes
+    -----
+    With ``jobs > 1`` the workers are spawned: a script calling this must guard its entry point
+    with ``if __name__ == "__main__":`` (the workers import the main module).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, numbers.Integral) or jobs < 1:
         raise ValueError(f"run_cases: jobs = {jobs!r}; a positive integer is required")
@@ -664,14 +675,6 @@ def summarize(values: Iterable[float]) -> dict[str, float]:
         "std": float(np.std(v, ddof=1)) if v.size > 1 else math.nan,
         "min": float(np.min(v)), "max": float(np.max(v)),
     }
-
-
-def _pm(s: Mapping[str, float], digits: int = 3) -> str:
-    if s["n"] == 0:
-        return "failed"
-    if math.isnan(s["std"]):
-        return f"{s['mean']:.{digits}f}"
-    return f"{s['mean']:.{digits}f}±{s['std']:.{digits}f}"
 
 
 def _write_series(path: Path, series: Mapping[str, np.ndarray], columns: Mapping[str, str],
@@ -1214,10 +1217,11 @@ def antiwindup_switch(fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> str | Non
 
 
 def saturation_cases(settings: StudySettings) -> list[Case]:
-    """Flap limit, rate limit; a tracking step in waves and a heavy sea (DESIGN section 4).
+    """Flap limit and rate limit with a tracking step in waves (DESIGN section 4).
 
     Scenarios (:data:`SATURATION_SCENARIOS`) x variants (the three controllers and, when the
-    AFONTSMC FMU exposes its switch, AFONTSMC without anti-windup) x seeds.
+    AFONTSMC FMU exposes its switch, AFONTSMC without anti-windup) x seeds. A step scenario runs
+    like a tracking case (``settings.stop`` = time after the step, default TRACKING_AFTER).
     """
     lim, rate = SATURATION_LIMIT_DEG * DEG, SATURATION_RATE_DEG * DEG
     act = {"actuator.limit_fore": lim, "actuator.limit_aft": lim, "actuator.rate_limit": rate}
@@ -1232,8 +1236,9 @@ def saturation_cases(settings: StudySettings) -> list[Case]:
             lead = QUICK["step_time"] if settings.quick else TRACKING_LEAD
             timing = dict(start=ts - lead, stop=ts + _tracking_after(settings), window_start=ts,
                           step_time=ts)
-        else:
-            timing = dict(stop=settings.run_stop(), window_start=settings.run_window())
+        else:  # regulation: the study's --stop is the time after the step, so a fixed length
+            stop = QUICK["stop"] if settings.quick else STOP
+            timing = dict(stop=stop, window_start=min(settings.window_start, stop / 2))
         for name, ctrl, extra in variants:
             for i, seed in enumerate(settings.seeds):
                 cases.append(Case(
@@ -1267,15 +1272,17 @@ def saturation_study(settings: StudySettings) -> StudyOutput:
                              ["scenario", "variant"], metrics)
     table = Table(
         f"Saturation scenarios: flap limit +-{SATURATION_LIMIT_DEG:g} deg, rate limit "
-        f"{SATURATION_RATE_DEG:g} deg/s, chi {SATURATION_ANGLE_DEG:g} deg; 'step': case-1 tanh "
-        f"step in Hs {SATURATION_SCENARIOS['step'][0]:g} m (metrics from t_s); 'sea': "
-        f"regulation in Hs {SATURATION_SCENARIOS['sea'][0]:g} m (t >= "
-        f"{settings.run_window():g} s); mean and std over {len(settings.seeds)} seed(s)",
-        ["scenario", "variant", "n",
+        f"{SATURATION_RATE_DEG:g} deg/s, chi {SATURATION_ANGLE_DEG:g} deg; " + "; ".join(
+            f"'{k}': Hs {hs:g} m, " + ("case-1 tanh step, metrics from t_s" if step else
+                                       f"regulation, t >= {settings.run_window():g} s")
+            for k, (hs, step) in SATURATION_SCENARIOS.items())
+        + f"; mean and std over {len(settings.seeds)} seed(s)",
+        ["scenario", "variant", "n", "settled",
          *(f"{c}_{s}" for c in SATURATION_COLUMNS for s in ("mean", "std"))])
     for (scenario, tag), rs in groups.items():
         row: list[Any] = [scenario, SATURATION_LABELS[tag],
-                          summarize(r.metrics["heave_rmse"] for r in rs)["n"]]
+                          summarize(r.metrics["heave_rmse"] for r in rs)["n"],
+                          summarize(r.metrics.get("settle_time", math.nan) for r in rs)["n"]]
         for c in SATURATION_COLUMNS:
             st = summarize(r.metrics.get(c, math.nan) for r in rs)
             row += [st["mean"], st["std"]]
@@ -1295,7 +1302,8 @@ def saturation_study(settings: StudySettings) -> StudyOutput:
         "limit_deg": SATURATION_LIMIT_DEG, "rate_limit_deg_s": SATURATION_RATE_DEG,
         "scenarios": {k: {"hs_m": v[0], "tanh_step": v[1]} for k, v in
                       SATURATION_SCENARIOS.items()},
-        "angle_deg": SATURATION_ANGLE_DEG, "stop_s": settings.run_stop(),
+        "angle_deg": SATURATION_ANGLE_DEG, "after_s": _tracking_after(settings),
+        "lead_s": QUICK["step_time"] if settings.quick else TRACKING_LEAD,
         "antiwindup_switch": antiwindup_switch(settings.fmu_dir)})
 
 
