@@ -151,8 +151,8 @@ class ControllerSlave(SampledSlave):
             (v["z_ref_ddot"], v["theta_ref_ddot"]), (v["dhat_z"], v["dhat_theta"]),
             (v["excess_fore"], v["excess_aft"]),
         )
-        self.cmd_fore, self.cmd_aft = float(out.cmd[0]), float(out.cmd[1])
-        self.s_z, self.s_theta = float(out.s[0]), float(out.s[1])
+        self.cmd_fore, self.cmd_aft = out.cmd.tolist()  # Python floats
+        self.s_z, self.s_theta = out.s.tolist()
         self.gain_hat = float(out.gain_hat)
         if not all(map(math.isfinite, (self.cmd_fore, self.cmd_aft))):
             raise ValueError(f"{self.modelName}: command became non-finite")

@@ -8,6 +8,7 @@ the outputs are the servo state, advanced in doStep with the command held over t
 """
 
 import math
+import struct
 
 from fmu_base import FoilSlave, Var
 
@@ -45,6 +46,7 @@ class FlapActuator(FoilSlave):
     )
 
     def build(self):
+        self._live_key = None
         self.core = FlapServo(ActuatorParameters(
             limit_fore=self.limit_fore, limit_aft=self.limit_aft,
             rate_limit=self.rate_limit, time_constant=self.time_constant,
@@ -56,6 +58,7 @@ class FlapActuator(FoilSlave):
 
     def advance(self, time, n_sub):
         self._publish(self.core.step(self._cmd(), n_sub * self.internal_step_size))
+        self._live_key = None
 
     def _publish(self, out):
         self.flap_fore, self.flap_aft = (float(v) for v in out.flap)
@@ -63,11 +66,16 @@ class FlapActuator(FoilSlave):
         self.saturated_fore, self.saturated_aft = out.saturated
 
     def live_output(self, name):
-        # Ideal servo: outputs follow the current command. Before initialization, or with a
-        # non-finite command (rejected at the next doStep), the last published value is returned:
-        # a getter must never raise (pythonfmu would turn it into fmi2Fatal).
-        if self._core_built and self.core.feedthrough and all(map(math.isfinite, self._cmd())):
-            self._publish(self.core.evaluate(self._cmd()))
+        # Ideal servo: outputs follow the current command, re-evaluated only when it changed
+        # (key: the exact bits, since -0.0 == 0.0). Before initialization, or with a non-finite
+        # command (rejected at the next doStep), the last published value is returned: a getter
+        # must never raise (pythonfmu would turn it into fmi2Fatal).
+        if self._core_built and self.core.feedthrough:
+            cmd = self._cmd()
+            key = struct.pack("<2d", *cmd)
+            if key != self._live_key and all(map(math.isfinite, cmd)):
+                self._publish(self.core.evaluate(cmd))
+                self._live_key = key
         return getattr(self, name)
 
     def core_state(self):
@@ -75,3 +83,4 @@ class FlapActuator(FoilSlave):
 
     def restore_core_state(self, state):
         self.core.set_state(state)
+        self._live_key = None

@@ -235,6 +235,74 @@ class FoilSlave(Fmi2Slave):
     def live_output(self, name: str):
         return getattr(self, name)
 
+    # -- value access (the same semantics as pythonfmu's Fmi2Slave, without its per-variable
+    # -- isinstance checks on ABCs and lambda calls) ------------------------------------------
+    def _access(self) -> dict:
+        """Per FMI type: vr -> attribute name (plain variables) or getter (live outputs), and
+        vr -> attribute name for setting; rebuilt if variables were registered since."""
+        tables = self.__dict__.get("_access_tables")
+        if tables is None or tables["count"] != len(self.vars):
+            tables = {"count": len(self.vars)}
+            for kind in (Real, Integer, Boolean):
+                tables[("get", kind)], tables[("set", kind)] = {}, {}
+            cls = type(self)
+            for vr, var in self.vars.items():
+                kind = next((k for k in (Real, Integer, Boolean) if isinstance(var, k)), None)
+                if kind is None:
+                    continue
+                decl = self._by_name.get(var.name)
+                # a plain instance attribute: pythonfmu's default getter/setter is
+                # getattr/setattr(self, name), i.e. this instance's __dict__ entry
+                plain = "." not in var.name and not hasattr(cls, var.name)
+                live = decl is not None and decl.causality == "output" and bool(decl.depends)
+                if plain and not live and decl is not None:
+                    tables[("get", kind)][vr] = var.name
+                else:
+                    tables[("get", kind)][vr] = var.getter
+                if plain and decl is not None and var.setter is not None:
+                    tables[("set", kind)][vr] = var.name
+            self._access_tables = tables
+        return tables
+
+    def _get_values(self, kind, convert, vrs, fallback):
+        table = self._access()[("get", kind)]
+        values = self.__dict__
+        out = []
+        for vr in vrs:
+            getter = table.get(vr)
+            if getter is None:  # unknown vr or another type: pythonfmu's loop raises its error
+                return fallback(vrs)
+            out.append(convert(values[getter] if getter.__class__ is str else getter()))
+        return out
+
+    def _set_values(self, kind, vrs, values, fallback) -> None:
+        table = self._access()[("set", kind)]
+        attrs = self.__dict__
+        for vr, value in zip(vrs, values, strict=False):  # pythonfmu's zip semantics
+            name = table.get(vr)
+            if name is None:  # not a plain variable of this type: pythonfmu's own handling
+                fallback([vr], [value])
+            else:
+                attrs[name] = value
+
+    def get_real(self, vrs):
+        return self._get_values(Real, float, vrs, super().get_real)
+
+    def get_integer(self, vrs):
+        return self._get_values(Integer, int, vrs, super().get_integer)
+
+    def get_boolean(self, vrs):
+        return self._get_values(Boolean, bool, vrs, super().get_boolean)
+
+    def set_real(self, vrs, values):
+        self._set_values(Real, vrs, values, super().set_real)
+
+    def set_integer(self, vrs, values):
+        self._set_values(Integer, vrs, values, super().set_integer)
+
+    def set_boolean(self, vrs, values):
+        self._set_values(Boolean, vrs, values, super().set_boolean)
+
     # -- model description -----------------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:
         root = super().to_xml(model_options or {})

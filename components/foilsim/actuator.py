@@ -151,6 +151,28 @@ def _check_cmd(cmd) -> np.ndarray:
     return c
 
 
+def _cmd_pair(cmd) -> tuple[float, float]:
+    """:func:`_check_cmd` as two Python floats; tuples/lists of floats and float arrays skip
+    numpy."""
+    t = type(cmd)
+    if t is tuple or t is list:
+        if len(cmd) == 2:
+            a, b = cmd
+            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
+                return a, b
+    elif t is np.ndarray and cmd.shape == (2,) and cmd.dtype == np.float64:
+        a, b = cmd.tolist()
+        if math.isfinite(a) and math.isfinite(b):
+            return a, b
+    a, b = _check_cmd(cmd).tolist()  # the checked path (raises with the message)
+    return a, b
+
+
+def _clip(x: float, limit: float) -> float:
+    """np.clip(x, -limit, limit) of one float (limit > 0)."""
+    return min(max(x, -limit), limit)
+
+
 class FlapServo:
     """Saturating fore/aft flap servo (paper eq 17, plus optional rate limit and lag).
 
@@ -182,12 +204,14 @@ class FlapServo:
                     f"[-{self._limits[i]!r}, {self._limits[i]!r}] rad"
                 )
         self._initial = init.copy()
+        self._lim = tuple(self._limits.tolist())  # per-step copies as Python floats
+        self._feedthrough = params.feedthrough
         self.reset()
 
     # -- state -----------------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the initial angles, flags cleared."""
-        self._flap = self._initial.copy()
+        self._flap = tuple(self._initial.tolist())  # applied angles, Python floats
         self._pos = [False, False]
         self._rate = [False, False]
 
@@ -207,7 +231,7 @@ class FlapServo:
                 f"FlapServo.set_state: flap = {state['flap']!r} must hold 2 angles within "
                 f"+-{self._limits.tolist()} rad"
             )
-        self._flap = flap
+        self._flap = tuple(flap.tolist())
         self._pos = [bool(v) for v in state["position_limited"]]
         self._rate = [bool(v) for v in state["rate_limited"]]
 
@@ -219,16 +243,19 @@ class FlapServo:
     @property
     def flap(self) -> np.ndarray:
         """Applied angles [fore, aft] [rad] (a copy)."""
-        return self._flap.copy()
+        return np.array(self._flap)
 
     # -- evaluation --------------------------------------------------------------------------------
     def _outputs(self, flap, cmd, pos, rate) -> ActuatorOutputs:
+        """Outputs from pairs of floats (flap, cmd) and pairs of flags."""
+        f0, f1 = flap
+        (p0, p1), (r0, r1) = pos, rate  # Python bools
         return ActuatorOutputs(
-            flap=flap.copy(),
-            excess=flap - cmd,
-            saturated=(bool(pos[0] or rate[0]), bool(pos[1] or rate[1])),
-            position_limited=(bool(pos[0]), bool(pos[1])),
-            rate_limited=(bool(rate[0]), bool(rate[1])),
+            flap=np.array([f0, f1]),
+            excess=np.array([f0 - cmd[0], f1 - cmd[1]]),
+            saturated=(p0 or r0, p1 or r1),
+            position_limited=(p0, p1),
+            rate_limited=(r0, r1),
         )
 
     def evaluate(self, cmd) -> ActuatorOutputs:
@@ -243,10 +270,12 @@ class FlapServo:
         cmd : array_like, shape (2,)
             Commanded angles [cmd_fore, cmd_aft] [rad], finite.
         """
-        c = _check_cmd(cmd)
-        if self.feedthrough:
-            flap = np.clip(c, -self._limits, self._limits)
-            pos = np.abs(c) > self._limits
+        c = _cmd_pair(cmd)
+        if self._feedthrough:
+            l0, l1 = self._lim
+            c0, c1 = c
+            flap = (_clip(c0, l0), _clip(c1, l1))
+            pos = (abs(c0) > l0, abs(c1) > l1)
             return self._outputs(flap, c, pos, (False, False))
         return self._outputs(self._flap, c, self._pos, self._rate)
 
@@ -265,23 +294,26 @@ class FlapServo:
         ActuatorOutputs
             At the end of the step (excess relative to ``cmd``).
         """
-        c = _check_cmd(cmd)
+        c = _cmd_pair(cmd)
         if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise ValueError(f"FlapServo.step: h = {h!r} s: must be finite and > 0")
+        # per flap on Python floats, the same operations as the array form of the docstring
         p = self.params
+        c0, c1 = c
+        d0, d1 = self._flap
         if p.time_constant > 0.0:
             decay = math.exp(-h / p.time_constant)
-            y = c + (self._flap - c) * decay
+            y0, y1 = c0 + (d0 - c0) * decay, c1 + (d1 - c1) * decay
         else:
-            y = c.copy()
-        rate = np.zeros(2, dtype=bool)
+            y0, y1 = c0, c1
+        rate = [False, False]
         if p.rate_limit > 0.0:
             max_move = p.rate_limit * h
-            move = y - self._flap
-            rate = np.abs(move) > max_move
-            y = self._flap + np.clip(move, -max_move, max_move)
-        pos = np.abs(y) > self._limits
-        self._flap = np.clip(y, -self._limits, self._limits)
-        self._pos = [bool(v) for v in pos]
-        self._rate = [bool(v) for v in rate]
+            m0, m1 = y0 - d0, y1 - d1
+            rate = [abs(m0) > max_move, abs(m1) > max_move]
+            y0, y1 = d0 + _clip(m0, max_move), d1 + _clip(m1, max_move)
+        l0, l1 = self._lim
+        self._pos = [abs(y0) > l0, abs(y1) > l1]
+        self._flap = (_clip(y0, l0), _clip(y1, l1))
+        self._rate = rate
         return self._outputs(self._flap, c, self._pos, self._rate)

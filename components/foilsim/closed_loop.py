@@ -219,7 +219,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     opt = options
     plant, observer, controller, servo, reference = _build(opt)
     n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
-    rec = {key: np.empty(n + 1) for key in RESULT_KEYS}
+    rows = []  # one tuple per sample, in RESULT_KEYS order (arrays built at the end)
 
     def sample(k, flap):
         t = k * h
@@ -228,18 +228,15 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
         x1, x2 = (y.z, y.theta), (y.z_dot, y.theta_dot)
         return t, y, x1, x2, ref, ref_dot, ref_ddot
 
-    def record(k, t, y, ref, d_hat, out, flap):
-        rec["time"][k] = t
-        rec["z"][k], rec["theta"][k] = y.z, y.theta
-        rec["z_dot"][k], rec["theta_dot"][k] = y.z_dot, y.theta_dot
-        rec["z_ref"][k], rec["theta_ref"][k] = ref
-        rec["dist_z"][k], rec["dist_theta"][k] = y.dist_z, y.dist_theta
-        rec["dhat_z"][k], rec["dhat_theta"][k] = d_hat
-        rec["cmd_fore"][k], rec["cmd_aft"][k] = out.cmd
-        rec["flap_fore"][k], rec["flap_aft"][k] = flap
-        rec["s_z"][k], rec["s_theta"][k] = out.s
-        rec["gain_hat"][k] = out.gain_hat
-        rec["wave_elevation"][k] = y.wave_elevation
+    def record(t, y, ref, d_hat, out, flap):
+        (z_ref, theta_ref), (dhat_z, dhat_theta) = ref.tolist(), d_hat.tolist()
+        (cmd_fore, cmd_aft), (flap_fore, flap_aft) = out.cmd.tolist(), flap.tolist()
+        s_z, s_theta = out.s.tolist()
+        rows.append((
+            t, y.z, y.theta, y.z_dot, y.theta_dot, z_ref, theta_ref, y.dist_z, y.dist_theta,
+            dhat_z, dhat_theta, cmd_fore, cmd_aft, flap_fore, flap_aft, s_z, s_theta,
+            out.gain_hat, y.wave_elevation,
+        ))
 
     # t0: the sampled components have not sampled yet (their FMU outputs hold their start
     # values, 0): d_hat_0 = 0, cmd_0 = 0, so flap_0 = actuator(0).
@@ -248,7 +245,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     d_hat, out = zero, ControllerOutput(cmd=zero, s=zero, gain_hat=0.0)
     act = servo.evaluate(out.cmd)
     flap, excess = act.flap, act.excess
-    record(0, t, y, ref, d_hat, out, flap)
+    record(t, y, ref, d_hat, out, flap)
     for k in range(n):
         plant.advance(flap, n_sub)
         t, y, x1, x2, ref, ref_dot, ref_ddot = sample(k + 1, flap)
@@ -256,8 +253,9 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
         out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
         act = servo.step(out.cmd, h)
         flap, excess = act.flap, act.excess
-        record(k + 1, t, y, ref, d_hat, out, flap)
-    return rec
+        record(t, y, ref, d_hat, out, flap)
+    table = np.array(rows, dtype=float)
+    return {key: np.ascontiguousarray(table[:, i]) for i, key in enumerate(RESULT_KEYS)}
 
 
 def metrics(result: dict, t_start: float = 20.0) -> dict:

@@ -83,7 +83,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.plant import NOMINAL, Coefficients, nominal_model
+from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
     "AdaptiveGains",
@@ -136,11 +136,6 @@ def _pair(owner: str, name: str, value, lo=0.0, lo_open=True, unit=""):
     return vals
 
 
-def _sig(x: np.ndarray, r: float) -> np.ndarray:
-    """sig^r(x) = |x|^r sign(x) elementwise (continuous, sig^r(0) = 0)."""
-    return np.sign(x) * np.abs(x) ** r
-
-
 def regularised_sig(e, r: float, e_c: float) -> tuple[np.ndarray, np.ndarray]:
     """Bounded-slope sig^r, sigma(e) ~ sig^r(e) for 0 < r < 1, and its derivative sigma'(e).
 
@@ -183,6 +178,88 @@ def _vec(owner: str, name: str, value) -> np.ndarray:
         if not math.isfinite(v[i]):
             raise ValueError(f"{owner}.step: {name}[{i}] = {v[i]!r}: must be finite")
     return v
+
+
+def _vec2(owner: str, name: str, value) -> tuple[float, float]:
+    """:func:`_vec` as two Python floats; tuples/lists of floats and float arrays skip numpy."""
+    t = type(value)
+    if t is tuple or t is list:
+        if len(value) == 2:
+            a, b = value
+            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
+                return a, b
+    elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
+        a, b = value.tolist()
+        if math.isfinite(a) and math.isfinite(b):
+            return a, b
+    a, b = _vec(owner, name, value).tolist()  # the checked path (raises with the message)
+    return a, b
+
+
+def _sgn(x: float) -> float:
+    """np.sign of one float (np.sign(-0.0) = 0.0, NaN stays NaN)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0 if x == 0.0 else x
+
+
+def _powers(values, exponent) -> list:
+    """values ** exponent computed by numpy, as a list of floats.
+
+    The per-step code works on Python floats but takes its powers from numpy: numpy's ``**``
+    (vectorized pow; sqrt, square and reciprocal for the exponents 0.5, 2 and -1) rounds
+    differently from ``math.pow`` in the last bit, and the results must not depend on it.
+    """
+    return (np.array(values) ** exponent).tolist()
+
+
+class _RegularisedSig:
+    """:func:`regularised_sig` of one (r, e_c) on two Python floats, the per-step form.
+
+    The same floating-point operations as the array function (with its powers from numpy,
+    :func:`_powers`), the constants e_c^r, e_c^(r-1), a, b computed once.
+    """
+
+    def __init__(self, r: float, e_c: float):
+        self.r, self.e_c = r, e_c
+        self.r1 = r - 1.0
+        self.a, self.b = 0.5 * (3.0 - r), 0.5 * (r - 1.0)
+        self.b3 = 3.0 * self.b
+        self.c_sig = e_c**r
+        self.c_dsig = e_c ** (r - 1.0)
+
+    def pair(self, e0: float, e1: float, slope: bool = True):
+        """(sigma(e0), sigma(e1), sigma'(e0), sigma'(e1)); the slopes are None if not slope."""
+        ec = self.e_c
+        ae0, ae1 = abs(e0), abs(e1)
+        out0, out1 = ae0 >= ec, ae1 >= ec
+        d0 = d1 = None
+        if not (out0 and out1):  # the cubic inside the zone (x = 0 outside, as the array form)
+            x0 = 0.0 if out0 else e0 / ec
+            x1 = 0.0 if out1 else e1 / ec
+            c0, c1 = _powers((x0, x1), 3)
+            a, b, b3 = self.a, self.b, self.b3
+            s0 = self.c_sig * (a * x0 + b * c0)
+            s1 = self.c_sig * (a * x1 + b * c1)
+            if slope:
+                d0 = self.c_dsig * (a + b3 * x0 * x0)
+                d1 = self.c_dsig * (a + b3 * x1 * x1)
+        if out0 or out1:  # sig^r outside (|e| = 1 where unused, as the array form)
+            safe = (ae0 if out0 else 1.0, ae1 if out1 else 1.0)
+            p0, p1 = _powers(safe, self.r)
+            if out0:
+                s0 = _sgn(e0) * p0
+            if out1:
+                s1 = _sgn(e1) * p1
+            if slope:
+                q0, q1 = _powers(safe, self.r1)
+                if out0:
+                    d0 = self.r * q0
+                if out1:
+                    d1 = self.r * q1
+        return s0, s1, d0, d1
 
 
 def _floats(a) -> list:
@@ -479,52 +556,83 @@ class _SlidingModeBase:
         self._k1 = np.array(common.k1, dtype=float)
         self._k2 = np.array(common.k2, dtype=float)
         self._w = np.array(common.disturbance_bound, dtype=float)
+        # per-step constants as Python floats (same values as the arrays above)
+        self._chi_f = tuple(self._chi.tolist())
+        self._nk1_f = tuple((-self._k1).tolist())
+        self._k2_f = tuple(self._k2.tolist())
+        self._sig_key = None  # the ControllerGains the two _RegularisedSig below are built from
+        self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
 
     # -- helpers -----------------------------------------------------------------------------
     def _inputs(self, x1, x2, xd, xd_dot, xd_ddot, d_hat, excess):
+        """The seven inputs validated, each as a pair of Python floats."""
         o = type(self).__name__
-        vals = [
-            _vec(o, name, v)
-            for name, v in (
-                ("x1", x1),
-                ("x2", x2),
-                ("xd", xd),
-                ("xd_dot", xd_dot),
-                ("xd_ddot", xd_ddot),
-                ("d_hat", d_hat),
-                ("excess", excess),
-            )
-        ]
+        vals = (
+            _vec2(o, "x1", x1),
+            _vec2(o, "x2", x2),
+            _vec2(o, "xd", xd),
+            _vec2(o, "xd_dot", xd_dot),
+            _vec2(o, "xd_ddot", xd_ddot),
+            _vec2(o, "d_hat", d_hat),
+            _vec2(o, "excess", excess),
+        )
         if not abs(vals[0][1]) < 0.5 * math.pi:
             raise ValueError(
-                f"{o}.step: x1[1] (theta) = {vals[0][1]!r} rad: allowed range is (-pi/2, pi/2)"
+                f"{o}.step: x1[1] (theta) = {np.float64(vals[0][1])!r} rad: allowed range is "
+                "(-pi/2, pi/2)"
             )
         return vals
 
-    def _reaching_power(self, s: np.ndarray) -> np.ndarray:
-        c = self.common
-        return -self._k1 * regularised_sig(s, c.m, c.eps)[0] - self._k2 * _sig(s, c.n)
+    def _nominal(self, x1, x2):
+        """Nominal model at (x1, x2) (pairs of floats): f0, f1 and B as an ndarray (2, 2)."""
+        coeffs = self.coefficients
+        if coeffs is not self._flap_key:
+            self._flap_key, self._flap_acc = coeffs, _flap_accelerations(coeffs)
+        f0, f1, b00, b01, b10, b11 = _nominal_terms(
+            coeffs, self._flap_acc, x1[0], x1[1], x2[0], x2[1]
+        )
+        return f0, f1, np.array([[b00, b01], [b10, b11]])
 
-    def _terminal(self, e1: np.ndarray, e1_dot: np.ndarray):
-        """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded)."""
+    def _sigs(self):
+        """(terminal, reaching) :class:`_RegularisedSig` of the current ``common`` gains."""
         c = self.common
-        sig_r, dsig = regularised_sig(e1, c.ratio, c.terminal_eps)
-        return c.beta * sig_r, c.beta * dsig * e1_dot
+        if c is not self._sig_key:
+            self._sig_key = c
+            self._sig_pair = (_RegularisedSig(c.ratio, c.terminal_eps), _RegularisedSig(c.m, c.eps))
+        return self._sig_pair
 
-    def _command(self, x1, x2, a, xd_ddot, d_hat) -> np.ndarray:
-        f, bmat = nominal_model(x1, x2, self.coefficients)
-        rhs = a + xd_ddot - f
+    def _reaching_power(self, s0: float, s1: float) -> tuple[float, float]:
+        """-K1 sig_eps^m(S) - K2 sig^n(S), per channel."""
+        m0, m1, _, _ = self._sigs()[1].pair(s0, s1, slope=False)
+        n0, n1 = _powers((abs(s0), abs(s1)), self.common.n)
+        (nk10, nk11), (k20, k21) = self._nk1_f, self._k2_f
+        return nk10 * m0 - k20 * (_sgn(s0) * n0), nk11 * m1 - k21 * (_sgn(s1) * n1)
+
+    def _terminal(self, e0: float, e1: float, ed0: float, ed1: float):
+        """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded), per channel:
+        (term0, term1, rate0, rate1)."""
+        beta = self.common.beta
+        s0, s1, d0, d1 = self._sigs()[0].pair(e0, e1)
+        return beta * s0, beta * s1, beta * d0 * ed0, beta * d1 * ed1
+
+    def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> np.ndarray:
+        f0, f1, bmat = self._nominal(x1, x2)
+        r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self._uses_dhat:
-            rhs = rhs - d_hat
-        return np.linalg.solve(bmat, rhs)
+            r0, r1 = r0 - d_hat[0], r1 - d_hat[1]
+        return np.linalg.solve(bmat, np.array([r0, r1]))
 
     def _finish(self, cmd, s, gain) -> ControllerOutput:
-        if not (np.all(np.isfinite(cmd)) and np.all(np.isfinite(s)) and math.isfinite(gain)):
+        """The output; ``s`` is a fresh ndarray (2,) owned by the output."""
+        c0, c1 = cmd.tolist()
+        s0, s1 = s.tolist()
+        if not (math.isfinite(c0) and math.isfinite(c1) and math.isfinite(s0)
+                and math.isfinite(s1) and math.isfinite(gain)):
             raise ValueError(
                 f"{type(self).__name__}.step: non-finite output at step {self._n} "
                 f"(cmd={cmd.tolist()}, s={s.tolist()}, gain={gain!r}); inputs out of range"
             )
-        return ControllerOutput(cmd=cmd, s=s.copy(), gain_hat=float(gain))
+        return ControllerOutput(cmd=cmd, s=s, gain_hat=float(gain))
 
     def _base_state(self) -> dict:
         return {
@@ -600,6 +708,7 @@ class Tsmc(_SlidingModeBase):
             raise ValueError(f"Tsmc: memory = {memory!r}: allowed values are {MEMORY_MODES}")
         self.tsmc = tsmc
         self._k_sw = tsmc.switching_margin * self._w
+        self._k_sw_f = tuple(self._k_sw.tolist())
         self.reset()
 
     def reset(self) -> None:
@@ -634,14 +743,20 @@ class Tsmc(_SlidingModeBase):
         x1, x2, xd, xd_dot, xd_ddot, d_hat, _ = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
-        e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate = self._terminal(e1, e1_dot)
-        s = e1_dot + self._chi * e1 + term
-        rate = self._reaching_power(s) - self._k_sw * np.sign(s)
-        self.target_rate = rate
-        v = rate - self._chi * e1_dot - term_rate
-        cmd = self._command(x1, x2, v, xd_ddot, d_hat)
-        out = self._finish(cmd, s, 0.0)
+        # per channel on Python floats, the same operations as the vector form
+        # e1 = x1 - xd, e1_dot = x2 - xd_dot, S = e1_dot + chi e1 + term,
+        # R = reaching power - K_sw sign(S), V = R - chi e1_dot - term_rate
+        chi0, chi1 = self._chi_f
+        e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
+        ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
+        t0, t1, tr0, tr1 = self._terminal(e0, e1, ed0, ed1)
+        s0, s1 = ed0 + chi0 * e0 + t0, ed1 + chi1 * e1 + t1
+        p0, p1 = self._reaching_power(s0, s1)
+        ksw0, ksw1 = self._k_sw_f
+        r0, r1 = p0 - ksw0 * _sgn(s0), p1 - ksw1 * _sgn(s1)
+        self.target_rate = np.array([r0, r1])
+        cmd = self._command(x1, x2, r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1, xd_ddot, d_hat)
+        out = self._finish(cmd, np.array([s0, s1]), 0.0)
         self._n += 1
         return out
 
@@ -736,17 +851,23 @@ class Fotsmc(_FractionalBase):
         x1, x2, xd, xd_dot, xd_ddot, d_hat, _ = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
-        c = self.common
-        e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate = self._terminal(e1, e1_dot)
-        s = self._surface_op.step(e1_dot) + self._chi * e1 + term
+        # per channel on Python floats, the same operations as the vector form
+        # S = D^(alpha-1) e1_dot + chi e1 + term, R = power - K tanh(S/eps), V = R - ...
+        eps = self.common.eps
+        chi0, chi1 = self._chi_f
+        e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
+        ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
+        t0, t1, tr0, tr1 = self._terminal(e0, e1, ed0, ed1)
+        j0, j1 = self._surface_op.step([ed0, ed1]).tolist()
+        s0, s1 = j0 + chi0 * e0 + t0, j1 + chi1 * e1 + t1
         k = self.fractional.k_tanh
-        rate = self._reaching_power(s) - k * np.tanh(s / c.eps)
-        self.target_rate = rate
-        v = rate - self._chi * e1_dot - term_rate
-        a = self._demand_op.step(v)
-        cmd = self._command(x1, x2, a, xd_ddot, d_hat)
-        out = self._finish(cmd, s, k)
+        p0, p1 = self._reaching_power(s0, s1)
+        th0, th1 = np.tanh(np.array([s0 / eps, s1 / eps])).tolist()
+        r0, r1 = p0 - k * th0, p1 - k * th1
+        self.target_rate = np.array([r0, r1])
+        a0, a1 = self._demand_op.step([r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1]).tolist()
+        cmd = self._command(x1, x2, a0, a1, xd_ddot, d_hat)
+        out = self._finish(cmd, np.array([s0, s1]), k)
         self._n += 1
         return out
 
@@ -827,7 +948,7 @@ class Afontsmc(_FractionalBase):
             self._norm_op.reset()
         self._k_hat = float(self.fractional.k_tanh)
         self._phi = np.zeros(2)
-        self._dhat_prev = np.zeros(2)
+        self._dhat_prev = (0.0, 0.0)
 
     def get_state(self) -> dict:
         """Complete evolving state: K_hat, phi, previous samples, all fractional memories."""
@@ -860,7 +981,7 @@ class Afontsmc(_FractionalBase):
         self._base_set(state)
         self._k_hat = k_hat
         self._phi = phi
-        self._dhat_prev = dhat_prev
+        self._dhat_prev = tuple(dhat_prev.tolist())
 
     @property
     def k_hat(self) -> float:
@@ -874,29 +995,42 @@ class Afontsmc(_FractionalBase):
 
     # -- law -----------------------------------------------------------------------------------
     def _update_phi(self, s, excess, bmat) -> None:
+        """Eq 18 over the step just ended; s ndarray (2,), excess a pair of floats."""
         aw = self.antiwindup
         if not aw.enabled:
             return
-        b_du = bmat @ excess
-        i_bdu = self._norm_op.step(b_du) if self._norm_op is not None else None
+        ex = None
+        i_bdu = None
+        if self._norm_op is not None:
+            ex = np.array(excess)
+            i_bdu = self._norm_op.step(bmat @ ex)
         if self._n == 0:
             return  # no step has ended yet: the excess input carries no information
-        if float(np.linalg.norm(excess)) > aw.tau:
-            phi = self._phi_decay * self._phi + self._phi_gain * excess
+        e0, e1 = excess
+        if e0 == 0.0 and e1 == 0.0:
+            active = False  # |0| = 0 exactly
+        else:
+            if ex is None:
+                ex = np.array(excess)
+            active = math.sqrt(float(ex.dot(ex))) > aw.tau  # = np.linalg.norm(excess)
+        if active:
+            p0, p1 = self._phi.tolist()
+            dec, gain = self._phi_decay, self._phi_gain
+            phi = np.array([dec * p0 + gain * e0, dec * p1 + gain * e1])
             if aw.normalisation:
-                c = abs(float(s @ i_bdu)) + 0.5 * aw.rho**2 * float(excess @ excess)
+                c = abs(float(s @ i_bdu)) + 0.5 * aw.rho**2 * float(ex @ ex)
                 nu = c / (float(self._phi @ self._phi) + aw.eps_phi**2)
                 phi = phi / (1.0 + self.h * nu)
             self._phi = phi
         elif aw.unsaturated == "decay":
             self._phi = self._phi_decay * self._phi
 
-    def _update_gain(self, s) -> None:
+    def _update_gain(self, s_norm: float) -> None:
         if self._n == 0:
             return
         ad = self.adaptive
         k_min = self.fractional.k_tanh
-        target = k_min + float(np.linalg.norm(s)) / ad.sigma
+        target = k_min + s_norm / ad.sigma
         k = target + (self._k_hat - target) * self._k_decay
         self._k_hat = min(max(k, k_min), ad.k_max)
 
@@ -910,25 +1044,45 @@ class Afontsmc(_FractionalBase):
         x1, x2, xd, xd_dot, xd_ddot, d_hat, excess = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
-        c, ad = self.common, self.adaptive
-        e1, e1_dot = x1 - xd, x2 - xd_dot
-        term, term_rate = self._terminal(e1, e1_dot)
-        dhat_prev = d_hat if self._n == 0 else self._dhat_prev
-        dhat_rate = ad.lam * (d_hat - dhat_prev) / self.h
-        s = self._surface_op.step(e1_dot) + self._chi * e1 + term + ad.lam * d_hat
-        f, bmat = nominal_model(x1, x2, self.coefficients)
+        # per channel on Python floats, the same operations as the vector form of the class
+        # docstring; numpy where its rounding differs (powers, tanh, norms, B products, solve)
+        ad = self.adaptive
+        eps = self.common.eps
+        lam, h = ad.lam, self.h
+        chi0, chi1 = self._chi_f
+        e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
+        ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
+        t0, t1, tr0, tr1 = self._terminal(e0, e1, ed0, ed1)
+        dh0, dh1 = d_hat
+        pv0, pv1 = d_hat if self._n == 0 else self._dhat_prev
+        dr0, dr1 = lam * (dh0 - pv0) / h, lam * (dh1 - pv1) / h
+        j0, j1 = self._surface_op.step([ed0, ed1]).tolist()
+        s0 = j0 + chi0 * e0 + t0 + lam * dh0
+        s1 = j1 + chi1 * e1 + t1 + lam * dh1
+        s = np.array([s0, s1])
+        s_norm = math.sqrt(float(s.dot(s)))  # = np.linalg.norm(s)
+        f0, f1, bmat = self._nominal(x1, x2)
         self._update_phi(s, excess, bmat)
-        self._update_gain(s)
+        self._update_gain(s_norm)
         k = self._k_hat
-        rate = self._reaching_power(s) - k * np.tanh(s / c.eps) - s + bmat @ self._phi
+        p0, p1 = self._reaching_power(s0, s1)
+        th0, th1 = np.tanh(np.array([s0 / eps, s1 / eps])).tolist()
+        bp0, bp1 = (bmat @ self._phi).tolist()
+        r0 = p0 - k * th0 - s0 + bp0
+        r1 = p1 - k * th1 - s1 + bp1
         if ad.robust_term:
-            s_norm = float(np.linalg.norm(s))
             gamma = self._gamma0 + self._gamma1 * s_norm
-            rate = rate - k * gamma * s / (s_norm * s_norm + ad.eps_s**2)
-        self.target_rate = rate
-        v = rate - self._chi * e1_dot - term_rate - dhat_rate
-        a = self._demand_op.step(v)
-        cmd = np.linalg.solve(bmat, a + xd_ddot - f - d_hat)
+            den = s_norm * s_norm + ad.eps_s**2
+            if den == 0.0:
+                den = np.float64(0.0)  # as the array form: inf/nan, caught by _finish
+            kg = k * gamma
+            r0, r1 = r0 - kg * s0 / den, r1 - kg * s1 / den
+        self.target_rate = np.array([r0, r1])
+        a0, a1 = self._demand_op.step(
+            [r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1]
+        ).tolist()
+        rhs = np.array([a0 + xd_ddot[0] - f0 - dh0, a1 + xd_ddot[1] - f1 - dh1])
+        cmd = np.linalg.solve(bmat, rhs)
         out = self._finish(cmd, s, k)
         self._dhat_prev = d_hat
         self._n += 1

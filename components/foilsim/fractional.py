@@ -271,6 +271,8 @@ class GrunwaldLetnikov:
             raise ValueError(f"{_NAME}: caputo must be a bool, got {caputo!r}")
         self.caputo = bool(caputo)
         self._shifted = self.order > 0 and self.caputo
+        self._bounded = memory == "bounded"
+        self._shape = (self.channels,)
         self._scale = self.step_size ** (-self.order)
         self._derivative = self.order > 0
         if memory == "bounded":
@@ -289,7 +291,8 @@ class GrunwaldLetnikov:
             self._K = self._scale * np.concatenate([w[:L], [row_l], coef])
             self._nmodes = coef.size
             self._nrows = L + 1 + coef.size
-            self._d = d if self.channels == 1 else d[:, None].copy()
+            # per mode and channel (a full array: the product then needs no broadcasting)
+            self._d = d if self.channels == 1 else np.repeat(d[:, None], self.channels, axis=1)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -298,6 +301,7 @@ class GrunwaldLetnikov:
         self._n = 0
         self._x0 = np.zeros(self.channels)
         self._x0f = 0.0
+        self._x0l = self._x0.tolist()
         if self.memory == "bounded":
             self._S = np.zeros((self._nrows, self.channels))
             # views used by the stepping code (1-D when there is one channel)
@@ -421,6 +425,7 @@ class GrunwaldLetnikov:
             self._hist[n:] = 0.0
         self._x0 = x0
         self._x0f = float(x0[0])
+        self._x0l = x0.tolist()
         self._n = n
 
     @staticmethod
@@ -518,6 +523,10 @@ class GrunwaldLetnikov:
         float or ndarray, shape (channels,)
             y_n; a float when ``channels == 1`` and x is a scalar.
         """
+        if self._bounded and self.channels > 1:
+            values = self._fast_values(x)
+            if values is not None:
+                return self._bounded_step(values)
         xv, scalar = self._coerce(x)
         xs, x0 = self._shifted_sample(xv)
         if self.memory == "bounded":
@@ -529,8 +538,47 @@ class GrunwaldLetnikov:
         if self._n == 0:
             self._x0 = np.array(x0, dtype=float).reshape(self.channels)
             self._x0f = float(self._x0[0])
+            self._x0l = self._x0.tolist()
         self._n += 1
         return self._result(y, scalar)
+
+    def _fast_values(self, x):
+        """x as a list or tuple of ``channels`` finite Python floats, or None.
+
+        The common per-step input (a list/tuple of floats or a float64 array of shape
+        (channels,)) passes without numpy; None sends anything else through :meth:`_coerce`,
+        which converts it or raises the error.
+        """
+        t = type(x)
+        if t is list or t is tuple:
+            if len(x) != self.channels:
+                return None
+            for v in x:
+                if type(v) is not float or not math.isfinite(v):
+                    return None
+            return x
+        if t is np.ndarray and x.shape == self._shape and x.dtype == np.float64:
+            values = x.tolist()
+            for v in values:
+                if not math.isfinite(v):
+                    return None
+            return values
+        return None
+
+    def _bounded_step(self, values):
+        """:meth:`step` (bounded memory, several channels) of values from :meth:`_fast_values`:
+        the same operations as the general path, on Python floats up to the window row."""
+        first = self._n == 0
+        x0 = values if first else self._x0l
+        xs = [v - c for v, c in zip(values, x0, strict=True)] if self._shifted else values
+        self._bounded_update(xs)
+        y = self._K @ self._Sv
+        if first:
+            self._x0 = np.array(x0, dtype=float)
+            self._x0f = float(self._x0[0])
+            self._x0l = self._x0.tolist()
+        self._n += 1
+        return y
 
     def _result(self, y, scalar):
         if scalar:

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.plant import NOMINAL, Coefficients, nominal_model
+from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
 
@@ -189,6 +189,31 @@ def _vector(name: str, value, labels=("z", "theta")) -> np.ndarray:
     return v
 
 
+def _vector2(name: str, value, labels=("z", "theta")) -> tuple[float, float]:
+    """:func:`_vector` as two Python floats; tuples/lists of floats and float arrays skip numpy."""
+    t = type(value)
+    if t is tuple or t is list:
+        if len(value) == 2:
+            a, b = value
+            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
+                return a, b
+    elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
+        a, b = value.tolist()
+        if math.isfinite(a) and math.isfinite(b):
+            return a, b
+    a, b = _vector(name, value, labels).tolist()  # the checked path (raises with the message)
+    return a, b
+
+
+def _sign(x: float) -> float:
+    """np.sign of one float (np.sign(-0.0) = 0.0, NaN stays NaN)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0 if x == 0.0 else x
+
+
 class DisturbanceObserver:
     """FNDOB / DOB of paper eqs (13)-(14), one :meth:`step` per communication point.
 
@@ -234,6 +259,12 @@ class DisturbanceObserver:
         tau = self.h / self.n_sub
         self._a = np.exp(-self._g * tau)
         self._b = -np.expm1(-self._g * tau)
+        # per-step constants as Python floats (same values as the arrays above)
+        self._g_f = tuple(self._g.tolist())
+        self._ng_f = tuple((-self._g).tolist())
+        self._a_f = tuple(self._a.tolist())
+        self._b_f = tuple(self._b.tolist())
+        self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
         self._fractional = bool(params.fractional)
         if self._fractional:
             self._integral = GrunwaldLetnikov(
@@ -250,11 +281,11 @@ class DisturbanceObserver:
     def reset(self) -> None:
         """Back to the state before the first call."""
         self._k = 0
-        self._L = np.zeros(2)
-        self._h_prev = np.zeros(2)
-        self._f_prev = np.zeros(2)
+        self._L = (0.0, 0.0)  # pairs of Python floats; B_prev an ndarray (2, 2)
+        self._h_prev = (0.0, 0.0)
+        self._f_prev = (0.0, 0.0)
         self._b_prev = np.zeros((2, 2))
-        self._xdd_prev = np.zeros(2)
+        self._xdd_prev = (0.0, 0.0)
         if self._fractional:
             self._integral.reset()
             self._derivative.reset()
@@ -265,11 +296,11 @@ class DisturbanceObserver:
             "format": STATE_FORMAT,
             "version": STATE_VERSION,
             "k": int(self._k),
-            "L": self._L.tolist(),
-            "H_prev": self._h_prev.tolist(),
-            "f_prev": self._f_prev.tolist(),
+            "L": list(self._L),
+            "H_prev": list(self._h_prev),
+            "f_prev": list(self._f_prev),
             "B_prev": self._b_prev.tolist(),
-            "xdd_prev": self._xdd_prev.tolist(),
+            "xdd_prev": list(self._xdd_prev),
             "integral": self._integral.get_state() if self._fractional else None,
             "derivative": self._derivative.get_state() if self._fractional else None,
         }
@@ -309,11 +340,11 @@ class DisturbanceObserver:
             self._integral.set_state(state["integral"])
             self._derivative.set_state(state["derivative"])
         self._k = k
-        self._L = arrays["L"]
-        self._h_prev = arrays["H_prev"]
-        self._f_prev = arrays["f_prev"]
+        self._L = tuple(arrays["L"].tolist())
+        self._h_prev = tuple(arrays["H_prev"].tolist())
+        self._f_prev = tuple(arrays["f_prev"].tolist())
         self._b_prev = arrays["B_prev"]
-        self._xdd_prev = arrays["xdd_prev"]
+        self._xdd_prev = tuple(arrays["xdd_prev"].tolist())
 
     @property
     def steps_taken(self) -> int:
@@ -323,7 +354,7 @@ class DisturbanceObserver:
     @property
     def estimate(self) -> np.ndarray:
         """Latest estimate d_hat = L + g H [m/s^2, rad/s^2] (zeros before the first call)."""
-        return self._L + self._g * self._h_prev
+        return np.array(self._L) + self._g * np.array(self._h_prev)
 
     # -- the observer ------------------------------------------------------------------------------
     def step(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> np.ndarray:
@@ -351,49 +382,77 @@ class DisturbanceObserver:
         ValueError
             On a non-finite or mis-shaped input (named), |theta| >= pi/2, or a non-finite result.
         """
-        x1 = _vector("x1", x1)
-        x2 = _vector("x2", x2, ("z_dot", "theta_dot"))
-        delta = _vector("delta", delta, ("flap_fore", "flap_aft"))
-        xd = _vector("xd", xd)
-        xd_dot = _vector("xd_dot", xd_dot, ("z_ref_dot", "theta_ref_dot"))
-        xd_ddot = _vector("xd_ddot", xd_ddot, ("z_ref_ddot", "theta_ref_ddot"))
+        x1 = _vector2("x1", x1)
+        x2 = _vector2("x2", x2, ("z_dot", "theta_dot"))
+        delta = _vector2("delta", delta, ("flap_fore", "flap_aft"))
+        xd = _vector2("xd", xd)
+        xd_dot = _vector2("xd_dot", xd_dot, ("z_ref_dot", "theta_ref_dot"))
+        xd_ddot = _vector2("xd_ddot", xd_ddot, ("z_ref_ddot", "theta_ref_ddot"))
         if not abs(x1[1]) < 0.5 * math.pi:
             raise ValueError(
-                f"DisturbanceObserver.step: x1[1] (theta) = {x1[1]!r} rad: allowed range is "
-                "(-pi/2, pi/2) (nominal model divides by cos(theta))"
+                f"DisturbanceObserver.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed "
+                "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
             )
+        # Per channel on Python floats, the same operations as the vector form of the module
+        # docstring; numpy where its rounding differs (the power of sig, the B products).
         p = self.params
-        g = self._g
-        e1 = x1 - xd
-        h_new = x2 - xd_dot
-        frac_d = np.zeros(2)
+        g0, g1 = self._g_f
+        e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
+        h0, h1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
+        fd0 = fd1 = 0.0
         if self._fractional:
-            s = sig(e1, p.lambda2)
-            h_new = h_new + p.lambda1 * self._integral.step(s)
-            frac_d = p.lambda1 * self._derivative.step(s)
-        f_new, b_new = nominal_model(x1, x2, p.coefficients)
+            lam = p.lambda1
+            pw0, pw1 = (np.array([abs(e0), abs(e1)]) ** p.lambda2).tolist()
+            s = [_sign(e0) * pw0, _sign(e1) * pw1]  # sig^lambda2(e1)
+            i0, i1 = self._integral.step(s).tolist()
+            h0, h1 = h0 + lam * i0, h1 + lam * i1
+            q0, q1 = self._derivative.step(s).tolist()
+            fd0, fd1 = lam * q0, lam * q1
+        coeffs = p.coefficients
+        if coeffs is not self._flap_key:
+            self._flap_key, self._flap_acc = coeffs, _flap_accelerations(coeffs)
+        f0, f1, b00, b01, b10, b11 = _nominal_terms(
+            coeffs, self._flap_acc, x1[0], x1[1], x2[0], x2[1]
+        )
+        b_new = np.array([[b00, b01], [b10, b11]])
         if self._k == 0:
-            l_new = -g * h_new
+            ng0, ng1 = self._ng_f
+            l0, l1 = ng0 * h0, ng1 * h1
         else:
-            m_prev = self._f_prev + self._b_prev @ delta - self._xdd_prev
-            m_new = f_new + b_new @ delta - xd_ddot
-            slope = (h_new - self._h_prev) / self.h
-            d = self._L + g * self._h_prev
+            # B delta with numpy (its 2x2 product may fuse multiply-adds: keep the operation)
+            delta_arr = np.array(delta)
+            bp0, bp1 = (self._b_prev @ delta_arr).tolist()
+            bn0, bn1 = (b_new @ delta_arr).tolist()
+            fp0, fp1 = self._f_prev
+            xp0, xp1 = self._xdd_prev
+            mp0, mp1 = fp0 + bp0 - xp0, fp1 + bp1 - xp1
+            mn0, mn1 = f0 + bn0 - xd_ddot[0], f1 + bn1 - xd_ddot[1]
+            hp0, hp1 = self._h_prev
+            step = self.h
+            sl0, sl1 = (h0 - hp0) / step, (h1 - hp1) / step
+            l_0, l_1 = self._L
+            d0, d1 = l_0 + g0 * hp0, l_1 + g1 * hp1
+            a0, a1 = self._a_f
+            c0, c1 = self._b_f
             n = self.n_sub
             for j in range(n):
-                m_mean = m_prev + ((j + 0.5) / n) * (m_new - m_prev)
-                d = self._a * d + self._b * (slope - m_mean - frac_d)
-            l_new = d - g * h_new
-        d_hat = l_new + g * h_new
-        if not np.all(np.isfinite(d_hat)):
+                w = (j + 0.5) / n
+                mm0 = mp0 + w * (mn0 - mp0)
+                mm1 = mp1 + w * (mn1 - mp1)
+                d0 = a0 * d0 + c0 * (sl0 - mm0 - fd0)
+                d1 = a1 * d1 + c1 * (sl1 - mm1 - fd1)
+            l0, l1 = d0 - g0 * h0, d1 - g1 * h1
+        dh0, dh1 = l0 + g0 * h0, l1 + g1 * h1
+        if not (math.isfinite(dh0) and math.isfinite(dh1)):
             raise ValueError(
-                f"DisturbanceObserver.step: estimate became non-finite ({d_hat.tolist()}) at "
-                f"step {self._k}; inputs out of range (x1={x1.tolist()}, x2={x2.tolist()}, "
-                f"delta={delta.tolist()})"
+                f"DisturbanceObserver.step: estimate became non-finite ({[dh0, dh1]}) at "
+                f"step {self._k}; inputs out of range (x1={list(x1)}, x2={list(x2)}, "
+                f"delta={list(delta)})"
             )
-        self._L = l_new
-        self._h_prev = h_new
-        self._f_prev = f_new
+        d_hat = np.array([dh0, dh1])
+        self._L = (l0, l1)
+        self._h_prev = (h0, h1)
+        self._f_prev = (f0, f1)
         self._b_prev = b_new
         self._xdd_prev = xd_ddot
         self._k += 1

@@ -160,14 +160,26 @@ def nominal_model(x1, x2, coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, n
     q = theta_dot and z_ddot = w_dot cos(theta) - q (w sin(theta) + U cos(theta)). This is the
     paper's f_bar_1 + f_bar_2 (eqs 11-12) written without its 1/cos and tan factors.
     """
-    z, theta = float(x1[0]), float(x1[1])
-    z_dot, q = float(x2[0]), float(x2[1])
+    f0, f1, b00, b01, b10, b11 = _nominal_terms(
+        coeffs, _flap_accelerations(coeffs),
+        float(x1[0]), float(x1[1]), float(x2[0]), float(x2[1]),
+    )
+    return np.array([f0, f1]), np.array([[b00, b01], [b10, b11]])
+
+
+def _nominal_terms(coeffs: Coefficients, flap_acc, z: float, theta: float, z_dot: float,
+                   q: float) -> tuple[float, float, float, float, float, float]:
+    """:func:`nominal_model` on Python floats: (f0, f1, B00, B01, B10, B11).
+
+    The one implementation of f_bar and B (``nominal_model`` wraps it in arrays); ``flap_acc`` is
+    ``_flap_accelerations(coeffs)``, which per-step callers look up once (hashing the
+    coefficients at every call costs more than the model itself).
+    """
     c, s = math.cos(theta), math.sin(theta)
     w = (z_dot + coeffs.speed * s) / c
     wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
-    f = np.array([wd0 * c - q * (w * s + coeffs.speed * c), qd0])
-    (b00, b01), (b10, b11) = _flap_accelerations(coeffs)
-    return f, np.array([[b00 * c, b01 * c], [b10, b11]])
+    (b00, b01), (b10, b11) = flap_acc
+    return wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
 
 
 @functools.lru_cache(maxsize=64)
@@ -235,7 +247,11 @@ class PlantOutputs:
 
 
 Forcing = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-"""Wave forcing: times (s, array) -> (dZ [m/s^2], dM [rad/s^2]) arrays of the same shape."""
+"""Wave forcing: times (s, array) -> (dZ [m/s^2], dM [rad/s^2]) arrays of the same shape.
+
+A pure function of time whose value at a time does not depend on the other times of the batch
+(as ``foilsim.waves.WaveField.disturbance``): the plant evaluates it once per RK stage time and
+reuses the value at a communication point for :meth:`PlantModel.outputs` and the next call."""
 
 
 class PlantModel:
@@ -246,7 +262,8 @@ class PlantModel:
     coeffs : Coefficients
         TRUE (possibly perturbed) coefficients used to integrate.
     forcing : callable or None
-        Wave forcing times -> (dZ, dM); None = calm water.
+        Wave forcing times -> (dZ, dM), a pure function of time (:data:`Forcing`); None = calm
+        water.
     elevation : callable or None
         times -> wave elevation at the CG (m), for output only.
     internal_step : float
@@ -285,6 +302,9 @@ class PlantModel:
         self.t0 = float(start_time)
         self.limits = limits
         self.x0 = tuple(x0)
+        self._offsets = {}
+        self._forcing_end = None  # (time, forcing, dZ, dM) at the end of the last advance()
+        self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -311,6 +331,8 @@ class PlantModel:
 
     # -- dynamics --------------------------------------------------------------------------------
     def _rhs(self, x, d_f, d_a, dz, dm):
+        """x_dot = [z_dot, theta_dot, w_dot, q_dot] (module docstring); :meth:`advance` inlines
+        exactly these operations."""
         c = self.coeffs
         z, theta, w, q = x
         w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
@@ -321,6 +343,13 @@ class PlantModel:
             zeros = np.zeros_like(times)
             return zeros, zeros
         return self.forcing(times)
+
+    def _stage_offsets(self, n_sub: int) -> np.ndarray:
+        """0 .. 2 n_sub (the half-step indices of the RK stages of one call), cached."""
+        offsets = self._offsets.get(n_sub)
+        if offsets is None:
+            offsets = self._offsets[n_sub] = np.arange(2 * n_sub + 1)
+        return offsets
 
     def advance(self, u, n_sub: int) -> None:
         """Integrate n_sub internal RK4 steps with flaps u = [fore, aft] (rad) held.
@@ -334,28 +363,74 @@ class PlantModel:
         h = self.h
         # Forcing at all RK stage times of this call in one vectorized evaluation:
         # t0 + (k + j/2) h for j = 0 .. 2 n_sub.
-        stage_times = self.t0 + (2 * self.k + np.arange(2 * n_sub + 1)) * (0.5 * h)
-        dz_all, dm_all = self._forcing_at(stage_times)
-        dz_all, dm_all = dz_all.tolist(), dm_all.tolist()
-        x = self.x
-        rhs = self._rhs
+        k = self.k
+        stage_times = self.t0 + (2 * k + self._stage_offsets(n_sub)) * (0.5 * h)
+        end = self._forcing_end
+        if end is not None and end[0] == stage_times[0] and end[1] is self.forcing:
+            # the first stage time is the last one of the previous call: reuse its forcing (a
+            # pure function of time, bit-identical alone or in a batch, foilsim.waves)
+            dz_rest, dm_rest = self._forcing_at(stage_times[1:])
+            dz_all, dm_all = [end[2], *dz_rest.tolist()], [end[3], *dm_rest.tolist()]
+        else:
+            dz_all, dm_all = self._forcing_at(stage_times)
+            dz_all, dm_all = dz_all.tolist(), dm_all.tolist()
+        # RK4 of _rhs, written out on Python floats (same operations in the same order as
+        # _rhs / _body_accelerations; the flap products are the same for every stage).
+        c = self.coeffs
+        speed, a3, b1 = c.speed, c.a3, c.b1
+        na1, a2, a4, a5 = -c.a1, c.a2, c.a4, c.a5
+        nb2, b3, b4, b5 = -c.b2, c.b3, c.b4, c.b5
+        flap_z, flap_m = c.a6 * d_f, c.a7 * d_a
+        flap_mz, flap_mm = c.b6 * d_f, c.b7 * d_a
+        det = 1.0 - a3 * b1
+        cos, sin = math.cos, math.sin
+        hh, h6 = 0.5 * h, h / 6.0
+        lim = self.limits
+        z_low, z_max, th_max = -lim.foil_depth, lim.max_heave, lim.max_pitch
+        isfinite = math.isfinite
+        z, th, w, q = self.x
         for i in range(n_sub):
             j = 2 * i
-            k1 = rhs(x, d_f, d_a, dz_all[j], dm_all[j])
-            xa = [xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)]
-            k2 = rhs(xa, d_f, d_a, dz_all[j + 1], dm_all[j + 1])
-            xb = [xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)]
-            k3 = rhs(xb, d_f, d_a, dz_all[j + 1], dm_all[j + 1])
-            xc = [xi + h * ki for xi, ki in zip(x, k3, strict=True)]
-            k4 = rhs(xc, d_f, d_a, dz_all[j + 2], dm_all[j + 2])
-            x_new = [
-                xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
-                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-            ]
-            self._check(x_new, self.t0 + (self.k + 1) * h)
-            x = x_new
-            self.x = x
-            self.k += 1
+            dz0, dm0 = dz_all[j], dm_all[j]
+            dz1, dm1 = dz_all[j + 1], dm_all[j + 1]
+            dz2, dm2 = dz_all[j + 2], dm_all[j + 2]
+            # k1 at x
+            rz = na1 * w - a2 * z - a4 * q - a5 * th - flap_z - flap_m + dz0
+            rm = nb2 * w - b3 * z - b4 * q - b5 * th - flap_mz - flap_mm + dm0
+            k1z, k1t, k1w, k1q = (w * cos(th) - speed * sin(th), q,
+                                  (rz - a3 * rm) / det, (rm - b1 * rz) / det)
+            # k2 at x + h/2 k1
+            za, ta, wa, qa = z + hh * k1z, th + hh * k1t, w + hh * k1w, q + hh * k1q
+            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1
+            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1
+            k2z, k2t, k2w, k2q = (wa * cos(ta) - speed * sin(ta), qa,
+                                  (rz - a3 * rm) / det, (rm - b1 * rz) / det)
+            # k3 at x + h/2 k2
+            za, ta, wa, qa = z + hh * k2z, th + hh * k2t, w + hh * k2w, q + hh * k2q
+            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1
+            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1
+            k3z, k3t, k3w, k3q = (wa * cos(ta) - speed * sin(ta), qa,
+                                  (rz - a3 * rm) / det, (rm - b1 * rz) / det)
+            # k4 at x + h k3
+            za, ta, wa, qa = z + h * k3z, th + h * k3t, w + h * k3w, q + h * k3q
+            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz2
+            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm2
+            k4z, k4t, k4w, k4q = (wa * cos(ta) - speed * sin(ta), qa,
+                                  (rz - a3 * rm) / det, (rm - b1 * rz) / det)
+            zn = z + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+            tn = th + h6 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+            wn = w + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+            qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+            # envelope (fast path; NaN fails every comparison): the full check builds the message
+            if not (z_low <= zn and abs(zn) <= z_max and abs(tn) <= th_max
+                    and isfinite(wn) and isfinite(qn)):
+                self.x, self.k = [z, th, w, q], k + i
+                self._check([zn, tn, wn, qn], self.t0 + (k + i + 1) * h)
+            z, th, w, q = zn, tn, wn, qn
+        self.x = [z, th, w, q]
+        self.k = k + n_sub
+        # the forcing at the end of the step, for outputs() (a pure function of time)
+        self._forcing_end = (float(stage_times[-1]), self.forcing, dz_all[-1], dm_all[-1])
 
     def _check(self, x, t) -> None:
         z, theta = x[0], x[1]
@@ -383,17 +458,28 @@ class PlantModel:
         dist = (actual x2_dot with true coefficients and waves) - f_bar - B u (nominal).
         """
         z, theta, w, q = self.x
-        t = np.array([self.time])
-        dz, dm = self._forcing_at(t)
-        dz, dm = float(dz[0]), float(dm[0])
+        time = self.time
+        t = np.array([time])
+        end = self._forcing_end
+        if end is not None and end[0] == time and end[1] is self.forcing:
+            # Same time as the last stage of the previous advance(): the forcing is a pure
+            # function of time, bit-identical alone or in a batch (foilsim.waves), so reuse it.
+            dz, dm = end[2], end[3]
+        else:
+            dz, dm = self._forcing_at(t)
+            dz, dm = float(dz[0]), float(dm[0])
         d_f, d_a = float(u[0]), float(u[1])
         c = self.coeffs
         w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
         ct, st = math.cos(theta), math.sin(theta)
         z_dot = w * ct - c.speed * st
         z_ddot = w_dot * ct - q * (w * st + c.speed * ct)
-        f, bmat = nominal_model((z, theta), (z_dot, q), self.nominal)
-        dist = np.array([z_ddot, q_dot]) - f - bmat @ np.array([d_f, d_a])
+        nominal = self.nominal
+        if nominal is not self._flap_key:
+            self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
+        f0, f1, b00, b01, b10, b11 = _nominal_terms(nominal, self._flap_acc, z, theta, z_dot, q)
+        # B u with numpy (its 2x2 product may fuse multiply-adds: keep the same operation)
+        bu0, bu1 = (np.array([[b00, b01], [b10, b11]]) @ np.array([d_f, d_a])).tolist()
         eta = 0.0 if self.elevation is None else float(np.asarray(self.elevation(t))[0])
         return PlantOutputs(
             z=z,
@@ -402,8 +488,8 @@ class PlantModel:
             theta_dot=q,
             w=w,
             q=q,
-            dist_z=float(dist[0]),
-            dist_theta=float(dist[1]),
+            dist_z=(z_ddot - f0) - bu0,
+            dist_theta=(q_dot - f1) - bu1,
             wave_elevation=eta,
         )
 

@@ -324,6 +324,8 @@ class WaveField:
             tt, scalar = np.asarray(t, dtype=float), False
             if tt.ndim == 0:
                 tt, scalar = tt.reshape(1), True
+            if tt.size <= 32 and all(map(math.isfinite, tt.ravel().tolist())):
+                return tt, scalar  # fast path for the short batches of the plant
         if not np.isfinite(tt).all():
             bad = float(tt[~np.isfinite(tt)].ravel()[0])
             raise ValueError(f"WaveField: time t = {bad!r} s; allowed: finite")
@@ -361,7 +363,8 @@ class WaveField:
             A float for scalar ``t``, else an array of the shape of ``t``.
         """
         tt, scalar = self._times(t)
-        x = self._position(x, "x")
+        if not (type(x) is float and x == 0.0):  # the default (the CG) needs no check
+            x = self._position(x, "x")
         if self.calm:
             eta = np.zeros(tt.shape)
         else:

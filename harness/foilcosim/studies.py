@@ -143,7 +143,9 @@ SATURATION_ANGLE_DEG = 60.0  # [deg]
 # Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions/studies.md
 # (a heavy-sea regulation scenario, e.g. "sea": (3.5, False), is supported but not run by
 # default: at Hs 3-3.5 m a 5 deg flap loses control authority on some seeds).
-SATURATION_SCENARIOS = {"step": (HS, True)}
+# "regulation": the comparison's regulation task with the rate-limited servo, to show how the
+# ordering changes once the flaps cannot follow TSMC's sampled sign law (issue 6 investigation).
+SATURATION_SCENARIOS = {"step": (HS, True), "regulation": (HS, False)}
 FEEDFORWARD = ("z_ref_dot", "z_ref_ddot", "theta_ref_dot", "theta_ref_ddot")
 SERIES_INTERVAL = 0.05  # sample interval of the time-series CSVs [s] (keeps results small)
 QUICK = {"stop": 5.0, "window_start": 1.0, "step_time": 2.0, "after": 3.0}  # --quick horizons

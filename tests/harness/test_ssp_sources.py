@@ -1,4 +1,4 @@
-"""The committed SSP sources are what the generator writes, valid SSP 1.0, and run from an archive."""
+"""Committed SSP sources: what the generator writes, valid SSP 1.0, runnable from an archive."""
 
 from pathlib import Path
 
