@@ -69,7 +69,7 @@ right-hand side and grows without bound):
     K_hat_dot = gamma (|S| - sigma (K_hat - K_min)),  projected on [K_min, K_max]
 
 (sigma-modification with leakage to K_min = the FOTSMC gain; exact exponential update per step,
-then clipped). Every choice above is documented with its reason in docs/decisions/controllers.md.
+then clipped). Every choice above is documented with its reason in docs/decisions.md.
 
 Paper: Niu et al. (2025) Sec. 3.2-3.3 and 4.2; DESIGN.md section 7 lists the paper's defects.
 """
@@ -279,7 +279,7 @@ class ControllerGains:
         Linear surface gain diag(chi_z, chi_theta) [1/s (TSMC), s^-alpha (fractional surfaces)].
         Default (2, 2): the fractional surface D^0.6 e = -chi e - beta sig^0.6(e) then brings a
         0.2 m heave offset into the 5 % band in 2.8 s, the paper's tracking convergence times
-        2.6-3.3 s (docs/decisions/controllers.md). Allowed (0, inf).
+        2.6-3.3 s (docs/decisions.md). Allowed (0, inf).
     beta : float
         Terminal-term gain [m^(1-p/q)/s (heave)]. Default 0.5 (same reason). Allowed [0, inf).
     p, q : int

@@ -8,7 +8,7 @@ case per task); results come back in the order of the cases, so they do not depe
 of workers or on completion order, and a case that fails is returned as a failed
 :class:`CaseResult` carrying its case and the error message (nothing is lost).
 
-Studies (DESIGN section 8, paper Sec. 4; choices in docs/decisions/studies.md):
+Studies (DESIGN section 8, paper Sec. 4; choices in docs/decisions.md):
 
 1. ``observer`` (Table 2, Figs 3-6): ONE closed-loop run per seed, AFONTSMC with the in-loop
    FNDOB g = diag(10, 12); nine more DisturbanceObserver instances (the eight gains of Table 2
@@ -39,7 +39,7 @@ flap rate = RMS of the backward difference of the applied flap divided by h [deg
 (:func:`foilsim.closed_loop.metrics`, the in-process loop's functions, on the recorded signals).
 Default horizons (40 s runs, 10 s exclusion, tracking 5 s + 20 s) are shorter than DESIGN
 section 8's (100 s, 20 s, 30 s) so that ``foilcosim compare`` with 5 seeds per cell finishes in
-minutes on 2 cores; ``--stop``/``--window`` restore the longer ones (docs/decisions/studies.md).
+minutes on 2 cores; ``--stop``/``--window`` restore the longer ones (docs/decisions.md).
 Signs: z DOWN, theta BOW UP, positive flap = more lift (DESIGN section 2).
 
 Every study writes CSV tables, one representative time-series CSV per cell (the first seed,
@@ -121,26 +121,26 @@ IN_LOOP_GAIN = (10.0, 12.0)  # the observer in the loop, paper Sec. 4.1
 DOB_NAME = "obs_dob"  # DOB (no fractional term) at g = IN_LOOP_GAIN, paper Figs 4-6
 CONTROLLER_ORDER = ("tsmc", "fotsmc", "afontsmc")
 CONTROLLER_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
-WINDOW_START = 10.0  # metrics over t >= 10 s [s]; DESIGN: 20 s, docs/decisions/studies.md
+WINDOW_START = 10.0  # metrics over t >= 10 s [s]; DESIGN: 20 s, docs/decisions.md
 STOP = 40.0  # run length [s]; DESIGN: 100 s, shortened for the wall time, docs/decisions
 STEP = 0.005  # macro step [s], DESIGN section 8
 TRACKING_STEP_TIMES = {"case1": 30.0, "case2": 50.0}  # t_s [s], paper Sec. 4.2
 TRACKING_AMPLITUDE = 0.1  # half-height of the tanh step [m], paper Sec. 4.2
 TRACKING_WIDTH = 0.1  # time scale of the tanh step [s], paper Sec. 4.2
-TRACKING_AFTER = 20.0  # run length past the step [s]; DESIGN: 30 s, docs/decisions/studies.md
-TRACKING_LEAD = 5.0  # runs start this long before the step [s], docs/decisions/studies.md
-TRACKING_BAND_FRACTION = 0.05  # band = 5 % of the 0.2 m step = 0.01 m, docs/decisions/studies.md
-TRACKING_ANGLE_DEG = 60.0  # sea of the tracking runs in waves [deg], docs/decisions/studies.md
-# Tracking cells: case -> (condition, Hs [m], reference feed-forward), docs/decisions/studies.md.
+TRACKING_AFTER = 20.0  # run length past the step [s]; DESIGN: 30 s, docs/decisions.md
+TRACKING_LEAD = 5.0  # runs start this long before the step [s], docs/decisions.md
+TRACKING_BAND_FRACTION = 0.05  # band = 5 % of the 0.2 m step = 0.01 m, docs/decisions.md
+TRACKING_ANGLE_DEG = 60.0  # sea of the tracking runs in waves [deg], docs/decisions.md
+# Tracking cells: case -> (condition, Hs [m], reference feed-forward), docs/decisions.md.
 TRACKING_CONDITIONS = {
     "case1": (("waves", HS, True), ("calm_setpoint", 0.0, False),
               ("waves_setpoint", HS, False)),
     "case2": (("waves_setpoint", HS, False),),
 }
 SATURATION_LIMIT_DEG = 5.0  # flap position limit [deg], DESIGN section 4
-SATURATION_RATE_DEG = 30.0  # flap rate limit [deg/s], docs/decisions/studies.md
+SATURATION_RATE_DEG = 30.0  # flap rate limit [deg/s], docs/decisions.md
 SATURATION_ANGLE_DEG = 60.0  # [deg]
-# Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions/studies.md
+# Saturation scenarios: name -> (Hs [m], tanh step at case 1's t_s?), docs/decisions.md
 # (a heavy-sea regulation scenario, e.g. "sea": (3.5, False), is supported but not run by
 # default: at Hs 3-3.5 m a 5 deg flap loses control authority on some seeds).
 # "regulation": the comparison's regulation task with the rate-limited servo, to show how the

@@ -173,7 +173,7 @@ def test_sliding_variable_follows_the_reaching_law_and_the_error_converges(kind)
 
 
 def test_caputo_form_of_the_demand_would_not_regulate():
-    # Decision check (docs/decisions/controllers.md): GL^(1-alpha) of (V - V_0) drops the
+    # Decision check (docs/decisions.md): GL^(1-alpha) of (V - V_0) drops the
     # constant part of the demand, S_dot = R - V_0, so S stays at S(0) and z at its offset.
     ctrl = Fotsmc(step=H)
     ctrl._demand_op = GrunwaldLetnikov(0.4, H, channels=2, caputo=True)  # the rejected variant
