@@ -59,6 +59,7 @@ def is_stale(script: Path, fmu: Path) -> bool:
 
 def build_fmu(script: Path, dest: Path) -> Path:
     """Build one FMU in a subprocess; raise RuntimeError with the builder's output on failure."""
+    dest = Path(dest).resolve()  # the builder runs in the script folder
     dest.mkdir(parents=True, exist_ok=True)
     cmd = [
         sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(dest),
@@ -75,6 +76,7 @@ def build_fmu(script: Path, dest: Path) -> Path:
 
 def build_all(dest: Path, force: bool = False, jobs: int = 2) -> list[Path]:
     """Build the stale FMUs (all with ``force``) in parallel; return the FMUs rebuilt."""
+    dest = Path(dest).resolve()
     todo = [
         s for s in fmu_scripts()
         if force or is_stale(s, dest / f"{model_identifier(s)}.fmu")
