@@ -102,7 +102,12 @@ def _num(text: str | None) -> float:
 
 
 def _f(x: float, digits: int = 3) -> str:
-    return "n/a" if x is None or math.isnan(x) else f"{x:.{digits}f}"
+    """Fixed decimals, but 3 significant digits below 0.01 (our errors are mm and mdeg)."""
+    if x is None or math.isnan(x):
+        return "n/a"
+    if 0.0 < abs(x) < 0.01:
+        return f"{x:.3g}"
+    return f"{x:.{digits}f}"
 
 
 def _cell(value: Any) -> str:
