@@ -47,6 +47,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from foilsim.pairs import fast_pair
+
 __all__ = ["ActuatorOutputs", "ActuatorParameters", "FlapServo", "FLAP_NAMES"]
 
 FLAP_NAMES = ("fore", "aft")
@@ -152,18 +154,10 @@ def _check_cmd(cmd) -> np.ndarray:
 
 
 def _cmd_pair(cmd) -> tuple[float, float]:
-    """:func:`_check_cmd` as two Python floats; tuples/lists of floats and float arrays skip
-    numpy."""
-    t = type(cmd)
-    if t is tuple or t is list:
-        if len(cmd) == 2:
-            a, b = cmd
-            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
-                return a, b
-    elif t is np.ndarray and cmd.shape == (2,) and cmd.dtype == np.float64:
-        a, b = cmd.tolist()
-        if math.isfinite(a) and math.isfinite(b):
-            return a, b
+    """:func:`_check_cmd` as two Python floats (fast path: :func:`foilsim.pairs.fast_pair`)."""
+    pair = fast_pair(cmd)
+    if pair is not None:
+        return pair
     a, b = _check_cmd(cmd).tolist()  # the checked path (raises with the message)
     return a, b
 

@@ -83,6 +83,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim.fractional import GrunwaldLetnikov
+from foilsim.pairs import fast_pair, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
@@ -181,28 +182,12 @@ def _vec(owner: str, name: str, value) -> np.ndarray:
 
 
 def _vec2(owner: str, name: str, value) -> tuple[float, float]:
-    """:func:`_vec` as two Python floats; tuples/lists of floats and float arrays skip numpy."""
-    t = type(value)
-    if t is tuple or t is list:
-        if len(value) == 2:
-            a, b = value
-            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
-                return a, b
-    elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
-        a, b = value.tolist()
-        if math.isfinite(a) and math.isfinite(b):
-            return a, b
+    """:func:`_vec` as two Python floats (fast path: :func:`foilsim.pairs.fast_pair`)."""
+    pair = fast_pair(value)
+    if pair is not None:
+        return pair
     a, b = _vec(owner, name, value).tolist()  # the checked path (raises with the message)
     return a, b
-
-
-def _sgn(x: float) -> float:
-    """np.sign of one float (np.sign(-0.0) = 0.0, NaN stays NaN)."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0 if x == 0.0 else x
 
 
 def _powers(values, exponent) -> list:
@@ -250,9 +235,9 @@ class _RegularisedSig:
             safe = (ae0 if out0 else 1.0, ae1 if out1 else 1.0)
             p0, p1 = _powers(safe, self.r)
             if out0:
-                s0 = _sgn(e0) * p0
+                s0 = sign(e0) * p0
             if out1:
-                s1 = _sgn(e1) * p1
+                s1 = sign(e1) * p1
             if slope:
                 q0, q1 = _powers(safe, self.r1)
                 if out0:
@@ -606,7 +591,7 @@ class _SlidingModeBase:
         m0, m1, _, _ = self._sigs()[1].pair(s0, s1, slope=False)
         n0, n1 = _powers((abs(s0), abs(s1)), self.common.n)
         (nk10, nk11), (k20, k21) = self._nk1_f, self._k2_f
-        return nk10 * m0 - k20 * (_sgn(s0) * n0), nk11 * m1 - k21 * (_sgn(s1) * n1)
+        return nk10 * m0 - k20 * (sign(s0) * n0), nk11 * m1 - k21 * (sign(s1) * n1)
 
     def _terminal(self, e0: float, e1: float, ed0: float, ed1: float):
         """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded), per channel:
@@ -753,7 +738,7 @@ class Tsmc(_SlidingModeBase):
         s0, s1 = ed0 + chi0 * e0 + t0, ed1 + chi1 * e1 + t1
         p0, p1 = self._reaching_power(s0, s1)
         ksw0, ksw1 = self._k_sw_f
-        r0, r1 = p0 - ksw0 * _sgn(s0), p1 - ksw1 * _sgn(s1)
+        r0, r1 = p0 - ksw0 * sign(s0), p1 - ksw1 * sign(s1)
         self.target_rate = np.array([r0, r1])
         cmd = self._command(x1, x2, r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1, xd_ddot, d_hat)
         out = self._finish(cmd, np.array([s0, s1]), 0.0)

@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim.fractional import GrunwaldLetnikov
+from foilsim.pairs import fast_pair, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -190,28 +191,12 @@ def _vector(name: str, value, labels=("z", "theta")) -> np.ndarray:
 
 
 def _vector2(name: str, value, labels=("z", "theta")) -> tuple[float, float]:
-    """:func:`_vector` as two Python floats; tuples/lists of floats and float arrays skip numpy."""
-    t = type(value)
-    if t is tuple or t is list:
-        if len(value) == 2:
-            a, b = value
-            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
-                return a, b
-    elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
-        a, b = value.tolist()
-        if math.isfinite(a) and math.isfinite(b):
-            return a, b
+    """:func:`_vector` as two Python floats (fast path: :func:`foilsim.pairs.fast_pair`)."""
+    pair = fast_pair(value)
+    if pair is not None:
+        return pair
     a, b = _vector(name, value, labels).tolist()  # the checked path (raises with the message)
     return a, b
-
-
-def _sign(x: float) -> float:
-    """np.sign of one float (np.sign(-0.0) = 0.0, NaN stays NaN)."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0 if x == 0.0 else x
 
 
 class DisturbanceObserver:
@@ -403,7 +388,7 @@ class DisturbanceObserver:
         if self._fractional:
             lam = p.lambda1
             pw0, pw1 = (np.array([abs(e0), abs(e1)]) ** p.lambda2).tolist()
-            s = [_sign(e0) * pw0, _sign(e1) * pw1]  # sig^lambda2(e1)
+            s = [sign(e0) * pw0, sign(e1) * pw1]  # sig^lambda2(e1)
             i0, i1 = self._integral.step(s).tolist()
             h0, h1 = h0 + lam * i0, h1 + lam * i1
             q0, q1 = self._derivative.step(s).tolist()
