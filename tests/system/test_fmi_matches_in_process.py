@@ -35,3 +35,18 @@ def test_fmi_run_equals_in_process_loop(fmu_dir, kind):
     assert np.array_equal(fmi["time"], ref["time"])
     for fmi_name, ref_name in SIGNALS.items():
         np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_every_fmu_runs_at_a_1ms_macro_step(fmu_dir, kind):
+    # DESIGN section 8: every FMU must also run correctly at a 1 ms macro step (the plant then
+    # takes one RK4 step per communication step; the fractional memories sample at 1 ms).
+    stop, step = 0.5, 0.001
+    system = closed_loop(kind, fmu_dir)
+    fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
+    fmi = simulate(system, fmus, MasterOptions(step_size=step), stop_time=stop)
+    ref = run_closed_loop(LoopOptions(controller=kind, stop_time=stop, step=step))
+    assert fmi["time"].size == 501
+    for fmi_name, ref_name in SIGNALS.items():
+        if fmi_name in fmi:
+            np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)

@@ -1,0 +1,64 @@
+"""Every FMU class driven in-process (no FMI binary): init, steps, JSON state, bad input."""
+
+import importlib
+import json
+import math
+
+import pytest
+
+from foilcosim.fmubuild import fmu_scripts, model_identifier
+
+SLAVES = [(s.stem, model_identifier(s)) for s in fmu_scripts()]
+
+
+def make(module, cls):
+    slave = getattr(importlib.import_module(module), cls)(instance_name="x")
+    slave.setup_experiment(0.0)
+    slave.exit_initialization_mode()
+    return slave
+
+
+def inputs(slave):
+    return [v.name for v in slave.VARIABLES if v.causality == "input" and v.fmi_type == "Real"]
+
+
+def outputs(slave):
+    return [v.name for v in slave.VARIABLES if v.causality == "output"]
+
+
+def drive(slave, k):
+    for i, name in enumerate(inputs(slave)):
+        setattr(slave, name, 0.01 * math.sin(0.37 * (i + 1) * k))
+
+
+@pytest.mark.parametrize("module, cls", SLAVES)
+def test_steps_and_json_state_round_trip(module, cls):
+    slave = make(module, cls)
+    for k in range(20):
+        drive(slave, k)
+        assert slave.do_step(k * 0.005, 0.005), [m.msg for m in slave.log_queue]
+    state = json.loads(json.dumps(slave._get_fmu_state()))
+    ref = []
+    for k in range(20, 40):
+        drive(slave, k)
+        slave.do_step(k * 0.005, 0.005)
+        ref.append([slave.live_output(n) for n in outputs(slave)])
+    fresh = getattr(importlib.import_module(module), cls)(instance_name="y")
+    fresh._set_fmu_state(state)
+    again = []
+    for k in range(20, 40):
+        drive(fresh, k)
+        assert fresh.do_step(k * 0.005, 0.005)
+        again.append([fresh.live_output(n) for n in outputs(fresh)])
+    assert again == ref
+
+
+@pytest.mark.parametrize("module, cls", [s for s in SLAVES if s[1] != "HeightReference"])
+def test_infinite_input_refused_with_message(module, cls):
+    slave = make(module, cls)
+    name = inputs(slave)[0]
+    setattr(slave, name, math.inf)
+    assert slave.do_step(0.0, 0.005) is False
+    text = [m.msg for m in slave.log_queue if int(m.status) >= 3][-1]
+    assert name in text and cls in text and "allowed range" in text
+    assert slave.do_step(0.0, 0.005) is False  # stays failed
