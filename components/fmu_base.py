@@ -406,7 +406,8 @@ class FoilSlave(Fmi2Slave):
 
     def _fail(self, exc: Exception, where: str) -> None:
         if isinstance(exc, ValueError | ArithmeticError) or type(exc).__name__ == "PlantDiverged":
-            message = f"{self.modelName} [{where}]: {exc}"
+            text = str(exc).removeprefix(f"{self.modelName}: ")  # the name is in the prefix
+            message = f"{self.modelName} [{where}]: {text}"
         else:
             tb = traceback.format_exc(limit=6)
             message = (
