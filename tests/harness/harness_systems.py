@@ -14,6 +14,7 @@ from foilcosim.ssd import (
     ParameterSet,
     System,
 )
+from foilcosim.system import CONNECTIONS
 
 # connectors of the mock FMUs (mock_fmus/hmock_*.py)
 MOCK_CONNECTORS = {
@@ -98,15 +99,6 @@ def closed_loop_records(step_size: float = 0.005):
             + real(flaps + ("excess_fore", "excess_aft"), "output", ("rad",) * 4),
         ),
     ]
-    wires = []
-    for target in ("observer", "controller"):
-        wires += [("reference", v, target, v) for v in ref]
-        wires += [("plant", v, target, v) for v in meas]
-    wires += [("observer", v, "controller", v) for v in ("dhat_z", "dhat_theta")]
-    wires += [("controller", v, "actuator", v) for v in ("cmd_fore", "cmd_aft")]
-    for v in flaps:
-        wires += [("actuator", v, "plant", v), ("actuator", v, "observer", v)]
-    wires += [("actuator", v, "controller", v) for v in ("excess_fore", "excess_aft")]
     psets = {
         "plant": ParameterSet("plant_parameters", {
             "significant_wave_height": ("Real", 1.5),
@@ -117,7 +109,7 @@ def closed_loop_records(step_size: float = 0.005):
         "controller": ParameterSet("controller_parameters", {"label": ("String", 'a<b&"c"')}),
     }
     return System(
-        "FshcClosedLoop", comps, [Connection(*w) for w in wires],
+        "FshcClosedLoop", comps, CONNECTIONS,  # the real system's wiring
         DefaultExperiment(0.0, 100.0, step_size), psets,
     )
 
