@@ -27,6 +27,7 @@ import time as _time
 from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.master import ORDERINGS
 from foilcosim.studies import STOP as DEFAULT_STOP
 from foilcosim.studies import WINDOW_START as DEFAULT_WINDOW
 
@@ -180,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(paper cases 1-2: 30, 50)")
     p.add_argument("--set", type=_assignment, action="append", default=[], metavar="C.V=X",
                    help="override component.variable (repeatable), in the FMU's units")
-    p.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+    p.add_argument("--ordering", choices=ORDERINGS,
+                   default="gauss-seidel",
                    help="master algorithm (default %(default)s)")
     p.add_argument("--output", type=Path, default=None,
                    help="stream every recorded signal to this CSV (kept if the run fails)")

@@ -33,6 +33,11 @@ outputs are read, then the feedthrough components are refreshed in feedthrough o
 connection delays by one macro step except those through direct feedthrough, which are resolved
 at each communication point.
 
+Jacobi-plain: Jacobi without the feedthrough refresh (also at initialization): outputs are read
+only after doStep, so a chain through a feedthrough component is delayed like any other
+connection. This is libcosim's fixed-step algorithm; on our SSP archives the two give
+bit-identical results (tests/system/test_libcosim.py).
+
 Example, Counter (y_k = k) -> Integrator (x_k+1 = x_k + h u): Gauss-Seidel gives
 x_n = h n (n + 1)/2 (the integrator sees y_k+1), Jacobi x_n = h n (n - 1)/2 (it sees y_k).
 
@@ -94,7 +99,8 @@ _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
               logging.INFO)
 _INT32 = (-(2**31), 2**31 - 1)
-_ORDERINGS = ("gauss-seidel", "jacobi")
+ORDERINGS = ("gauss-seidel", "jacobi", "jacobi-plain")
+_ORDERINGS = ORDERINGS
 _LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
 _TRUE = ("true", "1", "yes", "on")
 _FALSE = ("false", "0", "no", "off")
@@ -155,7 +161,7 @@ class MasterOptions:
     ----------
     step_size : float, optional
         Macro (communication) step [s]; default: the SSD's OSP ``baseStepSize``.
-    ordering : {'gauss-seidel', 'jacobi'}
+    ordering : {'gauss-seidel', 'jacobi', 'jacobi-plain'}
         Master algorithm (module docstring).
     order : sequence of str, optional
         Explicit Gauss-Seidel step order (a permutation of the components).
@@ -837,6 +843,8 @@ class Master:
         self._gs_ops = gs
         all_ft = {sl.name for sl in self._slaves if sl.feedthrough}
         self._refresh_all = [sl for _, sl in refresh_ops(all_ft)]
+        if self.options.ordering == "jacobi-plain":  # libcosim's fixed-step semantics
+            self._refresh_all = []
         if self.options.ordering == "gauss-seidel":
             self.schedule = [("step " if k else "refresh ") + sl.name for k, sl in gs]
         else:

@@ -66,6 +66,7 @@ from typing import Any
 import numpy as np
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.master import ORDERINGS
 from foilcosim.system import CONTROLLERS, closed_loop
 from foilsim.closed_loop import convergence_time
 from foilsim.closed_loop import metrics as loop_metrics
@@ -250,9 +251,9 @@ class Case:
             )
         if self.step_time is not None:
             _check_real("step_time", self.step_time, self.start, self.stop)
-        if self.ordering not in ("gauss-seidel", "jacobi"):
+        if self.ordering not in ORDERINGS:
             raise ValueError(
-                f"Case.ordering = {self.ordering!r}: allowed values are 'gauss-seidel', 'jacobi'"
+                f"Case.ordering = {self.ordering!r}: allowed values are {', '.join(ORDERINGS)}"
             )
         object.__setattr__(self, "overrides", dict(self.overrides))
         extras = []
