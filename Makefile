@@ -33,6 +33,9 @@ lint: venv
 
 bench: venv
 	$(VPY) bench/fractional.py
+	$(VPY) bench/fmi_overhead.py
+	$(VPY) bench/closed_loop_table.py
+	$(VPY) bench/plant_facts.py
 
 clean:
 	rm -rf fmus/*.fmu ssp/build results .pytest_cache

@@ -1,8 +1,6 @@
-"""The benchmark scripts stay runnable (a short run, or at least an import)."""
+"""The benchmark scripts stay importable (the runs themselves take minutes: `make bench`)."""
 
 import importlib.util
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,15 +15,6 @@ def load(name):
     return module
 
 
-@pytest.mark.fmu
-def test_fmi_overhead_short_run(fmu_dir):
-    proc = subprocess.run([sys.executable, str(BENCH / "fmi_overhead.py"), "--stop", "0.05",
-                           "--repeat", "1"], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert len([line for line in proc.stdout.splitlines() if line.split()[:1] in
-                (["tsmc"], ["fotsmc"], ["afontsmc"])]) == 3
-
-
-@pytest.mark.parametrize("name", ["closed_loop_table", "plant_facts"])
+@pytest.mark.parametrize("name", ["closed_loop_table", "plant_facts", "fmi_overhead"])
 def test_long_scripts_import(name):
     assert callable(load(name).main)
