@@ -24,3 +24,10 @@ def fmu_dir() -> Path:
         build_all(dest)
         fcntl.flock(lock, fcntl.LOCK_UN)
     return dest
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """End the test process without pythonfmu's faulty library finalizer (foilcosim.exitguard)."""
+    from foilcosim.exitguard import exit_guard
+
+    exit_guard(int(exitstatus))

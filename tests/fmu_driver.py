@@ -103,3 +103,27 @@ class Instance:
             pass
         self.fmu.freeInstance()
         shutil.rmtree(self.unzip, ignore_errors=True)
+
+
+_FMPY_CLI = """
+import sys
+from fmpy.cli import main
+from foilcosim.exitguard import hard_exit
+sys.argv[0] = "fmpy"
+try:
+    main()
+except SystemExit as exc:
+    hard_exit(exc.code or 0)
+hard_exit(0)
+"""
+
+
+def run_fmpy_cli(args, **kwargs):
+    """``fmpy <args>`` exactly as the console script runs it, ending without pythonfmu's faulty
+    library finalizer (foilcosim.exitguard: about one exit in twenty aborts otherwise, after the
+    results were written)."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", _FMPY_CLI, *map(str, args)],
+                          capture_output=True, text=True, **kwargs)

@@ -26,6 +26,7 @@ import sys
 import time as _time
 from pathlib import Path
 
+from foilcosim.exitguard import hard_exit
 from foilcosim.fmubuild import ROOT
 from foilcosim.master import ORDERINGS
 from foilcosim.studies import STOP as DEFAULT_STOP
@@ -413,5 +414,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def console() -> None:
+    """Console-script entry point: :func:`main`, then an exit without native finalizers."""
+    hard_exit(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

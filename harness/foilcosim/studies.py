@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from foilcosim.exitguard import exit_guard
 from foilcosim.fmubuild import ROOT
 from foilcosim.master import ORDERINGS
 from foilcosim.system import CONTROLLERS, closed_loop
@@ -615,7 +616,8 @@ def run_cases(
         return results
     out: list[CaseResult | None] = [None] * n
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(int(jobs), n), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=min(int(jobs), n), mp_context=ctx,
+                             initializer=exit_guard) as pool:
         futures = {pool.submit(_run_case_task, c, str(fmu_dir)): i for i, c in enumerate(cases)}
         for done, fut in enumerate(as_completed(futures), start=1):
             i = futures[fut]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-from fmu_driver import FMICallException, Instance
+from fmu_driver import FMICallException, Instance, run_fmpy_cli
 
 from foilcosim.fmubuild import fmu_scripts, model_identifier
 
@@ -60,11 +60,7 @@ def test_every_real_has_a_unit_or_is_dimensionless(fmu):
 
 def test_command_line_simulate(fmu, tmp_path):
     out = tmp_path / "out.csv"
-    fmpy_cli = Path(sys.executable).parent / "fmpy"  # what a user types: fmpy simulate X.fmu
-    proc = subprocess.run(
-        [str(fmpy_cli), "simulate", str(fmu), "--output-file", str(out)],
-        capture_output=True, text=True, timeout=300,
-    )
+    proc = run_fmpy_cli(["simulate", fmu, "--output-file", out], timeout=300)  # fmpy simulate X
     assert proc.returncode == 0, proc.stderr
     with open(out, newline="") as f:
         rows = list(csv.DictReader(f))

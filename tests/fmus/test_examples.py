@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from fmu_driver import run_fmpy_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.fmu
@@ -26,9 +27,7 @@ def test_readme_lists_the_examples():
 def test_readme_command_runs(command, fmu_dir, tmp_path):
     args = command.replace("--show-plot", "").split()
     out = tmp_path / "out.csv"
-    fmpy_cli = Path(sys.executable).parent / "fmpy"
-    proc = subprocess.run([str(fmpy_cli), *args, "--output-file", str(out)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    proc = run_fmpy_cli([*args, "--output-file", out], cwd=ROOT, timeout=300)
     assert proc.returncode == 0, proc.stderr
     with open(out, newline="") as f:
         rows = list(csv.DictReader(f))
