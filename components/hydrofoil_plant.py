@@ -11,8 +11,8 @@ from dataclasses import replace
 
 from fmu_base import FoilSlave, Var
 
-from foilsim.plant import NOMINAL, PlantLimits, PlantModel, perturbed_coefficients
-from foilsim.waves import SeaState, WaveField
+from foilsim.plant import NOMINAL, PlantLimits, craft_in_sea
+from foilsim.waves import SeaState
 
 DEG = math.pi / 180.0
 OUTPUTS = (
@@ -77,24 +77,17 @@ class HydrofoilPlant(FoilSlave):
     )
 
     def build(self):
-        nominal = replace(NOMINAL, speed=self.speed, b2=self.b2, b7=self.b7)
         sea = SeaState(
             significant_wave_height=self.significant_wave_height,
             encounter_angle=self.encounter_angle, speed=self.speed, n_waves=self.n_waves,
             omega_min=self.omega_min, omega_max=self.omega_max, seed=self.seed,
             foil_depth=self.foil_depth,
         )
-        waves = WaveField(sea, nominal) if self.significant_wave_height > 0.0 else None
-        w0 = self.speed * math.tan(self.theta0)  # so that z_dot(0) = 0
-        self.core = PlantModel(
-            coeffs=perturbed_coefficients(nominal, self.perturbation, self.seed),
-            forcing=None if waves is None else waves.disturbance,
-            elevation=None if waves is None else waves.elevation,
-            internal_step=self.internal_step,
-            x0=(self.z0, self.theta0, w0, 0.0),
-            start_time=self._run["t0"],
+        self.core = craft_in_sea(
+            sea, replace(NOMINAL, speed=self.speed, b2=self.b2, b7=self.b7),
+            perturbation=self.perturbation, internal_step=self.internal_step, z0=self.z0,
+            theta0=self.theta0, start_time=self._run["t0"],
             limits=PlantLimits(foil_depth=self.foil_depth, max_pitch=self.max_pitch),
-            nominal=NOMINAL,
         )
         self._publish()
 

@@ -16,9 +16,9 @@ Macro step k = 0 .. N-1 (values at t_{k+1}):
     cmd_{k+1}   = controller(y_{k+1}, ref_{k+1}, d_hat_{k+1}, excess_k)
     flap_{k+1}, excess_{k+1} = actuator.step(cmd_{k+1}, h)        (ideal: sat(cmd_{k+1}))
 
-The plant is built as the HydrofoilPlant FMU builds it (``components/hydrofoil_plant.py``): true
-coefficients perturbed from one seed, waves from the same seed with the nominal lever factors,
-x0 = [z0, theta0, U tan(theta0), 0] so that z_dot(0) = 0.
+The plant is built by :func:`foilsim.plant.craft_in_sea`, the construction the HydrofoilPlant
+FMU uses too: true coefficients perturbed from one seed, waves from the same seed with the
+nominal lever factors, x0 = [z0, theta0, U tan(theta0), 0] so that z_dot(0) = 0.
 
 Metrics (:func:`metrics`): paper eq (38), E_RMSE = sqrt(mean(e^2)) and E_avg = mean(|e|) over
 t >= t_start (e = x - x_d; pitch in deg), and the RMS flap rate sqrt(mean(((delta_{k+1} -
@@ -45,9 +45,9 @@ from foilsim.controllers import (
     make_controller,
 )
 from foilsim.observer import DisturbanceObserver, ObserverParameters
-from foilsim.plant import NOMINAL, PlantDiverged, PlantLimits, PlantModel, perturbed_coefficients
+from foilsim.plant import NOMINAL, PlantDiverged, craft_in_sea
 from foilsim.reference import HeightReference, ReferenceParameters
-from foilsim.waves import SeaState, WaveField
+from foilsim.waves import SeaState
 
 __all__ = [
     "LoopOptions", "RESULT_KEYS", "compare", "convergence_time", "metrics", "run_closed_loop",
@@ -168,17 +168,8 @@ def _build(opt: LoopOptions):
         n_waves=opt.n_waves,
         seed=opt.seed,
     )
-    waves = WaveField(sea, nominal) if opt.significant_wave_height > 0.0 else None
-    plant = PlantModel(
-        coeffs=perturbed_coefficients(nominal, opt.perturbation, opt.seed),
-        forcing=None if waves is None else waves.disturbance,
-        elevation=None if waves is None else waves.elevation,
-        internal_step=opt.internal_step,
-        x0=(opt.z0, opt.theta0, nominal.speed * math.tan(opt.theta0), 0.0),
-        start_time=0.0,
-        limits=PlantLimits(),
-        nominal=nominal,
-    )
+    plant = craft_in_sea(sea, nominal, perturbation=opt.perturbation,
+                         internal_step=opt.internal_step, z0=opt.z0, theta0=opt.theta0)
     obs_params = replace(opt.observer, fractional=opt.observer_fractional, memory=opt.memory)
     observer = DisturbanceObserver(obs_params, opt.step)
     controller = make_controller(

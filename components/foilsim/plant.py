@@ -38,7 +38,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -494,6 +494,39 @@ class PlantModel:
         )
 
 
-def coefficients_dict(c: Coefficients) -> dict:
-    """Plain dict of the coefficients (for logs and reports)."""
-    return asdict(c)
+def craft_in_sea(
+    sea,
+    geometry: Coefficients = NOMINAL,
+    perturbation: float = 0.0,
+    internal_step: float = 1e-3,
+    z0: float = 0.0,
+    theta0: float = 0.0,
+    start_time: float = 0.0,
+    limits: PlantLimits = PlantLimits(),
+) -> PlantModel:
+    """The perturbed craft in the irregular sea ``sea`` (a ``foilsim.waves.SeaState``).
+
+    The one construction used by the HydrofoilPlant FMU and the in-process loop: true
+    coefficients = ``geometry`` perturbed from ``sea.seed`` (paper Sec. 4.1), wave forcing with
+    the lever factors of ``geometry`` (calm water when Hs = 0), initial state [z0, theta0,
+    U tan(theta0), 0] so that z_dot(0) = 0, lumped disturbance defined against :data:`NOMINAL`
+    (the model of the observer and controllers).
+    """
+    from foilsim.waves import WaveField
+
+    if sea.speed != geometry.speed:
+        raise ValueError(
+            f"craft_in_sea: sea speed {sea.speed!r} m/s differs from the craft's speed "
+            f"{geometry.speed!r} m/s"
+        )
+    waves = WaveField(sea, geometry) if sea.significant_wave_height > 0.0 else None
+    return PlantModel(
+        coeffs=perturbed_coefficients(geometry, perturbation, sea.seed),
+        forcing=None if waves is None else waves.disturbance,
+        elevation=None if waves is None else waves.elevation,
+        internal_step=internal_step,
+        x0=(z0, theta0, geometry.speed * math.tan(theta0), 0.0),
+        start_time=start_time,
+        limits=limits,
+        nominal=NOMINAL,
+    )

@@ -12,6 +12,7 @@ the flap actuator compared with ours (docs/decisions.md). libcosimpy is an optio
 
 from __future__ import annotations
 
+import io
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -24,7 +25,7 @@ NANOSECONDS = 1_000_000_000
 
 
 def _value_references(fmu_bytes: bytes) -> dict[str, int]:
-    with zipfile.ZipFile(__import__("io").BytesIO(fmu_bytes)) as fmu:
+    with zipfile.ZipFile(io.BytesIO(fmu_bytes)) as fmu:
         md = ElementTree.fromstring(fmu.read("modelDescription.xml"))
     return {v.get("name"): int(v.get("valueReference")) for v in md.iter("ScalarVariable")}
 

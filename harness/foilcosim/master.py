@@ -100,7 +100,6 @@ _LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, lo
               logging.INFO)
 _INT32 = (-(2**31), 2**31 - 1)
 ORDERINGS = ("gauss-seidel", "jacobi", "jacobi-plain")
-_ORDERINGS = ORDERINGS
 _LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
 _TRUE = ("true", "1", "yes", "on")
 _FALSE = ("false", "0", "no", "off")
@@ -186,9 +185,9 @@ class MasterOptions:
     log_capacity: int = 1000
 
     def __post_init__(self):
-        if self.ordering not in _ORDERINGS:
+        if self.ordering not in ORDERINGS:
             raise ConfigurationError(
-                f"MasterOptions.ordering: {self.ordering!r} not in {_ORDERINGS}"
+                f"MasterOptions.ordering: {self.ordering!r} not in {ORDERINGS}"
             )
         if not isinstance(self.log_capacity, int) or self.log_capacity < 1:
             raise ConfigurationError(
