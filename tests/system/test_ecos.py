@@ -61,6 +61,15 @@ FEEDTHROUGH = ("actuator.flap_fore", "actuator.flap_aft", "actuator.excess_fore"
 STOP = 2.0
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _ecos_temp_dir(tmp_path_factory):
+    """ecos extracts each archive into ``ecos_ssp_*`` under the temp directory and leaves it
+    there: point TMPDIR (read by ecos in-process and by its CLI) at this module's temp folder."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TMPDIR", str(tmp_path_factory.mktemp("ecos_tmp")))
+        yield
+
+
 @pytest.fixture(scope="module")
 def archives(fmu_dir, tmp_path_factory):
     return pack_all(fmu_dir, tmp_path_factory.mktemp("ssp"))
