@@ -126,3 +126,23 @@ def test_file_errors_name_the_file(tmp_path):
     named = tmp_path / "my_sweep.toml"
     named.write_text('[axes]\nvariant = ["tsmc"]\n', encoding="utf-8")
     assert load_spec(named).name == "my_sweep"
+
+
+def test_comparison_example_is_the_comparison_study():
+    """examples/campaign_comparison.toml names exactly the comparison study's main cases (the
+    three controllers x angles x 3 seeds, both scenarios): equal case keys, so equal runs."""
+    import dataclasses
+
+    from foilcosim.studies.comparison import comparison_cases
+    from foilcosim.studies.parameters import CONTROLLER_ORDER
+    from foilcosim.studies.settings import StudySettings
+
+    spec = load_spec(EXAMPLES / "campaign_comparison.toml")
+    study = set()
+    for scenario in ("paper", "physical"):
+        settings = StudySettings(seeds=(0, 1, 2), scenario=scenario)
+        for case in comparison_cases(settings):
+            if case.tag in CONTROLLER_ORDER:
+                study.add(case_key(dataclasses.replace(case, keep_series=False)))
+    assert len(study) == 90
+    assert {cc.key for cc in spec.cases} == study
