@@ -89,7 +89,7 @@ def test_ssd_zip_bomb_refused_before_parsing(tmp_path):
 
 
 def test_fmu_unpacking_to_more_than_the_limit_is_refused(tmp_path):
-    from foilcosim import master
+    from foilcosim.master import fmufiles as master  # where check_fmu_archive reads the limit
 
     path = tmp_path / "big.fmu"
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -1,0 +1,242 @@
+"""One FMU instance of a run: its model description, fmpy object, logs and exchange buffers.
+
+Per-step cost: per component one fmi2SetReal (inputs gathered with one ``numpy.take``), one
+fmi2DoStep and one fmi2GetReal writing straight into the recording vector; value references and
+buffers are precomputed ctypes arrays (:mod:`foilcosim.master.exchange` fills them, :meth:`bind`
+points them at the recording vector); no dict look-ups in the loop. The raw ctypes functions
+fmpy loaded are called directly, the status checked here (> warning raises fmpy's
+``FMICallException``, as fmpy's own wrappers do).
+
+Lifetime: instantiate (one callbacks struct and logger per instance), the per-step operations,
+then :meth:`release` (terminate and free, or leave a fatally failed instance allocated).
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from ..ssd import Component
+from .errors import STATUS, SimulationError
+
+__all__ = ["Slave", "vr_array", "LEAKED"]
+
+_log = logging.getLogger("foilcosim.master")
+
+_LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
+              logging.INFO)
+LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
+
+
+def vr_array(vrs: Sequence[int]):
+    """A ctypes ``c_uint`` array of the value references `vrs` (length >= 1)."""
+    arr = (ctypes.c_uint * max(len(vrs), 1))()
+    for i, vr in enumerate(vrs):
+        arr[i] = vr
+    return arr
+
+
+class Slave:
+    """One FMU instance: its model description, fmpy object, logs and exchange plan."""
+
+    def __init__(self, comp: Component, md, fmu_path: Path, log_capacity: int):
+        self.name = comp.name
+        self.source = comp.source
+        self.md = md
+        self.fmu_path = fmu_path
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.logs: collections.deque = collections.deque(maxlen=log_capacity)
+        self.errors: collections.deque = collections.deque(maxlen=100)
+        self.fmu = None
+        self.callbacks = None
+        self.instantiated = False
+        self.initialized = False
+        self.failed_status = -1
+        self.feedthrough = False
+        # exchange plan (filled by foilcosim.master.exchange.plan_exchange)
+        self.n_in_real = self.n_in_int = self.n_in_bool = 0
+        self.n_out_real = self.n_out_int = self.n_out_bool = 0
+
+    # the per-step operations -------------------------------------------------------------
+
+    def bind(self, signals: np.ndarray) -> None:
+        """Precompute the ctypes arguments of the exchange (after instantiate).
+
+        The raw ctypes functions fmpy loaded (``FMU2Slave._functions``) are called directly,
+        checking the status here (> warning raises ``FMICallException`` like fmpy does): this
+        skips fmpy's per-call Python wrapper, about a third of the per-step cost.
+        """
+        f = self.fmu
+        self._c = f.component
+        raw = getattr(f, "_functions", {})
+        required = ("fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2GetInteger",
+                    "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")
+        if all(name in raw for name in required):
+            get = raw.__getitem__
+        else:  # another fmpy version: fall back to the checked wrappers
+            def get(name):
+                return getattr(f, name)
+        self._setReal, self._getReal = get("fmi2SetReal"), get("fmi2GetReal")
+        self._setInteger, self._getInteger = get("fmi2SetInteger"), get("fmi2GetInteger")
+        self._setBoolean, self._getBoolean = get("fmi2SetBoolean"), get("fmi2GetBoolean")
+        self._doStep = get("fmi2DoStep")
+        self.signals = signals
+        dptr = ctypes.POINTER(ctypes.c_double)
+        base = signals.ctypes.data
+        self.out_real_ptr = ctypes.cast(ctypes.c_void_p(base + 8 * self.out_start), dptr)
+        self.in_real_ptr = self.in_real_buf.ctypes.data_as(dptr)
+        self._take = signals.take
+
+    def set_inputs(self) -> None:
+        if self.n_in_real:
+            self._take(self.in_real_src, out=self.in_real_buf)
+            if self.in_real_scale is not None:
+                np.multiply(self.in_real_buf, self.in_real_scale[0], out=self.in_real_buf)
+                np.add(self.in_real_buf, self.in_real_scale[1], out=self.in_real_buf)
+            s = self._setReal(self._c, self.in_real_vr, self.n_in_real, self.in_real_ptr)
+            if s > 1:
+                raise FMICallException("fmi2SetReal", s)
+        if self.n_in_int:
+            arr = self.in_int_arr
+            for i, v in enumerate(self.signals[self.in_int_src].tolist()):
+                arr[i] = self.in_int_map[i].get(int(v), int(v))
+            s = self._setInteger(self._c, self.in_int_vr, self.n_in_int, arr)
+            if s > 1:
+                raise FMICallException("fmi2SetInteger", s)
+        if self.n_in_bool:
+            arr = self.in_bool_arr
+            for i, v in enumerate(self.signals[self.in_bool_src].tolist()):
+                arr[i] = 1 if self.in_bool_map[i].get(bool(v), bool(v)) else 0
+            s = self._setBoolean(self._c, self.in_bool_vr, self.n_in_bool, arr)
+            if s > 1:
+                raise FMICallException("fmi2SetBoolean", s)
+
+    def read_outputs(self) -> None:
+        if self.n_out_real:
+            s = self._getReal(self._c, self.out_real_vr, self.n_out_real, self.out_real_ptr)
+            if s > 1:
+                raise FMICallException("fmi2GetReal", s)
+        if self.n_out_int:
+            s = self._getInteger(self._c, self.out_int_vr, self.n_out_int, self.out_int_arr)
+            if s > 1:
+                raise FMICallException("fmi2GetInteger", s)
+            self.signals[self.out_int_slice] = self.out_int_view
+        if self.n_out_bool:
+            s = self._getBoolean(self._c, self.out_bool_vr, self.n_out_bool, self.out_bool_arr)
+            if s > 1:
+                raise FMICallException("fmi2GetBoolean", s)
+            self.signals[self.out_bool_slice] = self.out_bool_view
+
+    def do_step(self, t: float, h: float) -> None:
+        s = self._doStep(self._c, t, h, 1)
+        if s > 1:
+            raise FMICallException("fmi2DoStep", s)
+
+    # logging ---------------------------------------------------------------------------
+
+    def make_logger(self):
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        logs, errors = self.logs, self.errors
+        pylog = logging.getLogger(f"foilcosim.fmu.{self.name}")
+
+        def logger(env, instance, status, category, message):
+            try:
+                text = message.decode("utf-8", "replace") if message else ""
+                cat = category.decode("utf-8", "replace") if category else ""
+                s = int(status)
+                logs.append((s, cat, text))
+                if s >= 3:
+                    errors.append(text)
+                if s >= 1:
+                    pylog.log(_LOG_LEVEL[s] if 0 <= s < 6 else logging.ERROR, "%s", text)
+            except Exception:  # noqa: BLE001 - nothing may escape into the C caller
+                pass
+
+        return fmi2CallbackLoggerTYPE(logger)
+
+    def messages(self) -> list[str]:
+        if self.errors:
+            return list(self.errors)
+        return [f"[{STATUS[s] if 0 <= s < 6 else s}] {t}" for s, _, t in list(self.logs)[-5:]]
+
+    # lifetime ----------------------------------------------------------------------------
+
+    def instantiate(self, unzipdir: str) -> None:
+        """Load the FMU's library from `unzipdir` and fmi2Instantiate it (logging on)."""
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+        )
+
+        try:
+            self.fmu = FMU2Slave(
+                guid=self.md.guid,
+                unzipDirectory=unzipdir,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=self.name,
+            )
+        except Exception as e:
+            raise SimulationError(self.name, None, "load library", "exception", [],
+                                  str(e)) from None
+        # One callbacks struct and logger per instance. fmpy's addLoggerProxy is NOT used: it
+        # keeps a single process-wide logger, so messages of every FMU would go to the last
+        # registered logger (wrong component; a dangling pointer once that one is freed). The
+        # cost: printf-style arguments of C FMUs are not substituted; pythonfmu passes the
+        # finished text as the format string, which arrives verbatim (even with '%' in it).
+        cb = fmi2CallbackFunctions()
+        cb.logger = self.make_logger()
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.callbacks = cb
+        try:
+            self.fmu.instantiate(visible=False, callbacks=cb, loggingOn=True)
+        except Exception as e:
+            raise SimulationError(
+                self.name, None, "fmi2Instantiate", "error", self.messages(), str(e)
+            ) from None
+        self.instantiated = True
+
+    def release(self) -> None:
+        """Terminate and free the instance, or unload its library (never raises).
+
+        An instance that failed with status error is only freed (FMI 2.0 forbids fmi2Terminate
+        then); one that failed with status fatal is neither terminated nor freed (freeing a
+        pythonfmu FMU after a fatal exception crashes the process); failures are logged.
+        """
+        fmu = self.fmu
+        if fmu is None:
+            return
+        if self.instantiated and self.failed_status >= 4:
+            # After fmi2Fatal the instance is left allocated and its library loaded:
+            # pythonfmu 0.7.0 has already released the Python slave when it reported the
+            # fatal exception and releases it again in fmi2FreeInstance (measured: the
+            # process segfaults at the next garbage collection). A leak of one dead
+            # instance is the lesser evil.
+            _log.debug("component %r: not freed after fmi2Fatal", self.name)
+            LEAKED.append(fmu)
+        elif self.instantiated:
+            if self.initialized and self.failed_status < 3:
+                try:
+                    fmu.terminate()
+                except Exception as e:  # noqa: BLE001
+                    _log.warning("component %r: fmi2Terminate failed: %s", self.name, e)
+            try:
+                fmu.freeInstance()
+            except Exception as e:  # noqa: BLE001
+                _log.warning("component %r: fmi2FreeInstance failed: %s", self.name, e)
+        else:
+            try:
+                fmu.freeLibrary()
+            except Exception as e:  # noqa: BLE001
+                _log.warning("component %r: unloading the library failed: %s", self.name, e)
+        self.fmu = None
