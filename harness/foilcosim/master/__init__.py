@@ -5,7 +5,10 @@ One concept per module:
 ========================  ==========================================================
 ``master.py``             :class:`Master` (setup, initialize, run/step, terminate), simulate
 ``orderings.py``          how a macro step is ordered: Gauss-Seidel, Jacobi, Jacobi-plain
-``schedule.py``           when a direct-feedthrough component is refreshed
+``schedule.py``           the step and feedthrough orders; when a feedthrough component is
+                          refreshed
+``initialization.py``     the FMI 2.0 initialization sequence, call by call
+``recording.py``          the recording observers' interface (call order)
 ``exchange.py``           the recording vector's layout and each component's exchange buffers
 ``slave.py``              one FMU instance: per-step ctypes calls, logger, release
 ``fmufiles.py``           FMU locations, extraction folders, zip-bomb limits

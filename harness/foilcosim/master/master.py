@@ -28,9 +28,6 @@ Units: times in s. No equation of the paper (Niu et al. 2025) is computed here (
 
 from __future__ import annotations
 
-import logging
-import math
-import numbers
 import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -38,28 +35,22 @@ from typing import Any
 
 import numpy as np
 
-from ..graph import (
-    feedthrough_order,
-    gauss_seidel_order,
-    normalize_dependencies,
-    output_dependencies,
-)
 from ..ssd import System, check_system, connection_exchanges
-from .errors import ConfigurationError, SimulationError, call_failure
+from .errors import ConfigurationError, SimulationError
 from .exchange import plan_exchange
 from .fmufiles import check_fmu_archive, make_workdir, read_model_descriptions, resolver
+from .initialization import initialize_slaves
 from .lookup import find_slave, find_variable
 from .options import MasterOptions
 from .orderings import STRATEGIES, Ordering
-from .schedule import compile_schedule
+from .recording import ObserverGroup
+from .schedule import compile_schedule, order_system
 from .slave import Slave
 from .stop import STOP, Interrupted
-from .timegrid import steps_between
-from .values import apply_values, start_values
+from .timegrid import check_start_time, check_step_size, steps_between
+from .values import start_values
 
 __all__ = ["Master", "simulate"]
-
-_log = logging.getLogger("foilcosim.master")
 
 
 class Master:
@@ -150,15 +141,7 @@ class Master:
     def get(self, name: str) -> Any:
         """Read the current value of ``'component.variable'`` from its FMU."""
         sl, v = find_variable(self._by_name, name, "get")
-        fmu = sl.fmu
-        getter = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger,
-                  "Boolean": fmu.getBoolean, "String": fmu.getString}[v.type]
-        value = getter([v.valueReference])[0]
-        if v.type == "Boolean":
-            return bool(value)
-        if v.type == "String":
-            return value.decode("utf-8") if isinstance(value, bytes) else value
-        return value
+        return sl.get(v)
 
     # setup ---------------------------------------------------------------------------
 
@@ -191,7 +174,10 @@ class Master:
         opts = self.options
         self._workdir = make_workdir(opts.workdir)
         mds, paths = read_model_descriptions(self.system, resolver(self._fmus, self._workdir))
-        self._order_system(mds)
+        check_system(self.system, mds, file=self.system.origin)
+        self._exchanges = connection_exchanges(self.system, mds, file=self.system.origin)
+        self._deps, self.feedthrough_ports, self.step_order = order_system(
+            self.system, mds, opts.order)
         self._h = self._step_size()
         for comp in self.system.components:
             sl = Slave(comp, mds[comp.name], paths[comp.source], opts.log_capacity)
@@ -215,32 +201,10 @@ class Master:
             sl.instantiate(extracted[sl.source])
             sl.bind(self._signals)
 
-    def _order_system(self, mds: Mapping[str, Any]) -> None:
-        """Check the system against the model descriptions; the exchanges, the dependency
-        graph, the feedthrough order and the Gauss-Seidel step order."""
-        check_system(self.system, mds, file=self.system.origin)
-        self._exchanges = connection_exchanges(self.system, mds, file=self.system.origin)
-        deps = {name: output_dependencies(md) for name, md in mds.items()}
-        self._deps = normalize_dependencies(self.system, deps)
-        self.feedthrough_ports = feedthrough_order(self.system, self._deps)
-        try:
-            self.step_order = gauss_seidel_order(self.system, self._deps, self.options.order)
-        except ValueError as e:
-            raise ConfigurationError(f"MasterOptions.order: {e}") from None
-
     def _step_size(self) -> float:
-        """h [s]: MasterOptions.step_size, else the SSD's baseStepSize; positive and finite."""
-        opts = self.options
-        h = opts.step_size if opts.step_size is not None else self.system.experiment.step_size
-        if h is None:
-            raise ConfigurationError(
-                "step size: neither MasterOptions.step_size nor the SSD's OSP baseStepSize is set"
-            )
-        if isinstance(h, bool) or not isinstance(h, numbers.Real) or not (
-            math.isfinite(h) and h > 0
-        ):
-            raise ConfigurationError(f"step size {h!r}: a positive finite number of s is required")
-        return float(h)
+        """h [s]: MasterOptions.step_size, else the SSD's OSP baseStepSize."""
+        h = self.options.step_size
+        return check_step_size(self.system.experiment.step_size if h is None else h)
 
     # initialization -------------------------------------------------------------------
 
@@ -267,29 +231,12 @@ class Master:
                 "Master.initialize: call setup() first, and initialize only once"
             )
         t0 = self.system.experiment.start_time if start_time is None else start_time
-        if isinstance(t0, bool) or not isinstance(t0, numbers.Real) or not math.isfinite(t0):
-            raise ConfigurationError(f"start time {t0!r}: a finite number of s is required")
-        self._t0 = float(t0)
-        sl = None
+        self._t0 = check_start_time(t0)
         try:
-            for sl in self._slaves:
-                sl.fmu.setupExperiment(tolerance=None, startTime=self._t0, stopTime=None)
-            for sl in self._slaves:
-                sl.fmu.enterInitializationMode()
-                sl.initialized = True
-            for sl in self._slaves:
-                apply_values(sl.fmu, self._values[sl.name])
-            for sl in self._slaves:
-                sl.fmu.exitInitializationMode()
-            for sl in self._slaves:
-                sl.read_outputs()
-            for sl in self._ordering.refresh_init:
-                sl.set_inputs()
-                sl.read_outputs()
-        except Exception as e:
-            err = call_failure(sl, self._t0, e)
+            initialize_slaves(self._slaves, self._values, self._ordering.refresh_init, self._t0)
+        except SimulationError:
             self.terminate()
-            raise err from None
+            raise
         self._k = 0
         self._initialized = True
 
@@ -324,9 +271,8 @@ class Master:
             :func:`steps_between`).
         observers : sequence
             Objects with ``on_start(names, units)``, ``on_sample(k, t, values)``,
-            ``on_end(status)`` and optionally ``set_horizon(k0, k_end, t0, h)``
-            (:mod:`foilcosim.observers`). ``values`` is the recording vector, valid only during
-            the call. ``on_end`` receives 'ok', 'error' or 'interrupted'.
+            ``on_end(status)`` and optionally ``set_horizon(k0, k_end, t0, h)``, called as
+            :mod:`foilcosim.master.recording` states (:mod:`foilcosim.observers`).
 
         Returns
         -------
@@ -342,26 +288,18 @@ class Master:
             raise ConfigurationError("Master.run: call initialize() first (and not after "
                                      "terminate())")
         n_end = self._stop_steps(stop_time)
-        observers = list(observers)
-        for o in observers:
-            horizon = getattr(o, "set_horizon", None)
-            if horizon is not None:
-                horizon(self._k, n_end, self._t0, self._h)
-        samplers = [o.on_sample for o in observers]
+        group = ObserverGroup(observers)
+        group.set_horizon(self._k, n_end, self._t0, self._h)
+        samplers = group.samplers()
         status = "ok"
         try:
-            for o in observers:
-                o.on_start(list(self.names), list(self.units))
+            group.start(self.names, self.units)
             self._loop(n_end, samplers)
         except BaseException as e:
             status = "interrupted" if isinstance(e, KeyboardInterrupt) else "error"
             raise
         finally:
-            for o in observers:
-                try:
-                    o.on_end(status)
-                except Exception as e:  # noqa: BLE001 - close every observer regardless
-                    _log.error("observer %r failed to close: %s", o, e)
+            group.end(status)
             if status != "ok":
                 self.terminate()
         return self.time

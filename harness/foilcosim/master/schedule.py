@@ -13,10 +13,36 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
+from ..graph import (
+    feedthrough_order,
+    gauss_seidel_order,
+    normalize_dependencies,
+    output_dependencies,
+)
+from .errors import ConfigurationError
 from .slave import Slave
 
-__all__ = ["Schedule", "compile_schedule"]
+__all__ = ["Schedule", "order_system", "compile_schedule"]
+
+
+def order_system(system, mds: Mapping[str, Any], order: Sequence[str] | None):
+    """(deps, feedthrough_ports, step_order) of `system` with model descriptions `mds`.
+
+    deps: component -> output -> the inputs it depends on (normalized); feedthrough_ports:
+    :func:`foilcosim.graph.feedthrough_order`; step_order: the Gauss-Seidel step order
+    (:func:`foilcosim.graph.gauss_seidel_order`, `order` if given). Raises
+    AlgebraicLoopError for a cycle of direct feedthrough, ConfigurationError for a bad `order`.
+    """
+    deps = normalize_dependencies(
+        system, {name: output_dependencies(md) for name, md in mds.items()})
+    feedthrough_ports = feedthrough_order(system, deps)
+    try:
+        step_order = gauss_seidel_order(system, deps, order)
+    except ValueError as e:
+        raise ConfigurationError(f"MasterOptions.order: {e}") from None
+    return deps, feedthrough_ports, step_order
 
 
 @dataclass

@@ -18,6 +18,7 @@ import ctypes
 import logging
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -137,6 +138,18 @@ class Slave:
         s = self._doStep(self._c, t, h, 1)
         if s > 1:
             raise FMICallException("fmi2DoStep", s)
+
+    def get(self, v) -> Any:
+        """The current value of ModelVariable `v` (Booleans as bool, Strings as str)."""
+        fmu = self.fmu
+        getter = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger,
+                  "Boolean": fmu.getBoolean, "String": fmu.getString}[v.type]
+        value = getter([v.valueReference])[0]
+        if v.type == "Boolean":
+            return bool(value)
+        if v.type == "String":
+            return value.decode("utf-8") if isinstance(value, bytes) else value
+        return value
 
     # logging ---------------------------------------------------------------------------
 

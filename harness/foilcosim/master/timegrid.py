@@ -7,10 +7,11 @@ A run to t_stop takes n = round((t_stop - t0)/h) steps and requires
 from __future__ import annotations
 
 import math
+import numbers
 
 from .errors import ConfigurationError
 
-__all__ = ["TIME_TOLERANCE", "steps_between"]
+__all__ = ["TIME_TOLERANCE", "steps_between", "check_step_size", "check_start_time"]
 
 TIME_TOLERANCE = 1e-9
 """Relative tolerance of the stop time against t0 + n h (see :func:`steps_between`)."""
@@ -47,3 +48,24 @@ def steps_between(start_time: float, stop_time: float, step_size: float) -> int:
             f"relative tolerance {TIME_TOLERANCE})"
         )
     return n
+
+
+def check_step_size(h) -> float:
+    """The macro step `h` [s] as a float; ConfigurationError unless a positive finite number
+    (None: neither MasterOptions.step_size nor the SSD's OSP baseStepSize is set)."""
+    if h is None:
+        raise ConfigurationError(
+            "step size: neither MasterOptions.step_size nor the SSD's OSP baseStepSize is set"
+        )
+    if isinstance(h, bool) or not isinstance(h, numbers.Real) or not (
+        math.isfinite(h) and h > 0
+    ):
+        raise ConfigurationError(f"step size {h!r}: a positive finite number of s is required")
+    return float(h)
+
+
+def check_start_time(t0) -> float:
+    """The start time `t0` [s] as a float; ConfigurationError unless a finite number."""
+    if isinstance(t0, bool) or not isinstance(t0, numbers.Real) or not math.isfinite(t0):
+        raise ConfigurationError(f"start time {t0!r}: a finite number of s is required")
+    return float(t0)
