@@ -274,3 +274,107 @@ def test_progress_bar_and_simulate(mock_sources):
     assert np.array_equal(result["time"], np.arange(9) * H)
     assert "100.0%" in shown.getvalue() and "[ok]" in shown.getvalue()
     assert hidden.getvalue() == ""
+
+
+# the orderings as strategy objects, on recording stand-ins (no FMU) ------------------------
+
+
+class _CallLog:
+    """A stand-in for one slave: every per-step call appends (name, operation[, t, h]) to log.
+
+    Integer in- and outputs (``n_in_int``, ``n_out_int``) send the Gauss-Seidel fast path through
+    the slave's own ``set_inputs`` / ``read_outputs``, so no ctypes buffers are needed.
+    """
+
+    def __init__(self, name, log, step_status=0):
+        self.name, self.log, self.failed_status = name, log, -1
+        self.n_in_int, self.n_out_int, self.n_in_bool, self.n_out_bool = 1, 1, 0, 0
+        self.n_in_real = self.n_out_real = 0
+        self.in_real_scale = None
+        self._take = self.in_real_src = self.in_real_buf = self._setReal = self._c = None
+        self.in_real_vr = self.in_real_ptr = self._getReal = self.out_real_vr = None
+        self.out_real_ptr = None
+        self._step_status = step_status
+
+    def set_inputs(self):
+        self.log.append((self.name, "set"))
+
+    def read_outputs(self):
+        self.log.append((self.name, "read"))
+
+    def do_step(self, t, h):  # as Slave.do_step: a status above warning raises
+        from fmpy.fmi1 import FMICallException
+
+        status = self._doStep(None, t, h, 1)
+        if status > 1:
+            raise FMICallException("fmi2DoStep", status)
+
+    def _doStep(self, c, t, h, flag):  # the raw fmi2DoStep signature, returns the status
+        self.log.append((self.name, "step", t, h))
+        return self._step_status
+
+    def messages(self):
+        return ["mock message"]
+
+
+def _strategy(name, step_status=0):
+    from foilcosim.master import STRATEGIES
+    from foilcosim.master.schedule import Schedule
+
+    log = []
+    a, b, f = (_CallLog(n, log, step_status if n == "b" else 0) for n in "abf")
+    # Gauss-Seidel: step a, refresh the feedthrough f, step b; f is the feedthrough component
+    plan = Schedule(gs_ops=[(1, a), (0, f), (1, b)], refresh_all=[f])
+    return STRATEGIES[name]([a, b, f], plan), log
+
+
+def test_every_ordering_is_a_strategy_behind_one_interface():
+    from foilcosim.master import ORDERINGS, STRATEGIES, Ordering
+
+    assert ORDERINGS == ("gauss-seidel", "jacobi", "jacobi-plain")
+    assert ORDERINGS == tuple(STRATEGIES)
+    for name, cls in STRATEGIES.items():
+        assert issubclass(cls, Ordering) and cls.name == name
+    with pytest.raises(ConfigurationError, match=r"'seidel' not in \('gauss-seidel', 'jacobi'"):
+        MasterOptions(ordering="seidel")
+
+
+@pytest.mark.parametrize(
+    ("name", "calls", "schedule"),
+    [
+        ("gauss-seidel",
+         ["a set", "a step", "a read", "f set", "f read", "b set", "b step", "b read"],
+         ["step a", "refresh f", "step b"]),
+        ("jacobi",
+         ["a set", "b set", "f set", "a step", "b step", "f step", "a read", "b read", "f read",
+          "f set", "f read"],
+         ["set inputs a", "set inputs b", "set inputs f", "step a", "step b", "step f",
+          "read outputs a", "read outputs b", "read outputs f", "refresh f"]),
+        ("jacobi-plain",
+         ["a set", "b set", "f set", "a step", "b step", "f step", "a read", "b read", "f read"],
+         ["set inputs a", "set inputs b", "set inputs f", "step a", "step b", "step f",
+          "read outputs a", "read outputs b", "read outputs f"]),
+    ],
+)
+def test_ordering_round_makes_the_calls_its_schedule_states(name, calls, schedule):
+    strategy, log = _strategy(name)
+    assert strategy.schedule == schedule
+    assert [s.name for s in strategy.refresh_init] == ["f"]  # initialization resolves it always
+    strategy.round(0.25, H)
+    assert [f"{e[0]} {e[1]}" for e in log] == calls
+    assert {e[2:] for e in log if e[1] == "step"} == {(0.25, H)}  # doStep(t_k, h) exactly
+    log.clear()
+    strategy.round(0.375, H)  # the same calls again (the fast path is compiled once)
+    assert [f"{e[0]} {e[1]}" for e in log] == calls
+
+
+@pytest.mark.parametrize("name", ["gauss-seidel", "jacobi", "jacobi-plain"])
+def test_ordering_round_names_the_failing_component(name):
+    strategy, _ = _strategy(name, step_status=3)  # fmi2Error from b's doStep
+    with pytest.raises(SimulationError) as info:
+        strategy.round(0.5, H)
+    err = info.value
+    assert (err.component, err.function, err.status, err.time) == ("b", "fmi2DoStep", "error",
+                                                                    0.5)
+    assert err.messages == ["mock message"]
+    assert strategy.slaves[1].failed_status == 3  # terminate() will only free it
