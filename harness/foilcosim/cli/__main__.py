@@ -1,0 +1,5 @@
+"""``python -m foilcosim.cli``: the console script (:func:`foilcosim.cli.console`)."""
+
+from foilcosim.cli import console
+
+console()

@@ -1,0 +1,117 @@
+"""What every ``foilcosim`` subcommand shares: defaults, the usage error, option types that name
+the option and its allowed range, the shared options, building stale FMUs, reporting a failed run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import math
+import sys
+from pathlib import Path
+
+from foilcosim.fmubuild import ROOT
+
+DEFAULT_OUT = ROOT / "results"
+DEFAULT_FMU_DIR = ROOT / "fmus"
+DEFAULT_SEEDS = 3  # seeds per cell: the wall-time budget of `make compare` (docs/decisions.md)
+
+
+class UsageError(Exception):
+    """A bad option value found after parsing (exit code 2)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# option types: each names the option and the allowed range
+# ---------------------------------------------------------------------------------------------
+def number(name: str, lo: float, hi: float, lo_open: bool = False):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            left = "(" if lo_open else "["
+            raise argparse.ArgumentTypeError(
+                f"{name} {text!r} out of range: allowed {left}{lo:g}, {hi:g}]"
+            )
+        return v
+
+    return parse
+
+
+def integer(name: str, lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(
+                f"{name} {text!r} out of range: allowed [{lo}, {hi}]"
+            )
+        return v
+
+    return parse
+
+
+def assignment(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    comp, dot, var = name.strip().partition(".")
+    if not sep or not dot or not comp or not var or not value.strip():
+        raise argparse.ArgumentTypeError(
+            f"--set {text!r}: expected component.variable=value, e.g. actuator.limit_fore=0.1"
+        )
+    return name.strip(), value.strip()
+
+
+def angle_list(text: str) -> tuple[float, ...]:
+    parse = number("--angles", 0.0, 360.0)
+    try:
+        return tuple(parse(t) for t in text.split(",") if t.strip())
+    except argparse.ArgumentTypeError:
+        raise
+    except Exception:  # noqa: BLE001
+        raise argparse.ArgumentTypeError(f"--angles {text!r}: comma-separated degrees") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# parser
+# ---------------------------------------------------------------------------------------------
+def common_fmu(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                   help="folder of the built FMUs (default: %(default)s)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not rebuild stale FMUs first")
+
+
+def scenario_option(p: argparse.ArgumentParser, both: bool = False) -> None:
+    from foilcosim.scenarios import SCENARIOS
+
+    choices = [*SCENARIOS, "both"] if both else list(SCENARIOS)
+    p.add_argument("--scenario", choices=choices, default="both" if both else "paper",
+                   help="servo and sensor parameter set (docs/scenarios.md; default "
+                        "%(default)s)")
+
+
+def ensure_fmus(fmu_dir: Path) -> list[Path]:
+    """Build the stale FMUs into `fmu_dir` under a file lock (shared with the test fixture)."""
+    from foilcosim.fmubuild import build_all
+
+    fmu_dir = Path(fmu_dir)
+    fmu_dir.mkdir(parents=True, exist_ok=True)
+    with open(fmu_dir / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return build_all(fmu_dir)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def run_failed(command: str, error, output) -> int:
+    """Report a failed run (the component, time and FMU message are in `error`); exit code 1."""
+    print(f"foilcosim {command}: run failed: {error}", file=sys.stderr)
+    if output is not None:
+        print(f"foilcosim {command}: samples up to the failure are in {output}", file=sys.stderr)
+    return 1
