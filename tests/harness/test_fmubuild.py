@@ -1,7 +1,6 @@
 """make fmus: mechanical naming, relative destinations, rebuild only what is stale."""
 
 import os
-import time
 from pathlib import Path
 
 from foilcosim.fmubuild import COMPONENTS, build_fmu, fmu_scripts, is_stale, model_identifier
@@ -20,7 +19,6 @@ def test_relative_destination_and_staleness(tmp_path, monkeypatch):
     fmu = build_fmu(script, Path("out"))  # relative to the caller, not to components/
     assert fmu == (tmp_path / "out" / "HeightReference.fmu").resolve() and fmu.exists()
     assert not is_stale(script, fmu)
-    old = time.time() - 3600
-    os.utime(fmu, (old, old))  # the FMU older than its sources -> stale
+    os.utime(fmu, (0, 0))  # the FMU older than its sources (1970, whatever their age) -> stale
     assert is_stale(script, fmu)
     assert is_stale(script, tmp_path / "missing.fmu")
