@@ -243,6 +243,7 @@ class FoilSlave(Fmi2Slave):
         self._params = tuple(v for v in self.VARIABLES if v.causality == "parameter")
         self._run = self._fresh_run(0.0)
         self._core_built = False
+        self._last_step = (None, None, 0)  # do_step's cache of the fixed-step check
 
     # -- variable declaration --------------------------------------------------------------------
     def _make_variable(self, var: Var):
@@ -292,6 +293,30 @@ class FoilSlave(Fmi2Slave):
                     tables[("set", kind)][vr] = var.name
             self._access_tables = tables
         return tables
+
+    def native_tables(self) -> tuple[dict, dict, tuple]:
+        """What our native FMI layer (components/native/) may access without calling Python.
+
+        Returns ``(get_real, set_real, input_bounds)``: vr -> attribute name of the plain Real
+        variables whose fmi2GetReal is ``float(self.__dict__[name])`` (not the live outputs),
+        vr -> attribute name of those whose fmi2SetReal is ``self.__dict__[name] = value``, and
+        the (name, low, high) input checks of ``do_step`` (open bounds = the largest finite
+        floats). The C layer reads and writes exactly those dict entries (the same operations
+        as ``get_real``/``set_real``, falling back to them for any other value or reference), and
+        when every input passes ``low <= value <= high`` it calls ``do_step(t, h, True)`` so
+        that the check is not repeated. Queried after instantiation and fmi2Reset; pythonfmu's
+        stock binary never calls it. A subclass that overrides ``get_real``, ``set_real`` or
+        ``do_step`` gets no direct access for it (empty table, or None for the bounds: then
+        ``do_step`` is called with two arguments)."""
+        cls, tables = type(self), self._access()
+        get_real = {vr: n for vr, n in tables[("get", Real)].items() if n.__class__ is str}
+        set_real = dict(tables[("set", Real)])
+        if cls.get_real is not FoilSlave.get_real:
+            get_real = {}
+        if cls.set_real is not FoilSlave.set_real:
+            set_real = {}
+        bounds = self._input_bounds if cls.do_step is FoilSlave.do_step else None
+        return get_real, set_real, bounds
 
     def _bad_reference(self, function: str, kind, vr) -> ValueError:
         """The error of a get/set on an unknown value reference or a variable of another type.
@@ -442,7 +467,11 @@ class FoilSlave(Fmi2Slave):
         """
         return None if self._run["built"] else self._run["error"]
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def do_step(self, current_time: float, step_size: float, inputs_checked: bool = False) -> bool:
+        """One communication step; False (fmi2Discard) with the reason logged on any failure.
+
+        ``inputs_checked``: the caller (our native layer, see :meth:`native_tables`) has already
+        verified ``low <= value <= high`` for every input; pythonfmu passes two arguments."""
         run = self._run
         if run["error"] is not None:
             self.log(f"{self.modelName}: refused, instance failed earlier: {run['error']}",
@@ -454,12 +483,23 @@ class FoilSlave(Fmi2Slave):
                      "exitInitializationMode, then doStep)", Fmi2Status.error)
             return False
         try:
-            n_sub = self._check_step(current_time, step_size)
-            values = self.__dict__
-            for name, low, high in self._input_bounds:
-                if not low <= values[name] <= high:
-                    self._by_name[name].check(values[name], self.modelName)
-            self.advance(run["t0"] + run["n"] * run["h_int"], n_sub)
+            # the fixed-step check is a pure function of (step, h_int) once the step starts
+            # where the last one ended (exactly): the last accepted (step, h_int, n_sub) is reused
+            h_int, last = run["h_int"], self._last_step
+            time = run["t0"] + run["n"] * h_int if h_int is not None else None
+            if step_size == last[0] and h_int == last[1] and current_time == time:
+                n_sub = last[2]
+            else:
+                n_sub = self._check_step(current_time, step_size)
+                h_int = run["h_int"]
+                self._last_step = (step_size, h_int, n_sub)
+                time = run["t0"] + run["n"] * h_int
+            if not inputs_checked:
+                values = self.__dict__
+                for name, low, high in self._input_bounds:
+                    if not low <= values[name] <= high:
+                        self._by_name[name].check(values[name], self.modelName)
+            self.advance(time, n_sub)
             run["n"] += n_sub
             return True
         except Exception as exc:  # noqa: BLE001 - never let an exception reach the host
@@ -646,7 +686,11 @@ class SampledSlave(FoilSlave):
             self.core = self.make_core(self.internal_step_size)
 
     def advance(self, time, n_sub):
-        self._ensure_core()
+        if self.core is None:
+            self.core = self.make_core(self.internal_step_size)
+        if n_sub == 1:
+            self.sample()
+            return
         for _ in range(n_sub):
             self.sample()
 

@@ -96,13 +96,19 @@ void logf_(const Inst *in, fmi2Status status, const char *fmt, ...)
 void drain_log(Inst *in)
 {
     if (!in->slave) return;
-    PyObject *queue = PyObject_GetAttrString(in->slave, "log_queue");
+    static PyObject *name_log_queue = NULL;
+    if (!name_log_queue) name_log_queue = PyUnicode_InternFromString("log_queue");
+    PyObject *queue = name_log_queue ? PyObject_GetAttr(in->slave, name_log_queue) : NULL;
     if (!queue || !PyList_Check(queue)) {
         PyErr_Clear();
         Py_XDECREF(queue);
         return;
     }
     Py_ssize_t n = PyList_GET_SIZE(queue);
+    if (n == 0) { /* the usual case: nothing queued */
+        Py_DECREF(queue);
+        return;
+    }
     for (Py_ssize_t i = 0; i < n; i++) {
         PyObject *item = PyList_GET_ITEM(queue, i);
         PyObject *st = PyObject_GetAttrString(item, "status");
@@ -361,6 +367,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
               pyhost_note());
         free(text);
         free(tb);
+        clear_fast_access(in);
         Py_CLEAR(in->slave);
         Py_CLEAR(in->cls);
         Py_CLEAR(in->strings);
@@ -384,6 +391,7 @@ void fmi2FreeInstance(fmi2Component c)
     Inst *in = (Inst *)c;
     if (!in) return;
     PyGILState_STATE gil = PyGILState_Ensure();
+    clear_fast_access(in);
     Py_CLEAR(in->slave);
     Py_CLEAR(in->cls);
     Py_CLEAR(in->strings);
@@ -495,9 +503,21 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
     ENTER(c, "fmi2DoStep", M(PH_STEP));
     PyGILState_STATE gil = PyGILState_Ensure();
-    PyObject *ok = NULL;
-    fmi2Status s = call_method(in, "fmi2DoStep", &ok, "do_step", "(dd)",
-                               currentCommunicationPoint, communicationStepSize);
+    /* do_step(t, h), or do_step(t, h, True) when this layer has checked the inputs' ranges
+     * (FoilSlave.native_tables); one vectorcall with an interned method name */
+    static PyObject *name_do_step = NULL;
+    if (!name_do_step) name_do_step = PyUnicode_InternFromString("do_step");
+    PyObject *t = PyFloat_FromDouble(currentCommunicationPoint);
+    PyObject *h = PyFloat_FromDouble(communicationStepSize);
+    PyObject *args[4] = {in->slave, t, h, NULL};
+    size_t nargs = 3;
+    if (in->step_checks && inputs_in_range(in)) args[nargs++] = Py_True;
+    PyObject *ok = (name_do_step && t && h)
+                       ? PyObject_VectorcallMethod(name_do_step, args, nargs, NULL) : NULL;
+    Py_XDECREF(t);
+    Py_XDECREF(h);
+    fmi2Status s = ok ? fmi2OK : py_fail(in, "fmi2DoStep");
+    if (ok) drain_log(in);
     if (s == fmi2OK) {
         int truth = PyObject_IsTrue(ok);
         if (truth < 0) s = py_fail(in, "fmi2DoStep");

@@ -6,6 +6,13 @@
  * Python call; NULL arrays with nvr > 0 are an fmi2Error. Getters are allowed in every phase but
  * fatal (values for diagnosis after an error), setters before terminate and outside the error
  * phase. fmi2GetString's strings stay valid until the next fmi2GetString on the instance.
+ *
+ * Direct access: a slave with a method native_tables() (fmu_base.FoilSlave) names the plain
+ * Real variables whose get_real is float(slave.__dict__[name]) and whose set_real is
+ * slave.__dict__[name] = value. A get or set whose every reference is such a variable does
+ * exactly that here, through the dict, with no Python call (a get of a value that is not
+ * exactly a Python float falls back to get_real); every other call goes to get_x/set_x as
+ * before. The tables are rebuilt with the value-reference table (instantiate, fmi2Reset).
  */
 #define _GNU_SOURCE
 #include "instance.h"
@@ -29,9 +36,130 @@ void clear_vr_table(Inst *in)
     in->n_vr = 0;
 }
 
+void clear_fast_access(Inst *in)
+{
+    for (size_t i = 0; in->get_key && i < in->n_vr; i++) Py_XDECREF(in->get_key[i]);
+    for (size_t i = 0; in->set_key && i < in->n_vr; i++) Py_XDECREF(in->set_key[i]);
+    for (size_t i = 0; i < in->n_bounds; i++) Py_XDECREF(in->bound_key[i]);
+    free(in->get_key);
+    free(in->set_key);
+    free(in->bound_key);
+    free(in->bound_lo);
+    free(in->bound_hi);
+    Py_CLEAR(in->dict);
+    in->get_key = in->set_key = in->bound_key = NULL;
+    in->bound_lo = in->bound_hi = NULL;
+    in->n_bounds = 0;
+    in->step_checks = 0;
+}
+
+/* mapping vr -> attribute name (str) into keys[vr] (interned names, new references) for the
+ * Real variables of the vr table; 0, or -1 with a Python exception. */
+static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys)
+{
+    if (!PyDict_Check(mapping)) {
+        PyErr_SetString(PyExc_TypeError, "native_tables(): expected dicts vr -> name");
+        return -1;
+    }
+    *keys = calloc(in->n_vr ? in->n_vr : 1, sizeof(PyObject *));
+    if (!*keys) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    Py_ssize_t pos = 0;
+    PyObject *vr, *name;
+    while (PyDict_Next(mapping, &pos, &vr, &name)) {
+        size_t r = PyLong_AsSize_t(vr);
+        if (r == (size_t)-1 && PyErr_Occurred()) return -1;
+        if (!PyUnicode_CheckExact(name)) {
+            PyErr_SetString(PyExc_TypeError, "native_tables(): attribute names must be str");
+            return -1;
+        }
+        if (r >= in->n_vr || in->vr_type[r] != T_REAL) continue; /* not a Real: Python path */
+        Py_INCREF(name);
+        PyUnicode_InternInPlace(&name);
+        Py_XSETREF((*keys)[r], name);
+    }
+    return 0;
+}
+
+/* slave.native_tables() -> (get_real, set_real, input_bounds or None) into the fast tables.
+ * A slave without the method keeps the Python path for everything. 0 or -1 (exception). */
+static int build_fast_access(Inst *in)
+{
+    clear_fast_access(in);
+    if (!PyObject_HasAttrString(in->slave, "native_tables")) return 0;
+    PyObject *tables = PyObject_CallMethod(in->slave, "native_tables", NULL);
+    if (!tables) return -1;
+    int rc = -1;
+    if (!PyTuple_Check(tables) || PyTuple_GET_SIZE(tables) != 3) {
+        PyErr_SetString(PyExc_TypeError, "native_tables() must return a 3-tuple");
+        goto done;
+    }
+    in->dict = PyObject_GetAttrString(in->slave, "__dict__");
+    if (!in->dict || !PyDict_Check(in->dict)) {
+        if (in->dict) PyErr_SetString(PyExc_TypeError, "the slave's __dict__ is not a dict");
+        goto done;
+    }
+    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key) < 0 ||
+        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key) < 0)
+        goto done;
+    PyObject *bounds = PyTuple_GET_ITEM(tables, 2);
+    if (bounds != Py_None) {
+        PyObject *seq = PySequence_Fast(bounds, "native_tables(): input bounds not a sequence");
+        if (!seq) goto done;
+        size_t n = (size_t)PySequence_Fast_GET_SIZE(seq);
+        in->bound_key = calloc(n ? n : 1, sizeof(PyObject *));
+        in->bound_lo = calloc(n ? n : 1, sizeof(double));
+        in->bound_hi = calloc(n ? n : 1, sizeof(double));
+        int ok = in->bound_key && in->bound_lo && in->bound_hi;
+        for (size_t i = 0; ok && i < n; i++) {
+            PyObject *item = PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i);
+            PyObject *name = NULL, *lo = NULL, *hi = NULL;
+            ok = PyTuple_Check(item) && PyArg_ParseTuple(item, "UOO", &name, &lo, &hi) &&
+                 PyFloat_CheckExact(lo) && PyFloat_CheckExact(hi);
+            if (!ok) break;
+            Py_INCREF(name);
+            PyUnicode_InternInPlace(&name);
+            in->bound_key[i] = name;
+            in->bound_lo[i] = PyFloat_AS_DOUBLE(lo);
+            in->bound_hi[i] = PyFloat_AS_DOUBLE(hi);
+            in->n_bounds = i + 1;
+        }
+        Py_DECREF(seq);
+        if (!ok) {
+            if (!PyErr_Occurred())
+                PyErr_SetString(PyExc_TypeError, "native_tables(): input bounds must be "
+                                "(name, float low, float high) tuples");
+            goto done;
+        }
+        in->step_checks = 1;
+    }
+    rc = 0;
+done:
+    Py_DECREF(tables);
+    if (rc < 0) clear_fast_access(in);
+    return rc;
+}
+
+int inputs_in_range(Inst *in)
+{
+    for (size_t i = 0; i < in->n_bounds; i++) {
+        PyObject *v = PyDict_GetItemWithError(in->dict, in->bound_key[i]); /* borrowed */
+        if (!v || !PyFloat_CheckExact(v)) {
+            PyErr_Clear();
+            return 0;
+        }
+        double d = PyFloat_AS_DOUBLE(v);
+        if (!(in->bound_lo[i] <= d && d <= in->bound_hi[i])) return 0;
+    }
+    return 1;
+}
+
 /* vr -> (type, name) from slave.vars (an ordered dict vr -> pythonfmu ScalarVariable). GIL. */
 int build_vr_table(Inst *in)
 {
+    clear_fast_access(in);
     clear_vr_table(in);
     PyObject *variables = PyImport_ImportModule("pythonfmu.variables");
     PyObject *vars = PyObject_GetAttrString(in->slave, "vars");
@@ -73,6 +201,7 @@ int build_vr_table(Inst *in)
     Py_XDECREF(items);
     Py_XDECREF(vars);
     Py_XDECREF(variables);
+    if (rc == 0) rc = build_fast_access(in);
     return rc;
 }
 
@@ -124,6 +253,15 @@ static PyObject *value_item(int type, const void *values, size_t i)
     }
 }
 
+/* 1 if every reference has a key in keys (a direct-access table, or NULL). */
+static int all_direct(PyObject *const *keys, const fmi2ValueReference vr[], size_t nvr)
+{
+    if (!keys) return 0;
+    for (size_t i = 0; i < nvr; i++)
+        if (!keys[vr[i]]) return 0;
+    return 1;
+}
+
 static fmi2Status set_values(fmi2Component c, const char *fn, const char *method, int type,
                              const fmi2ValueReference vr[], size_t nvr, const void *values)
 {
@@ -132,6 +270,20 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
     if (check_refs(in, fn, type, vr, nvr, values) != fmi2OK) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
+    if (type == T_REAL && all_direct(in->set_key, vr, nvr)) { /* set_real's dict[name] = v */
+        const fmi2Real *v = values;
+        for (size_t i = 0; i < nvr; i++) {
+            PyObject *f = PyFloat_FromDouble(v[i]);
+            int bad = !f || PyDict_SetItem(in->dict, in->set_key[vr[i]], f) < 0;
+            Py_XDECREF(f);
+            if (bad) {
+                status = py_fail(in, fn);
+                break;
+            }
+        }
+        PyGILState_Release(gil);
+        return status;
+    }
     PyObject *refs = vr_list(vr, nvr);
     PyObject *vals = PyList_New((Py_ssize_t)nvr);
     for (size_t i = 0; refs && vals && i < nvr; i++) {
@@ -196,6 +348,20 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
     if (check_refs(in, fn, type, vr, nvr, values) != fmi2OK) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
+    if (type == T_REAL && all_direct(in->get_key, vr, nvr)) { /* get_real's float(dict[name]) */
+        fmi2Real *v = values;
+        size_t i = 0;
+        for (; i < nvr; i++) {
+            PyObject *f = PyDict_GetItemWithError(in->dict, in->get_key[vr[i]]); /* borrowed */
+            if (!f || !PyFloat_CheckExact(f)) break; /* anything else: get_real decides */
+            v[i] = PyFloat_AS_DOUBLE(f);
+        }
+        if (i == nvr) {
+            PyGILState_Release(gil);
+            return status;
+        }
+        PyErr_Clear();
+    }
     if (type == T_STRING) PyList_SetSlice(in->strings, 0, PyList_GET_SIZE(in->strings), NULL);
     PyObject *refs = vr_list(vr, nvr);
     PyObject *res = refs ? PyObject_CallMethod(in->slave, method, "(O)", refs) : NULL;

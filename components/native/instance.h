@@ -25,6 +25,16 @@ typedef struct {
     size_t n_vr;
     unsigned char *vr_type;
     char **vr_name;
+    /* direct value access (fmi2values.c), from slave.native_tables() when the slave has it:
+     * the slave's __dict__, per vr the attribute name (new reference) of a plain Real read as
+     * float(dict[name]) (get_key) or written as dict[name] = value (set_key), else NULL; the
+     * inputs' range checks of do_step (bound_*); step_checks: do_step takes inputs_checked */
+    PyObject *dict;
+    PyObject **get_key, **set_key;
+    size_t n_bounds;
+    PyObject **bound_key;
+    double *bound_lo, *bound_hi;
+    int step_checks;
 } Inst;
 
 /* Phase check at the start of every FMI call: NULL -> fmi2Error (nothing to log to). */
@@ -49,8 +59,12 @@ fmi2Status call_method(Inst *in, const char *fn, PyObject **result, const char *
                        const char *format, ...);
 PyObject *new_slave(Inst *in);
 
-/* fmi2values.c: the value-reference table of in->slave (rebuilt after fmi2Reset). GIL. */
+/* fmi2values.c: the value-reference table of in->slave (rebuilt after fmi2Reset). GIL.
+ * clear_fast_access drops the direct-access tables (GIL); clear_vr_table needs no GIL.
+ * inputs_in_range: 1 if every input passes do_step's range check, read from the dict. GIL. */
 int build_vr_table(Inst *in);
 void clear_vr_table(Inst *in);
+void clear_fast_access(Inst *in);
+int inputs_in_range(Inst *in);
 
 #endif
