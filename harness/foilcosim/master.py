@@ -91,6 +91,7 @@ from .graph import (
     normalize_dependencies,
     output_dependencies,
 )
+from .gsround import NativeRound
 from .ssd import Component, System, _safe_member, check_system, connection_exchanges
 
 __all__ = [
@@ -1112,6 +1113,12 @@ class Master:
         ops = self.__dict__.get("_gs_fast")
         if ops is None:
             ops = self._gs_fast = self._compile_gs_fast()
+            self._gs_native = NativeRound.compile(self._gs_ops)  # None: the Python round
+        if self._gs_native is not None:  # the same calls in C (foilcosim.gsround)
+            failed = self._gs_native.run(t, h)
+            if failed is not None:
+                raise self._fail(failed[0], t, FMICallException(failed[1], failed[2])) from None
+            return
         self._round_gs_real(ops, t, h)
 
     def _compile_gs_fast(self) -> list:

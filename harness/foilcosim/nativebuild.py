@@ -141,6 +141,41 @@ def build_library(build_dir: Path = BUILD_DIR) -> NativeLayer:
     return NativeLayer("foilcosim", library, reason)
 
 
+ROUND_SOURCE = NATIVE_SOURCES / "round" / "gsround.c"
+ROUND_LIBRARY = "libfoilcosim-round.so"
+
+
+def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
+    """Compile the master's C Gauss-Seidel round (``components/native/round/gsround.c``, plain
+    C, no Python) into ``build_dir`` (only when it changed); (library, "") or (None, reason).
+
+    Used by foilcosim.gsround; not part of any FMU."""
+    if sys.platform != "linux":
+        return None, f"platform {sys.platform}"
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return None, "no C compiler (cc/gcc) found"
+    library = build_dir / ROUND_LIBRARY
+    cmd = [cc, *CFLAGS, "-shared", str(ROUND_SOURCE), "-o", str(library)]
+    digest = hashlib.sha256("\0".join(cmd).encode() + ROUND_SOURCE.read_bytes()).hexdigest()
+    stamp = build_dir / (ROUND_LIBRARY + ".sha256")
+    try:
+        if library.exists() and stamp.exists() and stamp.read_text() == digest:
+            return library, ""
+        build_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
+            partial = Path(tmp) / ROUND_LIBRARY
+            proc = subprocess.run([str(partial) if a == str(library) else a for a in cmd],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
+            os.replace(partial, library)  # atomic: parallel builds never see a partial file
+        stamp.write_text(digest)
+    except OSError as exc:  # a read-only checkout: the master keeps its Python round
+        return None, f"cannot build in {build_dir}: {exc}"
+    return library, ""
+
+
 @functools.lru_cache(maxsize=1)
 def selected_layer() -> NativeLayer:
     """Our layer where it can be built (unless FOILCOSIM_NATIVE=0), else pythonfmu's."""
