@@ -21,6 +21,7 @@ import functools
 import os
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 SWITCH = "FOILCOSIM_NATIVE_ROUND"
 """Environment variable: "0" keeps the master's Python round."""
@@ -46,7 +47,8 @@ class _Op(ctypes.Structure):
 
 @functools.lru_cache(maxsize=1)
 def _function():
-    """foil_gs_round from the built library, or None (no compiler, switched off)."""
+    """foil_gs_round from the built library as (GIL released, GIL held), or None (no
+    compiler, switched off)."""
     if os.environ.get(SWITCH, "1").strip() == "0":
         return None
     from foilcosim.nativebuild import build_round_library
@@ -54,12 +56,25 @@ def _function():
     library, _ = build_round_library()
     if library is None:
         return None
-    fn = ctypes.CDLL(str(library)).foil_gs_round
-    fn.restype = ctypes.c_int64
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_double,
-                   ctypes.c_double, ctypes.POINTER(ctypes.c_int32),
-                   ctypes.POINTER(ctypes.c_int32)]
-    return fn
+    out = []
+    for loader in (ctypes.CDLL, ctypes.PyDLL):
+        fn = loader(str(library)).foil_gs_round
+        fn.restype = ctypes.c_int64
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_double,
+                       ctypes.c_double, ctypes.POINTER(ctypes.c_int32),
+                       ctypes.POINTER(ctypes.c_int32)]
+        out.append(fn)
+    return tuple(out)
+
+
+def _embeds_python(sl) -> bool:
+    """True for an FMU with our native layer (components/native): its every call takes the
+    GIL anyway, so the round may keep holding it (measured: about 1 us per FMU per step)."""
+    dll = getattr(sl.fmu, "dll", None)
+    try:
+        return dll is not None and bool(getattr(dll, "foilcosim_native_layer", None))
+    except (AttributeError, OSError):
+        return False
 
 
 def _address(fn) -> int | None:
@@ -73,7 +88,7 @@ class NativeRound:
     """The schedule ``[(is_step, slave), ...]`` (``Master._gs_ops``) as a C array of ops.
 
     Build with :meth:`compile` (None when the C round cannot run this schedule); ``run(t, h)``
-    does one round and returns None, or ``(slave, call name, status)`` of the first failure.
+    does one round and returns None, or ``(slave, FMICallException)`` of the first failure.
     The arrays the C code reads (value references, index and input buffers, the signal
     vector) are the slaves' own, kept alive by the slaves and by this object.
     """
@@ -86,8 +101,8 @@ class NativeRound:
 
     @classmethod
     def compile(cls, schedule) -> NativeRound | None:
-        fn = _function()
-        if fn is None or not schedule:
+        fns = _function()
+        if fns is None or not schedule:
             return None
         signals = schedule[0][1].signals
         if any(sl.signals is not signals for _, sl in schedule):
@@ -120,10 +135,17 @@ class NativeRound:
             op.vr_out = ctypes.addressof(sl.out_real_vr)
             op.out = ctypes.cast(sl.out_real_ptr, ctypes.c_void_p).value
             slaves.append(sl)
+        # the GIL: held through the round when every FMU is ours (Python inside), else
+        # released as by the Python round's ctypes calls (other FMUs may run in parallel)
+        fn = fns[1] if all(_embeds_python(sl) for sl in slaves) else fns[0]
         return cls(fn, ops, slaves, signals)
 
     def run(self, t: float, h: float):
-        k = self._fn(*self._args, t, h, self._call, self._status)
+        """One round: None, or (slave or None, exception) of the first failure."""
+        try:
+            k = self._fn(*self._args, t, h, self._call, self._status)
+        except Exception as exc:  # noqa: BLE001 - a Python error left set by an FMU call
+            return None, exc
         if k < 0:
             return None
-        return self._slaves[k], CALLS[self._call.value], self._status.value
+        return self._slaves[k], FMICallException(CALLS[self._call.value], self._status.value)

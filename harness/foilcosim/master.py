@@ -1117,7 +1117,7 @@ class Master:
         if self._gs_native is not None:  # the same calls in C (foilcosim.gsround)
             failed = self._gs_native.run(t, h)
             if failed is not None:
-                raise self._fail(failed[0], t, FMICallException(failed[1], failed[2])) from None
+                raise self._fail(failed[0], t, failed[1]) from None
             return
         self._round_gs_real(ops, t, h)
 
