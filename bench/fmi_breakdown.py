@@ -1,21 +1,28 @@
 """Where the FMI tax goes: the closed loop through the FMUs, split per layer and component.
 
-The FMUs' Python code runs in this interpreter (pythonfmu embeds the running one), so the slave
-methods can be timed from here: the master's ctypes calls into each FMU (fmi2SetReal,
-fmi2DoStep, fmi2GetReal) are wrapped, and so are the shared base's ``set_real``,
-``do_step``/``get_real`` and each component's ``advance`` (the core step and publishing its
-outputs). Per macro step and component, in us:
+The FMUs' Python code runs in this interpreter (our native layer uses the running one), so the
+slave methods can be timed from here. The master's Gauss-Seidel round runs in C
+(foilcosim.gsround: one ctypes call per macro step for every fmi2SetReal/fmi2DoStep/
+fmi2GetReal); that call is wrapped, and so are the shared base's ``do_step``/``get_real``/
+``set_real`` (called by the native layer only where it cannot read or write the slave's
+values itself: live outputs) and each component's ``advance`` (the core step and publishing
+its outputs). Per macro step and component, in us:
 
-    master   - the master's own Python (loop, numpy.take, status checks): total - FMI calls
-    bridge   - inside the FMI calls but outside the slave's Python methods: ctypes argument
-               conversion, pythonfmu's C++ wrapper, the Python C-API calls and value lists
-    base     - the slave's set_real/do_step/get_real minus ``advance`` (fmu_base: guards, the
-               fixed-step check, value tables)
+    base     - the slave's do_step/get_real/set_real minus ``advance`` (fmu_base: guards, the
+               fixed-step check, live-output getters)
     advance  - the component's ``advance`` (core model + publishing outputs)
 
-The timers add their own overhead (about 1 us per wrapped call), so the parts add up to more
-than the plain loop; the plain loop is timed first, without wrappers. CPU time of the process
-(``time.process_time``, about 0.5 us per reading), fastest of ``--repeat``.
+and for all components together:
+
+    bridge   - inside the C round but outside the slaves' Python methods: the C round, our
+               native layer (value access through the slave's dict, the do_step call), the
+               timers' own calls
+    master   - the master's own Python (stepping loop, recording): total - C round
+
+The timers add their own overhead (about 0.5 us per wrapped call), so the parts add up to more
+than the plain loop; the plain loops are timed first, without wrappers: with the C round and
+with the master's Python round (``FOILCOSIM_NATIVE_ROUND=0`` semantics: three ctypes calls per
+FMU). CPU time of the process (``time.process_time``), fastest of ``--repeat``.
 
     .venv/bin/python bench/fmi_breakdown.py [--controller tsmc] [--stop 5] [--repeat 3]
 """
@@ -27,17 +34,21 @@ import sys
 import time
 from pathlib import Path
 
+from foilcosim import gsround
 from foilcosim.fmubuild import ROOT, build_all
 from foilcosim.master import Master, MasterOptions
 from foilcosim.system import closed_loop
 
-LAYERS = ("bridge", "base", "advance")
+LAYERS = ("base", "advance")
 
 
-def _run(system, fmus, stop: float, instrument: bool):
+def _run(system, fmus, stop: float, instrument: bool, native: bool = True):
     """Seconds of the stepping loop and, if instrumented, seconds per (component, layer)."""
     clock = time.process_time
     acc: dict = {}
+    function = gsround._function
+    if not native:
+        gsround._function = lambda: None
     master = Master(system, fmus, MasterOptions())
     restore = []
     try:
@@ -46,7 +57,7 @@ def _run(system, fmus, stop: float, instrument: bool):
         if instrument:
             base = sys.modules["fmu_base"].FoilSlave
 
-            def wrap_py(owner, name, key_of):
+            def wrap(owner, name, key_of):
                 orig = getattr(owner, name)
 
                 def timed(self, *args):
@@ -60,29 +71,21 @@ def _run(system, fmus, stop: float, instrument: bool):
                 setattr(owner, name, timed)
 
             for name in ("set_real", "get_real", "do_step"):
-                wrap_py(base, name, lambda s: (s.instance_name, "py"))
+                wrap(base, name, lambda s: (s.instance_name, "py"))
             for sl in master._slaves:
                 cls = type(next(iter(_instances(sl.name))))
-                wrap_py(cls, "advance", lambda s: (s.instance_name, "advance"))
-                for attr in ("_setReal", "_getReal", "_doStep"):
-                    orig = getattr(sl, attr)
-
-                    def timed_c(*args, _orig=orig, _name=sl.name):
-                        start = clock()
-                        try:
-                            return _orig(*args)
-                        finally:
-                            key = (_name, "fmi")
-                            acc[key] = acc.get(key, 0.0) + clock() - start
-                    setattr(sl, attr, timed_c)
+                wrap(cls, "advance", lambda s: (s.instance_name, "advance"))
+            wrap(gsround.NativeRound, "run", lambda s: ("", "round"))
         start = clock()
         master.run(stop)
         total = clock() - start
+        used = master._gs_native is not None
     finally:
         for owner, name, orig in restore:
             setattr(owner, name, orig)
+        gsround._function = function
         master.terminate()
-    return total, acc
+    return total, acc, used
 
 
 def _instances(name: str):
@@ -104,25 +107,33 @@ def main(argv=None) -> int:
     system = closed_loop(args.controller, fmu_dir)
     fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
     steps = round(args.stop / 0.005)
-    plain = min(_run(system, fmus, args.stop, False)[0] for _ in range(args.repeat))
+    plain = plain_py = float("inf")
+    used = False
+    for _ in range(args.repeat):
+        total, _, used = _run(system, fmus, args.stop, False)
+        plain = min(plain, total)
+        plain_py = min(plain_py, _run(system, fmus, args.stop, False, native=False)[0])
     runs = [_run(system, fmus, args.stop, True) for _ in range(args.repeat)]
-    total, acc = min(runs, key=lambda r: r[0])
+    total, acc, _ = min(runs, key=lambda r: r[0])
     us = {k: v / steps * 1e6 for k, v in acc.items()}
-    names = sorted({k[0] for k in us})
+    names = sorted({k[0] for k in us if k[0]})
     print(f"FMI loop ({args.controller}), {args.stop:g} s at 5 ms ({steps} macro steps), us per "
           f"macro step, fastest of {args.repeat}")
-    print(f"plain loop {plain / steps * 1e6:.1f}; instrumented {total / steps * 1e6:.1f}")
+    print(f"plain loop {plain / steps * 1e6:.1f} (C round{'' if used else ' unavailable'}), "
+          f"{plain_py / steps * 1e6:.1f} (Python round); instrumented {total / steps * 1e6:.1f}")
     print(f"{'component':<18}" + "".join(f"{x:>9}" for x in LAYERS))
     sums = dict.fromkeys(LAYERS, 0.0)
     for n in names:
-        fmi, py, adv = us.get((n, "fmi"), 0.0), us.get((n, "py"), 0.0), us.get((n, "advance"), 0.0)
-        row = {"bridge": fmi - py, "base": py - adv, "advance": adv}
+        py, adv = us.get((n, "py"), 0.0), us.get((n, "advance"), 0.0)
+        row = {"base": py - adv, "advance": adv}
         for x in LAYERS:
             sums[x] += row[x]
         print(f"{n:<18}" + "".join(f"{row[x]:>9.1f}" for x in LAYERS))
     print(f"{'all':<18}" + "".join(f"{sums[x]:>9.1f}" for x in LAYERS))
-    master_py = total / steps * 1e6 - sum(us.get((n, "fmi"), 0.0) for n in names)
-    print(f"master (its own Python, instrumented run): {master_py:.1f}")
+    round_us = us.get(("", "round"), 0.0)
+    py_all = sum(us.get((n, "py"), 0.0) for n in names)
+    print(f"bridge (C round + native layer, all components): {round_us - py_all:.1f}")
+    print(f"master (its own Python, instrumented run): {total / steps * 1e6 - round_us:.1f}")
     return 0
 
 

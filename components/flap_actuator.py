@@ -57,8 +57,11 @@ class FlapActuator(FoilSlave):
         return (self.cmd_fore, self.cmd_aft)
 
     def advance(self, time, n_sub):
-        self._publish(self.core.step(self._cmd(), n_sub * self.internal_step_size))
-        self._live_key = None
+        cmd = self._cmd()
+        self._publish(self.core.step(cmd, n_sub * self.internal_step_size))
+        # ideal servo: step(cmd) gives evaluate(cmd) (foilsim.actuator), so the published
+        # outputs are those of the held command: no re-evaluation at the next read
+        self._live_key = struct.pack("<2d", *cmd) if self.core.feedthrough else None
 
     def _publish(self, out):
         self.flap_fore, self.flap_aft = (float(v) for v in out.flap)

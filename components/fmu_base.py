@@ -298,8 +298,9 @@ class FoilSlave(Fmi2Slave):
         """What our native FMI layer (components/native/) may access without calling Python.
 
         Returns ``(get_real, set_real, input_bounds)``: vr -> attribute name of the plain Real
-        variables whose fmi2GetReal is ``float(self.__dict__[name])`` (not the live outputs),
-        vr -> attribute name of those whose fmi2SetReal is ``self.__dict__[name] = value``, and
+        variables whose fmi2GetReal is ``float(self.__dict__[name])``, or the getter of a live
+        output (read as ``float(getter())``: what ``get_real`` does for it), vr -> attribute
+        name of those whose fmi2SetReal is ``self.__dict__[name] = value``, and
         the (name, low, high) input checks of ``do_step`` (open bounds = the largest finite
         floats). The C layer reads and writes exactly those dict entries (the same operations
         as ``get_real``/``set_real``, falling back to them for any other value or reference), and
@@ -309,7 +310,7 @@ class FoilSlave(Fmi2Slave):
         ``do_step`` gets no direct access for it (empty table, or None for the bounds: then
         ``do_step`` is called with two arguments)."""
         cls, tables = type(self), self._access()
-        get_real = {vr: n for vr, n in tables[("get", Real)].items() if n.__class__ is str}
+        get_real = dict(tables[("get", Real)])
         set_real = dict(tables[("set", Real)])
         if cls.get_real is not FoilSlave.get_real:
             get_real = {}

@@ -10,9 +10,10 @@
  * Direct access: a slave with a method native_tables() (fmu_base.FoilSlave) names the plain
  * Real variables whose get_real is float(slave.__dict__[name]) and whose set_real is
  * slave.__dict__[name] = value. A get or set whose every reference is such a variable does
- * exactly that here, through the dict, with no Python call (a get of a value that is not
- * exactly a Python float falls back to get_real); every other call goes to get_x/set_x as
- * before. The tables are rebuilt with the value-reference table (instantiate, fmi2Reset).
+ * exactly that here, through the dict, with no Python call; a live output (a getter computing
+ * it from the current inputs) is read as float(getter()), without get_real around it (a
+ * missing attribute falls back to get_real, which raises its error); every other call goes to
+ * get_x/set_x as before. The tables are rebuilt with the value-reference table (instantiate, fmi2Reset).
  */
 #define _GNU_SOURCE
 #include "instance.h"
@@ -53,9 +54,9 @@ void clear_fast_access(Inst *in)
     in->step_checks = 0;
 }
 
-/* mapping vr -> attribute name (str) into keys[vr] (interned names, new references) for the
- * Real variables of the vr table; 0, or -1 with a Python exception. */
-static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys)
+/* mapping vr -> attribute name (str; or, with getters, a callable) into keys[vr] (interned
+ * names, new references) for the Real variables of the vr table; 0, or -1 with an exception. */
+static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys, int getters)
 {
     if (!PyDict_Check(mapping)) {
         PyErr_SetString(PyExc_TypeError, "native_tables(): expected dicts vr -> name");
@@ -71,13 +72,14 @@ static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys)
     while (PyDict_Next(mapping, &pos, &vr, &name)) {
         size_t r = PyLong_AsSize_t(vr);
         if (r == (size_t)-1 && PyErr_Occurred()) return -1;
-        if (!PyUnicode_CheckExact(name)) {
-            PyErr_SetString(PyExc_TypeError, "native_tables(): attribute names must be str");
+        if (!PyUnicode_CheckExact(name) && !(getters && PyCallable_Check(name))) {
+            PyErr_SetString(PyExc_TypeError, "native_tables(): attribute names must be str "
+                            "(or getters, for get_real)");
             return -1;
         }
         if (r >= in->n_vr || in->vr_type[r] != T_REAL) continue; /* not a Real: Python path */
         Py_INCREF(name);
-        PyUnicode_InternInPlace(&name);
+        if (PyUnicode_CheckExact(name)) PyUnicode_InternInPlace(&name);
         Py_XSETREF((*keys)[r], name);
     }
     return 0;
@@ -101,8 +103,8 @@ static int build_fast_access(Inst *in)
         if (in->dict) PyErr_SetString(PyExc_TypeError, "the slave's __dict__ is not a dict");
         goto done;
     }
-    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key) < 0 ||
-        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key) < 0)
+    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key, 1) < 0 ||
+        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key, 0) < 0)
         goto done;
     PyObject *bounds = PyTuple_GET_ITEM(tables, 2);
     if (bounds != Py_None) {
@@ -348,19 +350,42 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
     if (check_refs(in, fn, type, vr, nvr, values) != fmi2OK) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
-    if (type == T_REAL && all_direct(in->get_key, vr, nvr)) { /* get_real's float(dict[name]) */
+    if (type == T_REAL && all_direct(in->get_key, vr, nvr)) {
+        /* get_real's float(dict[name]), or float(getter()) for a live output */
         fmi2Real *v = values;
+        int called = 0;
         size_t i = 0;
         for (; i < nvr; i++) {
-            PyObject *f = PyDict_GetItemWithError(in->dict, in->get_key[vr[i]]); /* borrowed */
-            if (!f || !PyFloat_CheckExact(f)) break; /* anything else: get_real decides */
-            v[i] = PyFloat_AS_DOUBLE(f);
+            PyObject *key = in->get_key[vr[i]], *f;
+            if (PyUnicode_CheckExact(key)) {
+                f = PyDict_GetItemWithError(in->dict, key); /* borrowed */
+                if (!f) break; /* a missing attribute: get_real raises its error */
+                Py_INCREF(f);
+            } else {
+                called = 1;
+                f = PyObject_CallNoArgs(key);
+                if (!f) break;
+            }
+            if (PyFloat_CheckExact(f)) {
+                v[i] = PyFloat_AS_DOUBLE(f);
+            } else {
+                PyObject *g = PyNumber_Float(f);
+                if (g) v[i] = PyFloat_AS_DOUBLE(g);
+                Py_XDECREF(g);
+                if (!g) { Py_DECREF(f); break; }
+            }
+            Py_DECREF(f);
         }
         if (i == nvr) {
+            if (called) drain_log(in);
             PyGILState_Release(gil);
             return status;
         }
-        PyErr_Clear();
+        if (PyErr_Occurred()) { /* a getter or float() raised: as get_real would have */
+            status = py_fail(in, fn);
+            PyGILState_Release(gil);
+            return status;
+        }
     }
     if (type == T_STRING) PyList_SetSlice(in->strings, 0, PyList_GET_SIZE(in->strings), NULL);
     PyObject *refs = vr_list(vr, nvr);
