@@ -6,7 +6,10 @@
  * visible; the FMI calls map to setup_experiment, enter_/exit_initialization_mode, do_step,
  * terminate, get_/set_real|integer|boolean|string, _get_fmu_state/_set_fmu_state,
  * _fmu_state_to_bytes/_fmu_state_from_bytes; fmi2Reset constructs a new instance; messages
- * queued by Fmi2Slave.log (log_queue) go to the FMI logger after every call.
+ * queued by Fmi2Slave.log (log_queue) go to the FMI logger after every call. A slave with
+ * native_tables() (fmu_base.FoilSlave) has its plain Real values read and written through its
+ * __dict__ without a Python call (fmi2values.c), and do_step(t, h, True) when this layer has
+ * checked every input against its range (the same check do_step makes otherwise).
  *
  * Statuses (docs/model.md section 11):
  *   - a Python exception -> fmi2Error, its text logged (status Error, category logStatusError);

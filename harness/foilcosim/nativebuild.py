@@ -12,6 +12,10 @@ host can ``dlopen`` the FMU without ``LD_PRELOAD``. It records two paths of the 
 interpreter for C hosts (docs/model.md section 11): the Python prefix (default PYTHONHOME) and
 its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
 ``$VIRTUAL_ENV``'s site-packages).
+
+It also builds, on first use, the master's C Gauss-Seidel round
+(``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
+Python; foilcosim.gsround), which is no part of any FMU.
 """
 
 from __future__ import annotations
