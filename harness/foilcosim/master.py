@@ -50,8 +50,9 @@ Per-step cost: per component one fmi2SetReal (inputs gathered with one ``numpy.t
 fmi2DoStep and one fmi2GetReal writing straight into the recording vector; value references and
 buffers are precomputed ctypes arrays; no dict look-ups in the loop. When all exchanged values are
 Real, the Gauss-Seidel round runs over one flat list of the bound calls and their arguments
-(``Master._compile_gs_fast``); bench/fmi_breakdown.py splits the per-step cost into the master,
-the FMI call bridge, the FMU base and the components.
+(``Master._compile_gs_fast``), in C where it can (foilcosim.gsround: one ctypes call per macro
+step); bench/fmi_breakdown.py splits the per-step cost into the master, the FMI call bridge, the
+FMU base and the components.
 
 Stopping (issue 11): a signal must not be raised inside an FMU's Python code (pythonfmu would
 report the KeyboardInterrupt as fmi2Fatal of that FMU). Signal handlers call :func:`request_stop`
