@@ -79,7 +79,7 @@ def _run(system, fmus, stop: float, instrument: bool, native: bool = True):
         start = clock()
         master.run(stop)
         total = clock() - start
-        used = master._gs_native is not None
+        used = getattr(master._ordering, "_native", None) is not None
     finally:
         for owner, name, orig in restore:
             setattr(owner, name, orig)

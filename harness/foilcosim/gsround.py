@@ -1,7 +1,7 @@
 """The master's Gauss-Seidel round in C: one ctypes call per macro step for all the FMU calls.
 
-``Master._round_gs`` (foilcosim.master) runs, per macro step and per FMU instance in schedule
-order: gather the Real inputs from the signal vector, ``fmi2SetReal``, ``fmi2DoStep``,
+``GaussSeidel.round`` (foilcosim.master.orderings) runs, per macro step and per FMU instance in
+schedule order: gather the Real inputs from the signal vector, ``fmi2SetReal``, ``fmi2DoStep``,
 ``fmi2GetReal`` into the signal vector. In Python that is three ctypes calls per FMU (about
 0.8 us each, the ctypes floor) plus the loop. :class:`NativeRound` hands the same schedule to
 ``foil_gs_round`` (components/native/round/gsround.c, built by foilcosim.nativebuild): the
@@ -85,7 +85,7 @@ def _address(fn) -> int | None:
 
 
 class NativeRound:
-    """The schedule ``[(is_step, slave), ...]`` (``Master._gs_ops``) as a C array of ops.
+    """The schedule ``[(is_step, slave), ...]`` (``Schedule.gs_ops``) as a C array of ops.
 
     Build with :meth:`compile` (None when the C round cannot run this schedule); ``run(t, h)``
     does one round and returns None, or ``(slave, FMICallException)`` of the first failure.
@@ -104,6 +104,11 @@ class NativeRound:
         fns = _function()
         if fns is None or not schedule:
             return None
+        for _, sl in schedule:  # the master's general cases stay in its Python round
+            if sl.n_in_int or sl.n_in_bool or sl.in_real_scale is not None:
+                return None
+            if sl.n_out_int or sl.n_out_bool:
+                return None
         signals = schedule[0][1].signals
         if any(sl.signals is not signals for _, sl in schedule):
             return None
@@ -112,10 +117,6 @@ class NativeRound:
         ops = (_Op * len(schedule))()
         slaves = []
         for op, (is_step, sl) in zip(ops, schedule, strict=True):
-            if sl.n_in_int or sl.n_in_bool or sl.in_real_scale is not None:
-                return None
-            if sl.n_out_int or sl.n_out_bool:
-                return None
             addresses = [_address(f) for f in (sl._setReal, sl._getReal, sl._doStep)]
             if None in addresses:  # wrapped calls (fmpy's checked methods, a bench's timers)
                 return None

@@ -33,7 +33,7 @@ def _run(fmu_dir: Path, native: bool, monkeypatch, overrides=None, stop=0.5):
                 error = None
             except SimulationError as exc:
                 error = exc
-            used = master._gs_native is not None
+            used = getattr(master._ordering, "_native", None) is not None
         finally:
             master.terminate()
     return recorder.result(), error, used

@@ -1,7 +1,7 @@
 /* gsround.c: the master's Gauss-Seidel round of FMI calls, in C (foilcosim.gsround).
  *
  * Not part of the FMUs (nativebuild compiles it into its own library, libfoilcosim-round.so):
- * the co-simulation master (harness/foilcosim/master.py) calls foil_gs_round once per macro
+ * the co-simulation master (foilcosim.master.orderings) calls foil_gs_round once per macro
  * step instead of three ctypes calls per FMU. Each op is one FMU instance of the schedule,
  * in order: gather its Real inputs from the signal vector (in_buf[i] = signals[src[i]], the
  * master's numpy take), fmi2SetReal, fmi2DoStep (if is_step), fmi2GetReal straight into the
