@@ -12,6 +12,10 @@ host can ``dlopen`` the FMU without ``LD_PRELOAD``. It records two paths of the 
 interpreter for C hosts (docs/model.md section 11): the Python prefix (default PYTHONHOME) and
 its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
 ``$VIRTUAL_ENV``'s site-packages).
+
+It also builds, on first use, the master's C Gauss-Seidel round
+(``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
+Python; foilcosim.gsround), which is no part of any FMU.
 """
 
 from __future__ import annotations
@@ -139,6 +143,41 @@ def build_library(build_dir: Path = BUILD_DIR) -> NativeLayer:
         os.replace(partial, library)  # atomic: parallel builds never see a partial file
     stamp.write_text(fingerprint)
     return NativeLayer("foilcosim", library, reason)
+
+
+ROUND_SOURCE = NATIVE_SOURCES / "round" / "gsround.c"
+ROUND_LIBRARY = "libfoilcosim-round.so"
+
+
+def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
+    """Compile the master's C Gauss-Seidel round (``components/native/round/gsround.c``, plain
+    C, no Python) into ``build_dir`` (only when it changed); (library, "") or (None, reason).
+
+    Used by foilcosim.gsround; not part of any FMU."""
+    if sys.platform != "linux":
+        return None, f"platform {sys.platform}"
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return None, "no C compiler (cc/gcc) found"
+    library = build_dir / ROUND_LIBRARY
+    cmd = [cc, *CFLAGS, "-shared", str(ROUND_SOURCE), "-o", str(library)]
+    digest = hashlib.sha256("\0".join(cmd).encode() + ROUND_SOURCE.read_bytes()).hexdigest()
+    stamp = build_dir / (ROUND_LIBRARY + ".sha256")
+    try:
+        if library.exists() and stamp.exists() and stamp.read_text() == digest:
+            return library, ""
+        build_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
+            partial = Path(tmp) / ROUND_LIBRARY
+            proc = subprocess.run([str(partial) if a == str(library) else a for a in cmd],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
+            os.replace(partial, library)  # atomic: parallel builds never see a partial file
+        stamp.write_text(digest)
+    except OSError as exc:  # a read-only checkout: the master keeps its Python round
+        return None, f"cannot build in {build_dir}: {exc}"
+    return library, ""
 
 
 @functools.lru_cache(maxsize=1)

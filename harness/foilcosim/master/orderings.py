@@ -33,6 +33,7 @@ from collections.abc import Sequence
 
 from fmpy.fmi1 import FMICallException
 
+from ..gsround import NativeRound
 from .errors import call_failure
 from .schedule import Schedule
 from .slave import Slave
@@ -79,12 +80,19 @@ class GaussSeidel(Ordering):
         super().__init__(slaves, plan)
         self._gs_ops = plan.gs_ops
         self._gs_fast = None
+        self._native = None
         self.schedule = [("step " if k else "refresh ") + sl.name for k, sl in plan.gs_ops]
 
     def round(self, t: float, h: float) -> None:
         ops = self._gs_fast
         if ops is None:
             ops = self._gs_fast = self._compile_gs_fast()
+            self._native = NativeRound.compile(self._gs_ops)  # None: the Python round
+        if self._native is not None:  # the same calls in C (foilcosim.gsround)
+            failed = self._native.run(t, h)
+            if failed is not None:
+                raise call_failure(failed[0], t, failed[1]) from None
+            return
         self._round_gs_real(ops, t, h)
 
     # the per-step fast path: compiled once, then one flat loop over ctypes calls -----------
