@@ -57,7 +57,8 @@ def test_summary_has_the_t_interval_over_seeds(spec, local_run):
     summary = pq.read_table(out / "summary.parquet").to_pylist()
     assert len(summary) == 2 * len(spec.metrics)  # two cells x metrics
     s = summary[0]
-    assert (s["variant"], s["metric"], s["n"], s["n_cases"]) == ("tsmc", "heave_rmse", 2, 2)
+    assert (s["variant"], s["metric"], s["n"], s["n_values"]) == ("tsmc", "heave_rmse", 2, 2)
+    assert (s["n_lost"], s["lost_fraction"]) == (0, 0.0)
     v = [r["heave_rmse"] for r in run.rows[:2]]
     mean, sd = sum(v) / 2, abs(v[0] - v[1]) / math.sqrt(2)
     half = stats.t.ppf(0.975, 1) * sd / math.sqrt(2)
@@ -118,3 +119,47 @@ def test_cli_campaign_resume(spec, local_run, fmu_dir, tmp_path, capsys):
     bad.write_text('[axes]\nvariant = ["pid"]\n', encoding="utf-8")
     assert main(["campaign", str(bad), "--no-build"]) == 2
     assert "axes.variant" in capsys.readouterr().err
+
+
+class _StopOnFirstCase:
+    """A progress stream that asks for a stop (as one Ctrl-C does) when the first case ends."""
+
+    def __init__(self):
+        self.text = []
+
+    def write(self, s):
+        from foilcosim.master import request_stop
+
+        self.text.append(s)
+        if "[1/" in s:
+            request_stop(2)  # SIGINT
+        return len(s)
+
+    def flush(self):
+        pass
+
+
+def test_one_ctrl_c_stops_a_dask_campaign_and_keeps_the_finished_rows(fmu_dir, tmp_path,
+                                                                      monkeypatch):
+    from distributed import LocalCluster
+
+    from foilcosim.cli import main
+
+    # 12 cases of 1.5 s: after the first finishes, the stop lands within one poll (0.2 s),
+    # while the two workers still hold cases of about a second each; so 1 <= rows < 12
+    spec_file = tmp_path / "stop.toml"
+    spec_file.write_text(
+        '[campaign]\nname = "stop"\nmetrics = ["heave_rmse"]\n[fixed]\nstop = 1.5\n'
+        'window_start = 0.5\n[axes]\nvariant = ["tsmc", "fotsmc", "afontsmc"]\nseed = 4\n',
+        encoding="utf-8")
+    stream = _StopOnFirstCase()
+    monkeypatch.setattr("sys.stderr", stream)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        code = main(["campaign", str(spec_file), "--out", str(tmp_path / "out"), "--fmu-dir",
+                     str(fmu_dir), "--no-build", "--scheduler", cluster.scheduler_address])
+    assert code == 130  # 128 + SIGINT, as the local pool
+    assert "interrupted by SIGINT" in "".join(stream.text)
+    rows = read_rows(tmp_path / "out")
+    assert 1 <= len(rows) < 12
+    assert all(r["status"] == "ok" for r in rows)

@@ -4,8 +4,8 @@
 cases table and the summary over seeds, Parquet + CSV). CLI: ``foilcosim campaign SPEC.toml``.
 """
 
-from foilcosim.campaigns.run import CampaignError, CampaignRun, run_campaign
+from foilcosim.campaigns.run import CampaignError, CampaignInterrupted, CampaignRun, run_campaign
 from foilcosim.campaigns.spec import CampaignSpec, SpecError, case_key, load_spec, parse_spec
 
-__all__ = ["CampaignError", "CampaignRun", "CampaignSpec", "SpecError", "case_key", "load_spec",
-           "parse_spec", "run_campaign"]
+__all__ = ["CampaignError", "CampaignInterrupted", "CampaignRun", "CampaignSpec", "SpecError",
+           "case_key", "load_spec", "parse_spec", "run_campaign"]

@@ -8,7 +8,10 @@ engine, there is no scheduler of ours. ``distributed.Client(address)``, then
 ``client.map(run_case, cases, fmu_dir=..., pure=False)`` and ``as_completed``. The workers must
 import ``foilcosim`` (the same environment) and see the FMU folder at the path given (a shared
 or identically laid out file system); a case whose task raises (e.g. its worker was lost
-repeatedly: ``KilledWorker``) is an 'error' row with the message.
+repeatedly: ``KilledWorker``) is an 'error' row with the message. A stop request (the CLI's
+SIGINT/SIGTERM/SIGHUP handler: one Ctrl-C) cancels the unfinished futures within :data:`POLL`
+seconds and raises :class:`CampaignInterrupted` (exit code 128 + signal, as the local pool's
+:class:`foilcosim.pool.PoolInterrupted`).
 
 Either way each finished case becomes a row of ``out/cases.parquet`` (:mod:`.table`); the
 table is rewritten at most every :data:`SAVE_EVERY` seconds while the campaign runs and once at
@@ -35,14 +38,26 @@ from foilcosim.studies.metrics import _nan_metrics
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR
 from foilcosim.studies.runner import run_case
 
-__all__ = ["CampaignError", "CampaignRun", "DONE_STATUSES", "SAVE_EVERY", "run_campaign"]
+__all__ = ["CampaignError", "CampaignInterrupted", "CampaignRun", "DONE_STATUSES", "POLL",
+           "SAVE_EVERY", "run_campaign"]
 
 SAVE_EVERY = 10.0  # [s] the cases table is rewritten at most this often while running
+POLL = 0.2  # [s] a Dask campaign checks for finished cases and a stop request this often
 DONE_STATUSES = ("ok", "lost_control")
 
 
 class CampaignError(RuntimeError):
     """The campaign cannot start (existing results without --resume, bad scheduler, ...)."""
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """A Dask campaign stopped on a signal (``signum``) after `done` of `total` cases; its
+    unfinished futures are cancelled and the finished rows written (the CLI exits 128 + signum,
+    as for the local pool's :class:`foilcosim.pool.PoolInterrupted`)."""
+
+    def __init__(self, signum: int, done: int, total: int):
+        super().__init__(f"stopped by signal {signum} after {done} of {total} cases")
+        self.signum = signum
 
 
 @dataclass
@@ -108,10 +123,20 @@ def _local(todo: list[CampaignCase], fmu_dir: str, workers: int,
 
 def _dask(todo: list[CampaignCase], fmu_dir: str, scheduler: str,
           on_result: Callable[[CampaignCase, CaseResult], None]) -> None:
+    """Run `todo` on the Dask cluster at `scheduler`; a stop request cancels what is left.
+
+    The main thread polls the finished futures every :data:`POLL` seconds and checks
+    :func:`foilcosim.master.stop_requested` (set by the CLI's SIGINT/SIGTERM/SIGHUP handler),
+    so a single Ctrl-C stops the campaign: the unfinished futures are cancelled (a case already
+    running on a worker ends there, its result is dropped) and :class:`CampaignInterrupted` is
+    raised; the caller has already recorded every finished case.
+    """
     try:
         from distributed import Client, as_completed
     except ImportError as e:  # pragma: no cover - a dependency of the package
         raise CampaignError(f"--scheduler needs dask[distributed] ({e})") from None
+    from foilcosim.master import stop_requested
+
     try:
         client = Client(scheduler, timeout="20s")
     except (OSError, TimeoutError, ValueError) as e:
@@ -119,15 +144,27 @@ def _dask(todo: list[CampaignCase], fmu_dir: str, scheduler: str,
     with client:
         futures = client.map(run_case, [cc.case for cc in todo], fmu_dir=fmu_dir, pure=False)
         of = {f.key: cc for f, cc in zip(futures, todo, strict=True)}
-        for fut in as_completed(futures):
-            cc = of[fut.key]
-            try:
-                res = fut.result()
-            except Exception as e:  # noqa: BLE001 - a lost task is its case's error row
-                res = CaseResult(cc.case, "error", _nan_metrics(cc.case),
-                                 f"dask task failed: {type(e).__name__}: {e}")
-            fut.release()
-            on_result(cc, res)
+        pending = set(of)
+        done = as_completed(futures)
+        while not done.is_empty():
+            signum = stop_requested()
+            if signum is not None:
+                client.cancel([f for f in futures if f.key in pending], force=True)
+                raise CampaignInterrupted(signum, len(todo) - len(pending), len(todo))
+            batch = done.next_batch(block=False)
+            if not batch:
+                _time.sleep(POLL)
+                continue
+            for fut in batch:
+                cc = of[fut.key]
+                try:
+                    res = fut.result()
+                except Exception as e:  # noqa: BLE001 - a lost task is its case's error row
+                    res = CaseResult(cc.case, "error", _nan_metrics(cc.case),
+                                     f"dask task failed: {type(e).__name__}: {e}")
+                fut.release()
+                pending.discard(fut.key)
+                on_result(cc, res)
 
 
 def run_campaign(spec: CampaignSpec, out: str | os.PathLike,

@@ -9,9 +9,14 @@ case ran (wall times go to ``run_info.json``): the same spec gives the same tabl
 pool and on a cluster.
 
 ``summary.parquet`` / ``summary.csv``: one row per cell (every axis but seed) and metric:
-``n`` (cases with a finite value), ``n_cases``, ``n_lost`` (lost control), ``mean``, ``std``
-(ddof 1) and the 95 % confidence interval of the mean, mean -+ t_{0.975, n-1} std / sqrt(n)
-(Student t; NaN for n < 2).
+``n`` (every case of the cell, whatever its outcome), ``n_values`` (cases with a finite value
+of the metric: those behind mean, std and interval), ``n_lost`` (lost control),
+``lost_fraction`` = n_lost / n, ``mean``, ``std`` (ddof 1) and the 95 % confidence interval of
+the mean, mean -+ t_{0.975, m-1} std / sqrt(m) with m = n_values (Student t; NaN for m < 2).
+For the ordinary metrics m = n - n_lost - (tool errors): a lost run has no RMSE. For
+``lost_control_time`` it is the other way round: only lost runs have a value, so its mean is the
+time of the loss GIVEN a loss, over n_values = n_lost runs, and ``lost_fraction`` says how
+often that happened out of n.
 """
 
 from __future__ import annotations
@@ -26,12 +31,14 @@ import numpy as np
 
 from foilcosim.campaigns.spec import CampaignCase, CampaignSpec
 
-__all__ = ["CASES_FILE", "SUMMARY_FILE", "case_row", "read_rows", "summary_rows",
-           "write_tables"]
+__all__ = ["CASES_FILE", "SUMMARY_FILE", "SUMMARY_STATS", "case_row", "read_rows",
+           "summary_rows", "write_tables"]
 
 CASES_FILE = "cases.parquet"
 SUMMARY_FILE = "summary.parquet"
 CONFIDENCE = 0.95
+SUMMARY_STATS = ("n", "n_values", "n_lost", "lost_fraction", "mean", "std", "ci95_low",
+                 "ci95_high")
 
 
 def case_row(spec: CampaignSpec, cc: CampaignCase, status: str, metrics: Mapping[str, Any],
@@ -95,9 +102,10 @@ def summary_rows(spec: CampaignSpec, rows: Sequence[Mapping[str, Any]]) -> list[
             std = float(np.std(v, ddof=1)) if n > 1 else math.nan
             half = (float(stats.t.ppf(0.5 + CONFIDENCE / 2, n - 1)) * std / math.sqrt(n)
                     if n > 1 else math.nan)
+            n_lost = sum(r["status"] == "lost_control" for r in rs)
             out.append({
-                **dict(zip(spec.cell_axes, cell, strict=True)), "metric": m, "n": n,
-                "n_cases": len(rs), "n_lost": sum(r["status"] == "lost_control" for r in rs),
+                **dict(zip(spec.cell_axes, cell, strict=True)), "metric": m, "n": len(rs),
+                "n_values": n, "n_lost": n_lost, "lost_fraction": n_lost / len(rs),
                 "mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half,
             })
     return out
@@ -114,8 +122,7 @@ def write_tables(spec: CampaignSpec, rows: Sequence[Mapping[str, Any]], out: Pat
     files = _write(_arrow(rows, _columns(spec)), Path(out), CASES_FILE)
     if summary:
         srows = summary_rows(spec, rows)
-        cols = [*spec.cell_axes, "metric", "n", "n_cases", "n_lost", "mean", "std",
-                "ci95_low", "ci95_high"]
+        cols = [*spec.cell_axes, "metric", *SUMMARY_STATS]
         files += _write(_arrow(srows, cols), Path(out), SUMMARY_FILE)
     return files
 
