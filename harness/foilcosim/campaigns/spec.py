@@ -6,6 +6,7 @@ common to every case, and the metrics to keep::
     [campaign]
     name = "quick"                      # default: the file's stem
     metrics = ["heave_rmse", "pitch_rmse"]   # default: DEFAULT_METRICS
+    figures = ["ablation"]              # figure kinds to draw: FIGURE_KINDS (default none)
 
     [fixed]                             # every case (defaults: foilcosim.studies.parameters)
     stop = 10.0                         # [s]
@@ -70,8 +71,8 @@ from foilcosim.studies.metrics import _nan_metrics
 from foilcosim.studies.parameters import DEG, HS, STEP, STOP, VARIANTS, WINDOW_START
 
 __all__ = [
-    "AXIS_ORDER", "DEFAULT_METRICS", "CampaignCase", "CampaignSpec", "SpecError", "case_key",
-    "load_spec", "parse_spec",
+    "AXIS_ORDER", "DEFAULT_METRICS", "FIGURE_KINDS", "CampaignCase", "CampaignSpec", "SpecError",
+    "case_key", "load_spec", "parse_spec",
 ]
 
 AXIS_ORDER = ("variant", "scenario", "angle", "hs", "perturbation", "noise_scale", "delay",
@@ -79,7 +80,11 @@ AXIS_ORDER = ("variant", "scenario", "angle", "hs", "perturbation", "noise_scale
 """Named axes, outermost first (``seed`` is always innermost, override axes before it)."""
 FIXED_KEYS = ("stop", "step", "start", "window_start", "step_time", "feedforward", "ordering",
               "overrides", *AXIS_ORDER)
-CAMPAIGN_KEYS = ("name", "description", "metrics")
+CAMPAIGN_KEYS = ("name", "description", "metrics", "figures")
+FIGURE_KINDS = {  # kind -> the axes it needs swept (foilcosim.campaigns.figures)
+    "ablation": ("variant",),
+    "robustness": ("variant", "noise_scale", "delay"),
+}
 VARIANT_KEYS = ("base", "overrides", "label")
 DEFAULT_METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rms", "flap_aft_rms",
                    "flap_fore_rate_rms", "flap_aft_rate_rms")
@@ -121,6 +126,7 @@ class CampaignSpec:
     metrics: tuple[str, ...]
     cases: list[CampaignCase] = field(default_factory=list)
     variants: Mapping[str, tuple] = field(default_factory=dict)
+    figures: tuple[str, ...] = ()
 
     @property
     def cell_axes(self) -> tuple[str, ...]:
@@ -247,6 +253,20 @@ def _metrics(raw, probe: Case) -> tuple[str, ...]:
     return tuple(raw)
 
 
+def _figures(raw, swept: list[str]) -> tuple[str, ...]:
+    kinds = tuple(_list("campaign.figures", raw)) if raw is not None else ()
+    for k in kinds:
+        if k not in FIGURE_KINDS:
+            raise SpecError(f"{_where('campaign.figures')}: {k!r} is not a figure kind; known: "
+                            f"{', '.join(FIGURE_KINDS)}")
+        missing = [a for a in FIGURE_KINDS[k] if a not in swept]
+        if missing:
+            raise SpecError(f"{_where('campaign.figures')}: {k!r} needs the axes "
+                            f"{', '.join(FIGURE_KINDS[k])} under [axes]; missing "
+                            f"{', '.join(missing)}")
+    return kinds
+
+
 # ---------------------------------------------------------------------------------------------
 def _sensor_periods(scenario: str, overrides: Mapping[str, Any], step: float) -> dict:
     params = scenario_parameters(scenario).get("sensor", {})
@@ -354,7 +374,7 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
     except ValueError as e:
         raise SpecError(f"{_where('fixed')}: {e}") from None
     spec = CampaignSpec(name, description, columns, _metrics(camp.get("metrics"), probe),
-                        variants=variants)
+                        variants=variants, figures=_figures(camp.get("figures"), swept))
     names = list(values)
     seen: dict[str, int] = {}
     for combo in itertools.product(*(values[n] for n in names)):

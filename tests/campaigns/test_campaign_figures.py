@@ -1,0 +1,98 @@
+"""Campaign figures and summaries from synthetic cases tables (no FMUs: the drawing only)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from foilcosim.campaigns import SpecError, parse_spec
+from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, breaks, ladder
+from foilcosim.campaigns.figures import write_figures
+from foilcosim.campaigns.table import case_row
+
+METRICS = ["heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
+           "lost_control_time"]
+ABLATION = {
+    "campaign": {"name": "abl", "metrics": METRICS, "figures": ["ablation"]},
+    "variants": {"no_aw": {"base": "afontsmc", "overrides": {"controller.antiwindup": False},
+                           "label": "w/o anti-windup"},
+                 "no_ff": {"base": "afontsmc",
+                           "overrides": {"observer.g_z": 1e-6, "observer.g_theta": 1e-6}}},
+    "axes": {"variant": ["afontsmc", "no_aw", "no_ff"], "scenario": ["paper", "physical"],
+             "angle": [30.0, 150.0], "seed": 3},
+}
+ROBUSTNESS = {
+    "campaign": {"name": "rob", "metrics": METRICS, "figures": ["robustness"]},
+    "fixed": {"scenario": "paper"},
+    "axes": {"variant": ["tsmc", "afontsmc"], "noise_scale": [0.0, 1.0, 2.0],
+             "delay": [0.0, 0.01, 0.05], "rate_limit": [0.0, 30.0], "seed": 2},
+}
+
+
+def synthetic(spec, lost):
+    """Rows with metrics growing along the axes; `lost(axes)` -> that case lost control."""
+    rng = np.random.default_rng(1)
+    rows = []
+    for cc in spec.cases:
+        a = cc.axes
+        grow = 1.0 + 10.0 * a.get("noise_scale", 0.0) + 400.0 * a.get("delay", 0.0)
+        grow *= 30.0 if a.get("variant") == "no_ff" else 1.0
+        grow *= 50.0 if a.get("scenario") == "physical" else 1.0
+        m = {"heave_rmse": 1e-3 * grow * rng.uniform(0.8, 1.2),
+             "pitch_rmse": 1e-2 * grow * rng.uniform(0.8, 1.2),
+             "flap_fore_rate_rms": 3.0 * grow, "flap_aft_rate_rms": 2.0 * grow,
+             "lost_control_time": math.nan}
+        status = "ok"
+        if lost(a):
+            status, m = "lost_control", dict.fromkeys(METRICS, math.nan)
+            m["lost_control_time"] = 12.0
+        rows.append(case_row(spec, cc, status, m, None))
+    return rows
+
+
+def _png(path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, path
+
+
+def test_ablation_ladder_figure_and_its_lost_runs(tmp_path):
+    spec = parse_spec(ABLATION)
+    rows = synthetic(spec, lambda a: a["variant"] == "no_ff" and a["scenario"] == "physical"
+                     and (a["seed"] == 0 or a["angle"] == 150.0))
+    files = write_figures(spec, rows, tmp_path)
+    assert files == [tmp_path / "ablation_ladder.png"]
+    _png(files[0])
+    lad = ladder(rows, ["heave_rmse"])
+    assert (lad[("physical", "no_ff")]["n"], lad[("physical", "no_ff")]["n_lost"]) == (6, 4)
+    assert lad[("physical", "no_ff")]["heave_rmse"]["n"] == 2  # the lost runs have no RMSE
+    assert lad[("paper", "afontsmc")]["n_lost"] == 0
+
+
+def test_robustness_maps_and_where_each_controller_stops(tmp_path):
+    spec = parse_spec(ROBUSTNESS)
+    # tsmc loses control at the largest delay; heave grows with noise and delay
+    rows = synthetic(spec, lambda a: a["variant"] == "tsmc" and a["delay"] == 0.05)
+    files = write_figures(spec, rows, tmp_path)
+    assert [f.name for f in files] == [
+        "robustness_heave_rmse.png", "robustness_pitch_rmse.png",
+        "robustness_flap_aft_rate_rms.png", "robustness_flap_fore_rate_rms.png"]
+    for f in files:
+        _png(f)
+    got = {(b["variant"], b["rate_limit"]): b for b in breaks(rows)}
+    tsmc = got[("tsmc", 0.0)]
+    assert (tsmc["first_delay"], tsmc["lost_cells"]) == (0.05, 3)
+    # 1 mm x (1 + 10 noise) x [0.8, 1.2] stays below 76 mm: no noise break at zero delay
+    assert tsmc["first_noise"] is None and got[("afontsmc", 30.0)]["first_delay"] is None
+    assert got[("afontsmc", 0.0)]["working"] == 9
+    # threshold: the paper's worst heave RMSE (Table 3, TSMC at 60 deg)
+    assert BREAK_HEAVE_RMSE == 0.076
+
+
+def test_a_figure_kind_needs_its_axes():
+    with pytest.raises(SpecError, match="robustness.*missing noise_scale, delay"):
+        parse_spec({"campaign": {"figures": ["robustness"]},
+                    "axes": {"variant": ["tsmc", "afontsmc"]}})
+    with pytest.raises(SpecError, match="'heatmap' is not a figure kind"):
+        parse_spec({"campaign": {"figures": ["heatmap"]}, "axes": {"variant": ["tsmc"]}})
