@@ -96,3 +96,39 @@ def test_a_figure_kind_needs_its_axes():
                     "axes": {"variant": ["tsmc", "afontsmc"]}})
     with pytest.raises(SpecError, match="'heatmap' is not a figure kind"):
         parse_spec({"campaign": {"figures": ["heatmap"]}, "axes": {"variant": ["tsmc"]}})
+
+
+def test_digest_and_the_report_section_when_the_campaigns_exist(tmp_path):
+    from foilcosim.campaigns.digest import write_digest
+    from foilcosim.report.campaigns import campaigns_section
+
+    spec = parse_spec(ABLATION | {"campaign": {**ABLATION["campaign"], "name": "ablation"}})
+    rows = synthetic(spec, lambda a: a["variant"] == "no_ff" and a["seed"] == 0)
+    folder = tmp_path / "campaigns" / "ablation"
+    files = write_digest(spec, rows, folder, write_figures(spec, rows, folder))
+    assert [f.name for f in files] == ["summary.md", "ladder.csv"]
+    digest = (folder / "summary.md").read_text()
+    assert "## Ablation ladder" in digest and "| paper | w/o anti-windup | 6 | 0 |" in digest
+    assert "| physical | no_ff | 6 | 2 |" in digest  # lost runs counted, not hidden
+    assert "![ablation_ladder](ablation_ladder.png)" in digest
+    text = campaigns_section(tmp_path)
+    assert "#### Ablation ladder" in text and "# Campaign" not in text
+    assert "![ablation_ladder](campaigns/ablation/ablation_ladder.png)" in text
+    assert (tmp_path / "campaigns/ablation/ablation_ladder.png").is_file()
+    # the robustness campaign is absent: the section says how to produce it
+    assert "Not run. `make campaigns`" in text
+    assert "foilcosim campaign examples/campaign_robustness.toml" in text
+
+
+def test_report_section_without_campaigns_and_with_a_table_only(tmp_path):
+    from foilcosim.campaigns.table import write_tables
+    from foilcosim.report import write_report
+
+    text = write_report(tmp_path).read_text()
+    assert "## Campaigns: ablation ladder and robustness map" in text
+    assert text.count("Not run. `make campaigns`") == 2
+    spec = parse_spec(ROBUSTNESS)
+    write_tables(spec, synthetic(spec, lambda a: False), tmp_path / "campaigns" / "robustness")
+    text = write_report(tmp_path).read_text()
+    assert text.count("Not run. `make campaigns`") == 1
+    assert "examples/campaign_robustness.toml --resume" in text

@@ -47,6 +47,9 @@ def test_local_pool_writes_one_row_per_case(spec, local_run):
         assert all(math.isfinite(r[m]) and r[m] >= 0.0 for m in spec.metrics)
     assert (out / "cases.csv").read_text().splitlines()[0].startswith('"index","key","variant"')
     assert "[4/4]" in progress and "4 to run" in progress
+    digest = (out / "summary.md").read_text()  # a spec without figure kinds: every cell
+    assert "## Cells" in digest and "4 of 4 cases in the table: 4 ok" in digest
+    assert not list(out.glob("*.png"))
 
 
 def test_summary_has_the_t_interval_over_seeds(spec, local_run):

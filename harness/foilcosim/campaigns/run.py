@@ -13,9 +13,11 @@ SIGINT/SIGTERM/SIGHUP handler: one Ctrl-C) cancels the unfinished futures within
 seconds and raises :class:`CampaignInterrupted` (exit code 128 + signal, as the local pool's
 :class:`foilcosim.pool.PoolInterrupted`).
 
-Either way each finished case becomes a row of ``out/cases.parquet`` (:mod:`.table`); the
-table is rewritten at most every :data:`SAVE_EVERY` seconds while the campaign runs and once at
-the end, so an interrupted campaign keeps its finished cases. ``resume=True`` reads the table
+Each finished case becomes a row of ``out/cases.parquet`` (:mod:`.table`); the table is
+rewritten at most every :data:`SAVE_EVERY` seconds while the campaign runs and once at the end,
+so an interrupted campaign keeps its finished cases. At the end also the summary over seeds
+(:mod:`.table`), the figures of the kinds the spec names (:mod:`.figures`) and ``summary.md``
+(:mod:`.digest`). ``resume=True`` reads the table
 in ``out`` and runs only the cases it lacks: a case counts as done when its key is in the table
 with status 'ok' or 'lost_control' (an outcome of the controller); 'error' rows (a failure of
 the tool) are run again. Progress (one line per finished case) goes to ``progress``.
@@ -31,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from foilcosim.campaigns.digest import write_digest
+from foilcosim.campaigns.figures import write_figures
 from foilcosim.campaigns.spec import CampaignCase, CampaignSpec
 from foilcosim.campaigns.table import CASES_FILE, case_row, read_rows, write_tables
 from foilcosim.studies.cases import CaseResult
@@ -218,6 +222,8 @@ def run_campaign(spec: CampaignSpec, out: str | os.PathLike,
             write_tables(spec, list(rows.values()), out, summary=False)
     ordered = sorted(rows.values(), key=lambda r: r["index"])
     files = write_tables(spec, ordered, out)
+    figures = write_figures(spec, ordered, out)
+    files += [*figures, *write_digest(spec, ordered, out, figures)]
     wall = _time.perf_counter() - wall0
     info = {
         "campaign": spec.name, "n_cases": len(spec.cases), "n_run": len(todo),

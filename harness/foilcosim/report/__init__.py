@@ -5,7 +5,8 @@ Reads what the studies wrote (``<out>/<scenario>/<study>/*.csv`` and ``run_info.
 scenarios' settings with their sources; the paper's headline tables beside ours for each
 scenario; the paper's claims checked per scenario and on the paper's own numbers
 (:mod:`.claims`, criteria fixed in advance); then, per scenario, the claims' evidence, the run
-settings and one section per study (:mod:`.sections`). :data:`PAPER` (:mod:`.paper`) holds the
+settings and one section per study (:mod:`.sections`); last the ablation and robustness
+campaigns (:mod:`.campaigns`, from ``<out>/campaigns/``). :data:`PAPER` (:mod:`.paper`) holds the
 paper's published numbers.
 """
 
@@ -16,6 +17,7 @@ import os
 from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.report.campaigns import campaigns_section
 from foilcosim.report.claims import CLAIM_CRITERIA, NOT_COMPARABLE, check_claims
 from foilcosim.report.markdown import fmt, md_table, num, read_rows
 from foilcosim.report.paper import PAPER
@@ -47,6 +49,13 @@ READING = """Where the paper's ordering does not appear, the sections below show
   commands far faster than the rate limit, so the servo sits at its rate limit (see the flap
   rates) and the errors grow; the integer-order full-order TSMC degrades least.
 """
+
+
+CAMPAIGNS_INTRO = """Sweeps from spec files (`foilcosim campaign`, `examples/`), each case a closed
+loop as in the studies, with the mean and 95 % t interval over seeds; tables and figures in
+`campaigns/<name>/`. The ablation ladder asks which of AFONTSMC's additions buys what; the
+robustness map where each controller stops working, with the threshold fixed in advance
+(docs/decisions.md, 'Robustness map')."""
 
 
 def _scenarios(out: Path) -> list[str]:
@@ -217,6 +226,8 @@ def write_report(
     ]
     for sc in scenarios:
         sections += _scenario_part(out, sc, claims[sc])
+    sections += ["## Campaigns: ablation ladder and robustness map", "", CAMPAIGNS_INTRO, "",
+                 campaigns_section(out), ""]
     target = Path(path) if path is not None else out / "report.md"
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text("\n".join(sections), encoding="utf-8")

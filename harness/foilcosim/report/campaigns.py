@@ -1,0 +1,57 @@
+"""The report's campaign section: the ablation ladder and the robustness map.
+
+Reads ``<out>/campaigns/<name>/summary.md`` (written with the figures by ``foilcosim campaign``,
+:mod:`foilcosim.campaigns.digest`) for the campaigns of :data:`CAMPAIGNS`, demotes its headings
+under the report's and re-roots its figure links at the report (``campaigns/<name>/x.png``).
+A campaign that was not run gets the command that produces it; a table without a summary (a
+campaign of an older version) gets the ``--resume`` command that writes one without running any
+case.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+__all__ = ["CAMPAIGNS", "campaigns_section"]
+
+CAMPAIGNS = (  # (folder under <out>/campaigns, its spec, what it shows)
+    ("ablation", "examples/campaign_ablation.toml",
+     "AFONTSMC with each of its additions removed, one at a time, per scenario"),
+    ("robustness", "examples/campaign_robustness.toml",
+     "the three controllers over sensor noise x measurement delay x servo rate limit"),
+)
+_LINK = re.compile(r"!\[([^\]]*)\]\(([^)/]+\.png)\)")
+
+
+def _embed(text: str, folder: str) -> str:
+    """summary.md under the report: '# Campaign' line dropped, '## X' -> '#### X', links
+    re-rooted at `folder`."""
+    lines = text.splitlines()
+    if lines and lines[0].startswith("# "):
+        lines = lines[1:]
+    lines = [("##" + ln) if ln.startswith("## ") else ln for ln in lines]
+    return _LINK.sub(lambda m: f"![{m.group(1)}]({folder}/{m.group(2)})",
+                     "\n".join(lines)).strip()
+
+
+def campaigns_section(out: Path) -> str:
+    """Markdown of the campaign section for the results root `out`."""
+    parts = []
+    for name, spec, what in CAMPAIGNS:
+        folder = Path(out) / "campaigns" / name
+        parts += [f"### {name.capitalize()} campaign: {what}", ""]
+        summary = folder / "summary.md"
+        if summary.is_file():
+            parts += [f"`foilcosim campaign {spec}`, results in `campaigns/{name}/`.", "",
+                      _embed(summary.read_text(encoding="utf-8"), f"campaigns/{name}"), ""]
+        elif (folder / "cases.parquet").is_file():
+            parts += [f"`campaigns/{name}/cases.parquet` exists but has no summary: "
+                      f"`foilcosim campaign {spec} --resume` (add `--out` when the results "
+                      "root is not `results/`) writes it and the figures without running the "
+                      "finished cases.", ""]
+        else:
+            parts += [f"Not run. `make campaigns` runs both campaigns and rewrites this "
+                      f"report; or `foilcosim campaign {spec}` (local pool; `--scheduler "
+                      "ADDRESS` for a Dask cluster), then `foilcosim report`.", ""]
+    return "\n".join(parts).rstrip()
