@@ -20,3 +20,26 @@ def load(name):
 )
 def test_long_scripts_import(name):
     assert callable(load(name).main)
+
+
+@pytest.mark.fmu
+def test_master_vs_libcosim_runs_tiny(fmu_dir, capsys):
+    pytest.importorskip("libcosimpy")
+    assert load("master_vs_libcosim").main(["--stop", "0.05", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("ClosedLoop_") == 3 and "ratio" in out
+
+
+@pytest.mark.fmu
+def test_campaign_throughput_runs_tiny(fmu_dir, capsys):
+    assert load("campaign_throughput").main(["--cases", "3", "--stop", "0.1"]) == 0
+    out = capsys.readouterr().out
+    assert "scaling efficiency" in out and "Dask overhead per case" in out
+    assert "tables identical on every engine: True" in out
+
+
+@pytest.mark.fmu
+def test_peak_rss_runs_tiny(fmu_dir, capsys):
+    assert load("peak_rss").main(["--stop", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("in-process ") >= 3 and out.count("FMI ") >= 3
