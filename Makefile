@@ -7,7 +7,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 DEV    := $(VENV)/.dev-stamp
 
-.PHONY: venv dev fmus ssp compare test lint bench clean
+.PHONY: venv dev fmus ssp compare campaigns test lint bench clean
 
 # venv: what the main job needs (the package and its dependencies); dev: plus the test and lint
 # tools and the third-party engines of the cross-engine tests (pyproject.toml [dev]).
@@ -34,6 +34,13 @@ ssp: fmus
 compare: ssp
 	$(VPY) -m foilcosim.cli compare
 
+# The ablation ladder and the robustness map on the local pool (results/campaigns/<name>/, with
+# figures and summary.md; --resume: only the missing cases run), then results/report.md again.
+campaigns: fmus
+	$(VPY) -m foilcosim.cli campaign examples/campaign_ablation.toml --resume
+	$(VPY) -m foilcosim.cli campaign examples/campaign_robustness.toml --resume
+	$(VPY) -m foilcosim.cli report
+
 test: dev fmus
 	$(VPY) -m pytest -n 2 --dist loadfile
 
@@ -47,6 +54,9 @@ bench: dev
 	$(VPY) bench/plant_facts.py
 	$(VPY) bench/hot_path.py
 	$(VPY) bench/controller_variants.py
+	$(VPY) bench/master_vs_libcosim.py
+	$(VPY) bench/campaign_throughput.py
+	$(VPY) bench/peak_rss.py
 
 clean:
 	rm -rf fmus/*.fmu ssp/build results .pytest_cache
