@@ -180,7 +180,9 @@ def robustness_figure(rows: Sequence[Mapping[str, Any]], metric: str, label: str
             for a, d in enumerate(delays):
                 for b, x in enumerate(noises):
                     c = cells.get((v, rl, x, d))
-                    if c is None:
+                    if c is None:  # not in the table (yet): say so, not a blank
+                        ax.text(b, a, "not run", ha="center", va="center", fontsize=6.5,
+                                color="0.5")
                         continue
                     if c["n_lost"]:
                         ax.add_patch(Rectangle((b - 0.5, a - 0.5), 1, 1, fill=False,
