@@ -38,8 +38,9 @@ def _ci(stats: Mapping[str, float], scale: float) -> str:
     mean, half = stats["mean"] * scale, stats["half"] * scale
     if not math.isfinite(mean):
         return "n/a"
-    return _g(mean) if not math.isfinite(half) else f"{_g(mean)} [{_g(mean - half)}, " \
-        f"{_g(mean + half)}]"
+    if not math.isfinite(half):
+        return _g(mean)
+    return f"{_g(mean)} [{_g(mean - half)}, {_g(mean + half)}]"
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:

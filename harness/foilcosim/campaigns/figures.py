@@ -221,7 +221,7 @@ def robustness_figure(rows: Sequence[Mapping[str, Any]], metric: str, label: str
 def write_figures(spec, rows: Sequence[Mapping[str, Any]], out: str | Path) -> list[Path]:
     """Draw the figures of the kinds `spec.figures` names into `out`; the PNGs written."""
     out, files = Path(out), []
-    rows = [r for r in rows]
+    rows = list(rows)
     if not rows:
         return files
     for kind in spec.figures:
