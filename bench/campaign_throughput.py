@@ -5,13 +5,15 @@ The same spec (``--cases`` cases: the three controllers x seeds, ``--stop`` s ea
 process), with 2 worker processes (spawned inside the timing, as every campaign does), and twice
 on a Dask ``LocalCluster`` of 2 worker processes with one thread each: "dask, cold" times the
 cluster's start too, "dask, 2 workers" is the next campaign on the same (running) cluster, the
-usual case of a cluster that exists (the client connection is inside both timings).
+usual case of a cluster that exists (the client connection is inside both timings). The four
+runs are repeated ``--repeat`` times, interleaved, a new cluster each round, and the fastest of
+each is kept (the machine may be shared).
 Printed: wall time, cases/s, the scaling efficiency t1 / (2 t2) and the Dask overhead per case,
 (t_dask - t_local2) / n_cases with the running cluster, also as a % of the mean case time
 (t1 / n_cases). The tables must be identical (checked). Targets (issue 12): efficiency
 >= 85 %, overhead <= 5 %.
 
-    .venv/bin/python bench/campaign_throughput.py [--cases 12] [--stop 20]
+    .venv/bin/python bench/campaign_throughput.py [--cases 12] [--stop 20] [--repeat 2]
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=12, help="cases (a multiple of 3)")
     parser.add_argument("--stop", type=float, default=20.0, help="simulated seconds per case")
+    parser.add_argument("--repeat", type=int, default=2,
+                        help="rounds of the four runs, interleaved (fastest of each kept)")
     args = parser.parse_args(argv)
     from distributed import LocalCluster
 
@@ -52,32 +56,42 @@ def main(argv=None) -> int:
     n = len(spec.cases)
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores here); {n} cases of "
           f"{args.stop:g} s at 5 ms")
-    walls, tables = {}, {}
+    walls: dict[str, list[float]] = {}
+    cases: dict[str, list[float]] = {}
+    tables = {}
+
+    def record(label, out, t0, run):
+        walls.setdefault(label, []).append(time.perf_counter() - t0)
+        cases.setdefault(label, []).extend(run.case_wall_times.values())
+        tables[label] = (out / "cases.csv").read_bytes()
+
     with tempfile.TemporaryDirectory() as tmp:
-        for label, workers in (("local, 1 worker", 1), ("local, 2 workers", 2)):
-            out = Path(tmp) / label.replace(", ", "_").replace(" ", "")
+        for rep in range(args.repeat):
+            for label, workers in (("local, 1 worker", 1), ("local, 2 workers", 2)):
+                out = Path(tmp) / f"{rep}_{workers}"
+                t0 = time.perf_counter()
+                record(label, out, t0, run_campaign(spec, out, fmu_dir, workers=workers))
             t0 = time.perf_counter()
-            run_campaign(spec, out, fmu_dir, workers=workers)
-            walls[label] = time.perf_counter() - t0
-            tables[label] = (out / "cases.csv").read_bytes()
-        t0 = time.perf_counter()
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None) as cluster:
-            for label in ("dask, cold", "dask, 2 workers"):
-                out = Path(tmp) / label.replace(", ", "_").replace(" ", "")
-                t0 = t0 if label == "dask, cold" else time.perf_counter()
-                run_campaign(spec, out, fmu_dir, scheduler=cluster.scheduler_address)
-                walls[label] = time.perf_counter() - t0
-                tables[label] = (out / "cases.csv").read_bytes()
-    print(f"{'engine':<18} {'wall [s]':>9} {'cases/s':>8}   (dask, cold: incl. cluster start)")
-    for label, wall in walls.items():
-        print(f"{label:<18} {wall:>9.2f} {n / wall:>8.3f}")
-    t1, t2, td = walls["local, 1 worker"], walls["local, 2 workers"], walls["dask, 2 workers"]
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                              host="127.0.0.1", dashboard_address=None) as cluster:
+                for label in ("dask, cold", "dask, 2 workers"):
+                    out = Path(tmp) / f"{rep}_{label[6:]}"
+                    t0 = t0 if label == "dask, cold" else time.perf_counter()
+                    record(label, out, t0, run_campaign(spec, out, fmu_dir,
+                                                        scheduler=cluster.scheduler_address))
+    wall = {k: min(v) for k, v in walls.items()}
+    print(f"{'engine':<18} {'wall [s]':>9} {'cases/s':>8} {'mean case [s]':>14}")
+    for label, w in wall.items():
+        print(f"{label:<18} {w:>9.2f} {n / w:>8.3f} {sum(cases[label]) / len(cases[label]):>14.2f}")
+    print("(fastest wall of each; 'dask, cold' includes the cluster's start; mean case = the "
+          "run time of a case inside its worker, all repeats)")
+    t1, t2, td = wall["local, 1 worker"], wall["local, 2 workers"], wall["dask, 2 workers"]
     case = t1 / n
     overhead = (td - t2) / n
     print(f"scaling efficiency t1 / (2 t2) = {t1 / (2 * t2) * 100:.1f} % (target >= 85 %)")
     print(f"Dask overhead per case (t_dask - t_local2) / n = {overhead * 1e3:.1f} ms = "
-          f"{overhead / case * 100:.1f} % of the mean case time {case:.2f} s (target <= 5 %)")
+          f"{overhead / case * 100:.1f} % of the mean case time t1 / n = {case:.2f} s "
+          "(target <= 5 %)")
     same = len(set(tables.values())) == 1
     print(f"tables identical on every engine: {same}")
     return 0 if same else 1

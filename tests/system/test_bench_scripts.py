@@ -32,7 +32,7 @@ def test_master_vs_libcosim_runs_tiny(fmu_dir, capsys):
 
 @pytest.mark.fmu
 def test_campaign_throughput_runs_tiny(fmu_dir, capsys):
-    assert load("campaign_throughput").main(["--cases", "3", "--stop", "0.1"]) == 0
+    assert load("campaign_throughput").main(["--cases", "3", "--stop", "0.1", "--repeat", "1"]) == 0
     out = capsys.readouterr().out
     assert "scaling efficiency" in out and "Dask overhead per case" in out
     assert "tables identical on every engine: True" in out
