@@ -92,6 +92,11 @@ def test_resume_runs_only_the_missing_cases(spec, local_run, fmu_dir, tmp_path):
         run_campaign(spec, out_local, fmu_dir)
     again = run_campaign(spec, out_local, fmu_dir, resume=True)
     assert again.n_run == 0 and again.n_reused == 4 and again.rows == first.rows
+    import json
+
+    info = json.loads((out_local / "run_info.json").read_text())
+    assert [r["n_run"] for r in info["runs"]][:2] == [4, 0]  # the first run is kept
+    assert sorted(info["case_wall_times_s"]) == sorted(cc.key for cc in spec.cases)
     # a table holding cases 0 and 3 (3 as a tool error): resume runs 1, 2 and 3
     partial = [dict(first.rows[0]), dict(first.rows[3], status="error", error="x")]
     write_tables(spec, partial, tmp_path)

@@ -85,6 +85,21 @@ class CampaignRun:
         return sum(r["status"] == "lost_control" for r in self.rows)
 
 
+def _history(info_path: Path, this: dict) -> tuple[list[dict], dict[str, float]]:
+    """Every run of this folder (a --resume keeps the earlier ones: engine, counts, wall time)
+    and the earlier case wall times."""
+    runs, walls = [], {}
+    if info_path.is_file():
+        try:
+            old = json.loads(info_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            old = {}
+        walls = old.get("case_wall_times_s", {})
+        runs = old.get("runs") or [
+            {k: v for k, v in old.items() if k not in ("case_wall_times_s", "runs")}]
+    return [*runs, dict(this)], walls
+
+
 def _reusable(spec: CampaignSpec, out: Path) -> dict[str, dict]:
     rows = read_rows(out)
     keys = {cc.key: cc for cc in spec.cases}
@@ -225,13 +240,15 @@ def run_campaign(spec: CampaignSpec, out: str | os.PathLike,
     figures = write_figures(spec, ordered, out)
     files += [*figures, *write_digest(spec, ordered, out, figures)]
     wall = _time.perf_counter() - wall0
+    info_path = out / "run_info.json"
     info = {
         "campaign": spec.name, "n_cases": len(spec.cases), "n_run": len(todo),
         "n_reused": n_reused, "engine": engine, "wall_time_s": round(wall, 2),
         "n_failed": sum(r["status"] == "error" for r in ordered),
         "n_lost_control": sum(r["status"] == "lost_control" for r in ordered),
-        "case_wall_times_s": walls,
     }
-    info_path = out / "run_info.json"
+    info["runs"], old_walls = _history(info_path, info)
+    keys = {r["key"] for r in ordered}
+    info["case_wall_times_s"] = {**{k: v for k, v in old_walls.items() if k in keys}, **walls}
     info_path.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
     return CampaignRun(ordered, len(todo), n_reused, [*files, info_path], wall, engine, walls)
