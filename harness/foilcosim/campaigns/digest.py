@@ -22,6 +22,7 @@ from typing import Any
 
 from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, breaks, ladder, ordered
 from foilcosim.campaigns.figures import LADDER_METRICS
+from foilcosim.campaigns.spec import NOISE_REFERENCE
 from foilcosim.campaigns.table import summary_rows
 
 __all__ = ["DIGEST_FILE", "MAX_CELLS", "digest_markdown", "write_digest"]
@@ -104,8 +105,10 @@ def _breaks(spec, rows) -> tuple[str, list[dict]]:
         f"RMSE exceeds {BREAK_HEAVE_RMSE * 1e3:g} mm, the largest heave RMSE of the paper's "
         "Table 3 (TSMC at 60 deg): the threshold was fixed before the results were read "
         "(docs/decisions.md, 'Robustness map'). Noise scale 1 = the 'physical' scenario's sensor "
-        f"noise (docs/scenarios.md); the noise line is at delay {delays[0] * 1e3:g} ms, the delay "
-        f"line at noise scale {noises[0]:g}.\n\n"
+        f"noise (std {NOISE_REFERENCE['z'] * 100:g} cm on z, "
+        f"{math.degrees(NOISE_REFERENCE['theta']):.3g} deg on theta, docs/scenarios.md); the "
+        f"noise line is at delay {delays[0] * 1e3:g} ms, the delay line at noise scale "
+        f"{noises[0]:g}.\n\n"
         + _table(["controller", "rate limit [deg/s]", "first failing noise scale",
                   "first failing delay [ms]", "working cells", "cells with a lost seed"], body))
     return text, records
