@@ -10,9 +10,10 @@ step h (``foilsim.controllers`` module docstring: why this is the consistent law
     V = R - chi e1_dot - beta sigma'(e1) e1_dot - lambda (d_hat_n - d_hat_{n-1})/h    (24)
     u = B^-1 (-f - d_hat + x_d_ddot + D^(1-alpha)[V])                              (23-25)
 
-with phi the anti-windup state (eq 18, :class:`AntiWindupGains`) and K_hat the bounded adaptive
-gain (sigma-modification replacing eq 34, :class:`AdaptiveGains`). Units: S_z in m s^-alpha,
-S_theta in rad s^-alpha (D^(alpha-1) of a velocity), K_hat in units of S per second (m
+(the - d_hat of u only with ``ControllerGains.feedforward``, the default; lambda d_hat in S
+always), with phi the anti-windup state (eq 18, :class:`AntiWindupGains`) and K_hat the bounded
+adaptive gain (sigma-modification replacing eq 34, :class:`AdaptiveGains`). Units: S_z in
+m s^-alpha, S_theta in rad s^-alpha (D^(alpha-1) of a velocity), K_hat in units of S per second (m
 s^-(1+alpha) in heave, rad s^-(1+alpha) in pitch: the paper's one scalar gain serves both
 channels). docs/model.md section 7 and docs/decisions.md give every choice with its reason.
 """
@@ -427,7 +428,10 @@ class Afontsmc(_FractionalBase):
         a0, a1 = self._demand_op.step(
             [r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1]
         ).tolist()
-        rhs = np.array([a0 + xd_ddot[0] - f0 - dh0, a1 + xd_ddot[1] - f1 - dh1])
+        r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
+        if self.common.feedforward:  # - d_hat in u (eqs 23-25); lambda d_hat in S stays
+            r0, r1 = r0 - dh0, r1 - dh1
+        rhs = np.array([r0, r1])
         cmd = np.linalg.solve(bmat, rhs)
         out = self._finish(cmd, s, k)
         self._dhat_prev = d_hat

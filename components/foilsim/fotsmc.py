@@ -19,7 +19,8 @@ else identical: lambda d_hat in S (eq 19), the -(S) and S^+ K_hat Gamma terms of
 adaptive gain K_hat, the same ``AdaptiveGains``. With this variant the FOTSMC / AFONTSMC
 difference is the compensator alone, the paper's explanation of its own result.
 
-Both feed the disturbance estimate forward. ``gain_hat`` is the fixed K (variant 0) or K_hat
+Both feed the disturbance estimate forward (the - d_hat of u; ``ControllerGains.feedforward =
+False`` removes it). ``gain_hat`` is the fixed K (variant 0) or K_hat
 (variant 1).
 """
 

@@ -226,6 +226,13 @@ class ControllerGains:
         W, bound of the lumped disturbance [m/s^2, rad/s^2] (paper's W, eqs 24, 34). Default
         (6, 0.3): above the peaks of dZ, dM at Hs = 1.5 m, 30-150 deg (5.6 m/s^2, 0.26 rad/s^2
         over 100 s, docs/model.md section 4 wave model). Allowed (0, inf).
+    feedforward : bool
+        Observer feed-forward: the command u = B^-1 (a + x_d_ddot - f - c d_hat) with c = 1
+        (True, default: FOTSMC and AFONTSMC, paper eqs 23-25) or c = 0 (False: the observer
+        estimate is removed from the command, the "observer feed-forward" step of the ablation
+        ladder, docs/decisions.md). AFONTSMC's lambda d_hat in S (eq 19, ``AdaptiveGains.lam``)
+        is not affected; TSMC never feeds d_hat forward (c = 0 whatever this is). Allowed
+        {True, False}.
     """
 
     chi: tuple = (2.0, 2.0)
@@ -239,9 +246,12 @@ class ControllerGains:
     eps: float = 0.05
     terminal_eps: float = 1e-3
     disturbance_bound: tuple = (6.0, 0.3)
+    feedforward: bool = True
 
     def __post_init__(self):
         o = "ControllerGains"
+        if not isinstance(self.feedforward, (bool, np.bool_)):
+            raise ValueError(f"{o}.feedforward = {self.feedforward!r}: must be True or False")
         for name in ("chi", "k1", "disturbance_bound"):
             _pair(o, name, getattr(self, name))
         _pair(o, "k2", self.k2, lo=0.0, lo_open=False)
@@ -387,7 +397,7 @@ class _SlidingModeBase:
     def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> np.ndarray:
         f0, f1, bmat = self._nominal(x1, x2)
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
-        if self._uses_dhat:
+        if self._uses_dhat and self.common.feedforward:
             r0, r1 = r0 - d_hat[0], r1 - d_hat[1]
         return np.linalg.solve(bmat, np.array([r0, r1]))
 
