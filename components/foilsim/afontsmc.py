@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
@@ -204,6 +205,14 @@ class _FractionalBase(_SlidingModeBase):
         # D^(1-alpha) of the demand: Riemann-Liouville form (caputo=False), module docstring.
         self._demand_op = GrunwaldLetnikov(1.0 - a, self.h, channels=2, memory=memory,
                                            caputo=False)
+        self._tanh_buf = np.zeros(2)  # np.tanh of the pair in place (numpy's rounding)
+
+    def _tanh(self, x0: float, x1: float) -> tuple[float, float]:
+        """np.tanh of the pair (x0, x1), in a preallocated array."""
+        buf = self._tanh_buf
+        buf[0], buf[1] = x0, x1
+        t0, t1 = np.tanh(buf, buf).tolist()
+        return t0, t1
 
     def _ops_reset(self):
         self._surface_op.reset()
@@ -294,7 +303,7 @@ class Afontsmc(_FractionalBase):
         if self._norm_op is not None:
             self._norm_op.reset()
         self._k_hat = float(self.fractional.k_tanh)
-        self._phi = np.zeros(2)
+        self._phi = (0.0, 0.0)  # Python floats
         self._dhat_prev = (0.0, 0.0)
 
     def get_state(self) -> dict:
@@ -327,7 +336,7 @@ class Afontsmc(_FractionalBase):
             self._norm_op.set_state(state["norm_op"])
         self._base_set(state)
         self._k_hat = k_hat
-        self._phi = phi
+        self._phi = tuple(phi.tolist())
         self._dhat_prev = tuple(dhat_prev.tolist())
 
     @property
@@ -338,39 +347,39 @@ class Afontsmc(_FractionalBase):
     @property
     def phi(self) -> np.ndarray:
         """Current anti-windup state phi [rad] (a copy)."""
-        return self._phi.copy()
+        return np.array(self._phi)
 
     # -- law -----------------------------------------------------------------------------------
     def _update_phi(self, s, excess, bmat) -> None:
-        """Eq 18 over the step just ended; s ndarray (2,), excess a pair of floats."""
+        """Eq 18 over the step just ended; s and excess pairs of floats, bmat (B00, B01, B10,
+        B11); the products and norms with numpy's rounding (exact2)."""
         aw = self.antiwindup
         if not aw.enabled:
             return
-        ex = None
+        e0, e1 = excess
         i_bdu = None
         if self._norm_op is not None:
-            ex = np.array(excess)
-            i_bdu = self._norm_op.step(bmat @ ex)
+            i_bdu = self._norm_op.step(list(exact2.matvec(*bmat, e0, e1))).tolist()
         if self._n == 0:
             return  # no step has ended yet: the excess input carries no information
-        e0, e1 = excess
         if e0 == 0.0 and e1 == 0.0:
             active = False  # |0| = 0 exactly
         else:
-            if ex is None:
-                ex = np.array(excess)
-            active = math.sqrt(float(ex.dot(ex))) > aw.tau  # = np.linalg.norm(excess)
+            active = math.sqrt(exact2.dot(e0, e1)) > aw.tau  # = np.linalg.norm(excess)
+        p0, p1 = self._phi
         if active:
-            p0, p1 = self._phi.tolist()
             dec, gain = self._phi_decay, self._phi_gain
-            phi = np.array([dec * p0 + gain * e0, dec * p1 + gain * e1])
+            n0, n1 = dec * p0 + gain * e0, dec * p1 + gain * e1
             if aw.normalisation:
-                c = abs(float(s @ i_bdu)) + 0.5 * aw.rho**2 * float(ex @ ex)
-                nu = c / (float(self._phi @ self._phi) + aw.eps_phi**2)
-                phi = phi / (1.0 + self.h * nu)
-            self._phi = phi
+                c = abs(exact2.fma(s[1], i_bdu[1], s[0] * i_bdu[0])) \
+                    + 0.5 * aw.rho**2 * exact2.dot(e0, e1)
+                nu = c / (exact2.dot(p0, p1) + aw.eps_phi**2)
+                den = 1.0 + self.h * nu
+                n0, n1 = n0 / den, n1 / den
+            self._phi = (n0, n1)
         elif aw.unsaturated == "decay":
-            self._phi = self._phi_decay * self._phi
+            dec = self._phi_decay
+            self._phi = (dec * p0, dec * p1)
 
     def _update_gain(self, s_norm: float) -> None:
         if self._n == 0:
@@ -381,8 +390,8 @@ class Afontsmc(_FractionalBase):
         k = target + (self._k_hat - target) * self._k_decay
         self._k_hat = min(max(k, k_min), ad.k_max)
 
-    def step(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
-        """Command at the current communication point.
+    def step_values(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
+        """Command at the current communication point: (cmd_fore, cmd_aft, s_z, s_theta, K_hat).
 
         Parameters as :meth:`Tsmc.step`; d_hat [m/s^2, rad/s^2] is fed forward and enters S;
         excess [rad] = applied - commanded flaps over the step just ended (actuator output),
@@ -406,15 +415,14 @@ class Afontsmc(_FractionalBase):
         j0, j1 = self._surface_op.step([ed0, ed1]).tolist()
         s0 = j0 + chi0 * e0 + t0 + lam * dh0
         s1 = j1 + chi1 * e1 + t1 + lam * dh1
-        s = np.array([s0, s1])
-        s_norm = math.sqrt(float(s.dot(s)))  # = np.linalg.norm(s)
+        s_norm = math.sqrt(exact2.dot(s0, s1))  # = np.linalg.norm(s)
         f0, f1, bmat = self._nominal(x1, x2)
-        self._update_phi(s, excess, bmat)
+        self._update_phi((s0, s1), excess, bmat)
         self._update_gain(s_norm)
         k = self._k_hat
         p0, p1 = self._reaching_power(s0, s1)
-        th0, th1 = np.tanh(np.array([s0 / eps, s1 / eps])).tolist()
-        bp0, bp1 = (bmat @ self._phi).tolist()
+        th0, th1 = self._tanh(s0 / eps, s1 / eps)
+        bp0, bp1 = exact2.matvec(*bmat, *self._phi)
         r0 = p0 - k * th0 - s0 + bp0
         r1 = p1 - k * th1 - s1 + bp1
         if ad.robust_term:
@@ -424,16 +432,15 @@ class Afontsmc(_FractionalBase):
                 den = np.float64(0.0)  # as the array form: inf/nan, caught by _finish
             kg = k * gamma
             r0, r1 = r0 - kg * s0 / den, r1 - kg * s1 / den
-        self.target_rate = np.array([r0, r1])
+        self._target = (r0, r1)
         a0, a1 = self._demand_op.step(
             [r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1]
         ).tolist()
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self.common.feedforward:  # - d_hat in u (eqs 23-25); lambda d_hat in S stays
             r0, r1 = r0 - dh0, r1 - dh1
-        rhs = np.array([r0, r1])
-        cmd = np.linalg.solve(bmat, rhs)
-        out = self._finish(cmd, s, k)
+        cmd = exact2.solve(*bmat, r0, r1)
+        out = self._finish(cmd, (s0, s1), k)
         self._dhat_prev = d_hat
         self._n += 1
         return out

@@ -164,16 +164,16 @@ class Fotsmc(_FractionalBase):
             self._ops_set(state)
         self._base_set(state)
 
-    def step(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
-        """Command at the current communication point.
+    def step_values(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
+        """Command at the current communication point: (cmd_fore, cmd_aft, s_z, s_theta, gain).
 
         Parameters as :meth:`foilsim.tsmc.Tsmc.step`; d_hat [m/s^2, rad/s^2] is fed forward
         (and enters S in variant 1); excess is ignored by variant 0 and has no effect in
         variant 1 (its compensator is off).
         """
         if self._inner is not None:
-            out = self._inner.step(x1, x2, xd, xd_dot, xd_ddot, d_hat, excess)
-            self.target_rate = self._inner.target_rate
+            out = self._inner.step_values(x1, x2, xd, xd_dot, xd_ddot, d_hat, excess)
+            self._target = self._inner._target
             self._n += 1
             return out
         return self._step_plain(x1, x2, xd, xd_dot, xd_ddot, d_hat, excess)
@@ -194,12 +194,12 @@ class Fotsmc(_FractionalBase):
         s0, s1 = j0 + chi0 * e0 + t0, j1 + chi1 * e1 + t1
         k = self.fractional.k_tanh
         p0, p1 = self._reaching_power(s0, s1)
-        th0, th1 = np.tanh(np.array([s0 / eps, s1 / eps])).tolist()
+        th0, th1 = self._tanh(s0 / eps, s1 / eps)
         r0, r1 = p0 - k * th0, p1 - k * th1
-        self.target_rate = np.array([r0, r1])
+        self._target = (r0, r1)
         a0, a1 = self._demand_op.step([r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1]).tolist()
         cmd = self._command(x1, x2, a0, a1, xd_ddot, d_hat)
-        out = self._finish(cmd, np.array([s0, s1]), k)
+        out = self._finish(cmd, (s0, s1), k)
         self._n += 1
         return out
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.pairs import fast_pair, sign
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
@@ -148,6 +149,11 @@ class _RegularisedSig:
         self.b3 = 3.0 * self.b
         self.c_sig = e_c**r
         self.c_dsig = e_c ** (r - 1.0)
+        # the powers of one call in one numpy call (exact2.Powers): cube inside, r and r - 1
+        # outside the zone, per channel
+        self._cube = exact2.Powers((3, 3))
+        self._outer = exact2.Powers((r, r))
+        self._outer_slope = exact2.Powers((r, r, self.r1, self.r1))
 
     def pair(self, e0: float, e1: float, slope: bool = True):
         """(sigma(e0), sigma(e1), sigma'(e0), sigma'(e1)); the slopes are None if not slope."""
@@ -158,7 +164,7 @@ class _RegularisedSig:
         if not (out0 and out1):  # the cubic inside the zone (x = 0 outside, as the array form)
             x0 = 0.0 if out0 else e0 / ec
             x1 = 0.0 if out1 else e1 / ec
-            c0, c1 = _powers((x0, x1), 3)
+            c0, c1 = self._cube.of(x0, x1)
             a, b, b3 = self.a, self.b, self.b3
             s0 = self.c_sig * (a * x0 + b * c0)
             s1 = self.c_sig * (a * x1 + b * c1)
@@ -166,18 +172,19 @@ class _RegularisedSig:
                 d0 = self.c_dsig * (a + b3 * x0 * x0)
                 d1 = self.c_dsig * (a + b3 * x1 * x1)
         if out0 or out1:  # sig^r outside (|e| = 1 where unused, as the array form)
-            safe = (ae0 if out0 else 1.0, ae1 if out1 else 1.0)
-            p0, p1 = _powers(safe, self.r)
-            if out0:
-                s0 = sign(e0) * p0
-            if out1:
-                s1 = sign(e1) * p1
+            safe0, safe1 = ae0 if out0 else 1.0, ae1 if out1 else 1.0
             if slope:
-                q0, q1 = _powers(safe, self.r1)
+                p0, p1, q0, q1 = self._outer_slope.of(safe0, safe1, safe0, safe1)
                 if out0:
                     d0 = self.r * q0
                 if out1:
                     d1 = self.r * q1
+            else:
+                p0, p1 = self._outer.of(safe0, safe1)
+            if out0:
+                s0 = sign(e0) * p0
+            if out1:
+                s1 = sign(e1) * p1
         return s0, s1, d0, d1
 
 
@@ -317,6 +324,11 @@ class _SlidingModeBase:
     Attribute ``target_rate`` (ndarray (2,)) is the S_dot the last :meth:`step` demanded (the
     reaching law R with the controller's extra terms); a diagnostic recomputed at every step, not
     part of the state.
+
+    Subclasses implement :meth:`step_values` (the law on Python floats, returning
+    (cmd_fore, cmd_aft, s_z, s_theta, gain)); :meth:`step` wraps it in a
+    :class:`ControllerOutput`. The 2x2 products and the solve of the nominal inversion use
+    :mod:`foilsim.exact2` (numpy's rounding on Python floats).
     """
 
     kind = "base"
@@ -343,6 +355,22 @@ class _SlidingModeBase:
         self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
 
     # -- helpers -----------------------------------------------------------------------------
+    @property
+    def target_rate(self) -> np.ndarray:
+        """S_dot demanded by the last step [units of S per s] (a diagnostic, not state)."""
+        return np.array(self._target)
+
+    @target_rate.setter
+    def target_rate(self, value) -> None:
+        t0, t1 = np.asarray(value, dtype=float).tolist()
+        self._target = (t0, t1)
+
+    def step(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
+        """Command at the current communication point (:meth:`step_values` as a
+        :class:`ControllerOutput`: cmd and s as fresh ndarrays (2,))."""
+        c0, c1, s0, s1, gain = self.step_values(x1, x2, xd, xd_dot, xd_ddot, d_hat, excess)
+        return ControllerOutput(cmd=np.array([c0, c1]), s=np.array([s0, s1]), gain_hat=gain)
+
     def _inputs(self, x1, x2, xd, xd_dot, xd_ddot, d_hat, excess):
         """The seven inputs validated, each as a pair of Python floats."""
         o = type(self).__name__
@@ -363,14 +391,14 @@ class _SlidingModeBase:
         return vals
 
     def _nominal(self, x1, x2):
-        """Nominal model at (x1, x2) (pairs of floats): f0, f1 and B as an ndarray (2, 2)."""
+        """Nominal model at (x1, x2) (pairs of floats): f0, f1 and B = (B00, B01, B10, B11)."""
         coeffs = self.coefficients
         if coeffs is not self._flap_key:
             self._flap_key, self._flap_acc = coeffs, _flap_accelerations(coeffs)
         f0, f1, b00, b01, b10, b11 = _nominal_terms(
             coeffs, self._flap_acc, x1[0], x1[1], x2[0], x2[1]
         )
-        return f0, f1, np.array([[b00, b01], [b10, b11]])
+        return f0, f1, (b00, b01, b10, b11)
 
     def _sigs(self):
         """(terminal, reaching) :class:`_RegularisedSig` of the current ``common`` gains."""
@@ -378,12 +406,21 @@ class _SlidingModeBase:
         if c is not self._sig_key:
             self._sig_key = c
             self._sig_pair = (_RegularisedSig(c.ratio, c.terminal_eps), _RegularisedSig(c.m, c.eps))
+            self._reach_pow = exact2.Powers((c.m, c.m, c.n, c.n))  # sig^m outside, sig^n
+            self._n_pow = exact2.Powers((c.n, c.n))
         return self._sig_pair
 
     def _reaching_power(self, s0: float, s1: float) -> tuple[float, float]:
-        """-K1 sig_eps^m(S) - K2 sig^n(S), per channel."""
-        m0, m1, _, _ = self._sigs()[1].pair(s0, s1, slope=False)
-        n0, n1 = _powers((abs(s0), abs(s1)), self.common.n)
+        """-K1 sig_eps^m(S) - K2 sig^n(S), per channel (the powers in one numpy call when both
+        channels are outside the zone |S| < eps)."""
+        sig = self._sigs()[1]
+        a0, a1 = abs(s0), abs(s1)
+        if a0 >= sig.e_c and a1 >= sig.e_c:  # sig^m(S) = sign(S) |S|^m on both channels
+            p0, p1, n0, n1 = self._reach_pow.of(a0, a1, a0, a1)
+            m0, m1 = sign(s0) * p0, sign(s1) * p1
+        else:
+            m0, m1, _, _ = sig.pair(s0, s1, slope=False)
+            n0, n1 = self._n_pow.of(a0, a1)
         (nk10, nk11), (k20, k21) = self._nk1_f, self._k2_f
         return nk10 * m0 - k20 * (sign(s0) * n0), nk11 * m1 - k21 * (sign(s1) * n1)
 
@@ -394,24 +431,26 @@ class _SlidingModeBase:
         s0, s1, d0, d1 = self._sigs()[0].pair(e0, e1)
         return beta * s0, beta * s1, beta * d0 * ed0, beta * d1 * ed1
 
-    def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> np.ndarray:
+    def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> tuple[float, float]:
+        """u = B^-1 (a + x_d_ddot - f - c d_hat) (np.linalg.solve's rounding, exact2.solve)."""
         f0, f1, bmat = self._nominal(x1, x2)
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self._uses_dhat and self.common.feedforward:
             r0, r1 = r0 - d_hat[0], r1 - d_hat[1]
-        return np.linalg.solve(bmat, np.array([r0, r1]))
+        return exact2.solve(*bmat, r0, r1)
 
-    def _finish(self, cmd, s, gain) -> ControllerOutput:
-        """The output; ``s`` is a fresh ndarray (2,) owned by the output."""
-        c0, c1 = cmd.tolist()
-        s0, s1 = s.tolist()
+    def _finish(self, cmd, s, gain) -> tuple:
+        """(cmd0, cmd1, s0, s1, gain) as Python floats, checked finite."""
+        c0, c1 = cmd
+        s0, s1 = s
         if not (math.isfinite(c0) and math.isfinite(c1) and math.isfinite(s0)
                 and math.isfinite(s1) and math.isfinite(gain)):
             raise ValueError(
                 f"{type(self).__name__}.step: non-finite output at step {self._n} "
-                f"(cmd={cmd.tolist()}, s={s.tolist()}, gain={gain!r}); inputs out of range"
+                f"(cmd={[float(c0), float(c1)]}, s={[float(s0), float(s1)]}, gain={gain!r}); "
+                "inputs out of range"
             )
-        return ControllerOutput(cmd=cmd, s=s, gain_hat=float(gain))
+        return float(c0), float(c1), float(s0), float(s1), float(gain)
 
     def _base_state(self) -> dict:
         return {
@@ -442,7 +481,7 @@ class _SlidingModeBase:
 
     def _base_reset(self) -> None:
         self._n = 0
-        self.target_rate = np.zeros(2)
+        self._target = (0.0, 0.0)
 
     def _base_set(self, state: dict) -> None:
         self._n = int(state["n"])

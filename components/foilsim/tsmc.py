@@ -239,7 +239,7 @@ class Tsmc(_SlidingModeBase):
         self._v = tuple(v.tolist())
         self._ed_prev = tuple(ed_prev.tolist())
 
-    def step(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
+    def step_values(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
         """Command at the current communication point (d_hat and excess are ignored).
 
         Parameters
@@ -253,8 +253,9 @@ class Tsmc(_SlidingModeBase):
 
         Returns
         -------
-        ControllerOutput
-            s = [s_z, s_theta]: m/s^2, rad/s^2 (variant 0) or m/s, rad/s (variant 1).
+        (cmd_fore, cmd_aft, s_z, s_theta, gain) : floats
+            [rad], s: m/s^2, rad/s^2 (variant 0) or m/s, rad/s (variant 1); gain 0
+            (:meth:`step` returns them as a ControllerOutput).
         """
         x1, x2, xd, xd_dot, xd_ddot, d_hat, _ = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
@@ -286,9 +287,9 @@ class Tsmc(_SlidingModeBase):
         if not first:
             kv0, kv1 = self._k_v_f
             v0, v1 = v0 - h * kv0 * sign(s0), v1 - h * kv1 * sign(s1)
-        self.target_rate = np.array([s0 - v0, s1 - v1])  # the error acceleration not explained
+        self._target = (s0 - v0, s1 - v1)  # the error acceleration not explained
         cmd = self._command(x1, x2, v0 - g0, v1 - g1, xd_ddot, d_hat)
-        out = self._finish(cmd, np.array([s0, s1]), 0.0)
+        out = self._finish(cmd, (s0, s1), 0.0)
         self._v = (v0, v1)
         self._ed_prev = (ed0, ed1)
         return out
@@ -305,7 +306,7 @@ class Tsmc(_SlidingModeBase):
         p0, p1 = self._reaching_power(s0, s1)
         ksw0, ksw1 = self._k_sw_f
         r0, r1 = p0 - ksw0 * sign(s0), p1 - ksw1 * sign(s1)
-        self.target_rate = np.array([r0, r1])
+        self._target = (r0, r1)
         cmd = self._command(x1, x2, r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1, xd_ddot, d_hat)
-        return self._finish(cmd, np.array([s0, s1]), 0.0)
+        return self._finish(cmd, (s0, s1), 0.0)
 
