@@ -289,6 +289,12 @@ class FlapServo:
             At the end of the step (excess relative to ``cmd``).
         """
         c = _cmd_pair(cmd)
+        self.step_values(c, h)
+        return self._outputs(self._flap, c, self._pos, self._rate)
+
+    def step_values(self, cmd, h: float) -> tuple[float, float, float, float]:
+        """:meth:`step` as Python floats: (flap_fore, flap_aft, excess_fore, excess_aft)."""
+        c = _cmd_pair(cmd)
         if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise ValueError(f"FlapServo.step: h = {h!r} s: must be finite and > 0")
         # per flap on Python floats, the same operations as the array form of the docstring
@@ -308,6 +314,6 @@ class FlapServo:
             y0, y1 = d0 + _clip(m0, max_move), d1 + _clip(m1, max_move)
         l0, l1 = self._lim
         self._pos = [abs(y0) > l0, abs(y1) > l1]
-        self._flap = (_clip(y0, l0), _clip(y1, l1))
+        f0, f1 = self._flap = (_clip(y0, l0), _clip(y1, l1))
         self._rate = rate
-        return self._outputs(self._flap, c, self._pos, self._rate)
+        return f0, f1, f0 - c0, f1 - c1

@@ -44,7 +44,6 @@ from foilsim.controllers import (
     AdaptiveGains,
     AntiWindupGains,
     ControllerGains,
-    ControllerOutput,
     FotsmcGains,
     FractionalGains,
     TsmcGains,
@@ -231,43 +230,35 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     opt = options
     plant, sensor, observer, controller, servo, reference = _build(opt)
     n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
-    rows = []  # one tuple per sample, in RESULT_KEYS order (arrays built at the end)
-
-    def sample(k, flap):
-        t = k * h
-        y = plant.outputs(flap)
-        ref, ref_dot, ref_ddot = reference.evaluate(t)
-        x1, x2 = (y.z, y.theta), (y.z_dot, y.theta_dot)
-        return t, y, x1, x2, ref, ref_dot, ref_ddot
-
-    def record(t, y, ref, d_hat, out, flap, meas):
-        (z_ref, theta_ref), (dhat_z, dhat_theta) = ref.tolist(), d_hat.tolist()
-        (cmd_fore, cmd_aft), (flap_fore, flap_aft) = out.cmd.tolist(), flap.tolist()
-        s_z, s_theta = out.s.tolist()
-        rows.append((
-            t, y.z, y.theta, y.z_dot, y.theta_dot, z_ref, theta_ref, y.dist_z, y.dist_theta,
-            dhat_z, dhat_theta, cmd_fore, cmd_aft, flap_fore, flap_aft, s_z, s_theta,
-            out.gain_hat, y.wave_elevation, *meas,
-        ))
-
+    # one tuple per sample, in RESULT_KEYS order (arrays built at the end); every component is
+    # called through its Python-float form (step_values, output_values, evaluate_values: the
+    # same operations as step / outputs / evaluate, without the arrays and records)
+    rows = []
     # t0: the sampled components have not sampled yet (their FMU outputs hold their start
     # values, 0): d_hat_0 = 0, cmd_0 = 0, so flap_0 = actuator(0).
-    zero = np.zeros(2)
-    t, y, x1, x2, ref, ref_dot, ref_ddot = sample(0, zero)
-    d_hat, out = zero, ControllerOutput(cmd=zero, s=zero, gain_hat=0.0)
-    act = servo.evaluate(out.cmd)
-    flap, excess = act.flap, act.excess
-    record(t, y, ref, d_hat, out, flap, (0.0, 0.0, 0.0, 0.0))  # sensor outputs' start values
-    for k in range(n):
-        plant.advance(flap, n_sub)
-        t, y, x1, x2, ref, ref_dot, ref_ddot = sample(k + 1, flap)
-        meas = sensor.step((x1[0], x1[1], x2[0], x2[1]))
-        x1, x2 = meas[:2], meas[2:]
-        d_hat = observer.step(x1, x2, flap, ref, ref_dot, ref_ddot)
-        out = controller.step(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
-        act = servo.step(out.cmd, h)
-        flap, excess = act.flap, act.excess
-        record(t, y, ref, d_hat, out, flap, meas)
+    act = servo.evaluate(np.zeros(2))
+    f0, f1 = flap = tuple(act.flap.tolist())
+    excess = tuple(act.excess.tolist())
+    z, th, z_dot, q, _, dist_z, dist_th, eta = plant.output_values(flap)
+    (zr, thr), _, _ = reference.evaluate_values(0.0)
+    rows.append((0.0, z, th, z_dot, q, zr, thr, dist_z, dist_th, 0.0, 0.0, 0.0, 0.0, f0, f1,
+                 0.0, 0.0, 0.0, eta, 0.0, 0.0, 0.0, 0.0))  # sensor outputs' start values
+    advance, outputs, evaluate = plant.advance, plant.output_values, reference.evaluate_values
+    measure, observe = sensor.step, observer.step_values
+    control, actuate, append = controller.step_values, servo.step_values, rows.append
+    for k in range(1, n + 1):
+        advance(flap, n_sub)
+        t = k * h
+        z, th, z_dot, q, _, dist_z, dist_th, eta = outputs(flap)
+        ref, ref_dot, ref_ddot = evaluate(t)
+        meas = measure((z, th, z_dot, q))
+        x1, x2 = (meas[0], meas[1]), (meas[2], meas[3])
+        d_hat = observe(x1, x2, flap, ref, ref_dot, ref_ddot)
+        c0, c1, s0, s1, gain = control(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
+        f0, f1, e0, e1 = actuate((c0, c1), h)
+        flap, excess = (f0, f1), (e0, e1)
+        append((t, z, th, z_dot, q, ref[0], ref[1], dist_z, dist_th, d_hat[0], d_hat[1], c0, c1,
+                f0, f1, s0, s1, gain, eta, *meas))
     table = np.array(rows, dtype=float)
     return {key: np.ascontiguousarray(table[:, i]) for i, key in enumerate(RESULT_KEYS)}
 

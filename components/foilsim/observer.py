@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
 from foilsim.pairs import fast_pair, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
@@ -250,9 +251,8 @@ class DisturbanceObserver:
         self._a_f = tuple(self._a.tolist())
         self._b_f = tuple(self._b.tolist())
         self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
-        # work arrays of step(): |e1| and its power; [B_prev, B_new], delta and their products
-        self._pow_arrays = (np.zeros(2), np.zeros(2))
-        self._bd_arrays = (np.zeros((2, 2, 2)), np.zeros(2), np.zeros((2, 2)))
+        # |e1|^lambda2 of both channels in one numpy call (numpy's rounding, exact2.Powers)
+        self._pow = exact2.Powers((params.lambda2, params.lambda2))
         self._fractional = bool(params.fractional)
         if self._fractional:
             self._integral = GrunwaldLetnikov(
@@ -349,6 +349,14 @@ class DisturbanceObserver:
     def step(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> np.ndarray:
         """Take the measurement at the new communication point and return d_hat there.
 
+        :meth:`step_values` as a fresh ndarray (2,); parameters and errors there.
+        """
+        dh0, dh1 = self.step_values(x1, x2, delta, xd, xd_dot, xd_ddot)
+        return np.array([dh0, dh1])
+
+    def step_values(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> tuple[float, float]:
+        """Take the measurement at the new communication point and return d_hat there.
+
         Parameters
         ----------
         x1 : array_like, shape (2,)
@@ -363,7 +371,7 @@ class DisturbanceObserver:
 
         Returns
         -------
-        ndarray, shape (2,)
+        (float, float)
             d_hat = [heave (m/s^2), pitch (rad/s^2)] estimate of the lumped disturbance.
 
         Raises
@@ -383,7 +391,8 @@ class DisturbanceObserver:
                 "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
             )
         # Per channel on Python floats, the same operations as the vector form of the module
-        # docstring; numpy where its rounding differs (the power of sig, the B products).
+        # docstring; numpy's rounding where it differs (the power of sig, the B products:
+        # foilsim.exact2).
         p = self.params
         g0, g1 = self._g_f
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
@@ -391,9 +400,7 @@ class DisturbanceObserver:
         fd0 = fd1 = 0.0
         if self._fractional:
             lam = p.lambda1
-            mag, pw = self._pow_arrays  # numpy's power, in preallocated arrays
-            mag[0], mag[1] = abs(e0), abs(e1)
-            pw0, pw1 = np.power(mag, p.lambda2, out=pw).tolist()
+            pw0, pw1 = self._pow.of(abs(e0), abs(e1))
             s = [sign(e0) * pw0, sign(e1) * pw1]  # sig^lambda2(e1)
             i0, i1 = self._integral.step(s).tolist()
             h0, h1 = h0 + lam * i0, h1 + lam * i1
@@ -410,14 +417,10 @@ class DisturbanceObserver:
             ng0, ng1 = self._ng_f
             l0, l1 = ng0 * h0, ng1 * h1
         else:
-            # B delta with numpy (its 2x2 product may fuse multiply-adds: keep the operation);
-            # B_prev and B_new in one stacked product, which applies the same 2x2 product to
-            # each matrix (bit-identical to two products, tests/unit/test_observer.py)
-            bb, dv, bd = self._bd_arrays
-            (bb[0, 0, 0], bb[0, 0, 1]), (bb[0, 1, 0], bb[0, 1, 1]) = self._b_prev
-            bb[1, 0, 0], bb[1, 0, 1], bb[1, 1, 0], bb[1, 1, 1] = b00, b01, b10, b11
-            dv[0], dv[1] = delta
-            (bp0, bp1), (bn0, bn1) = np.matmul(bb, dv, out=bd).tolist()
+            # B_prev delta and B_new delta as numpy's 2x2 product rounds them (exact2)
+            (pb00, pb01), (pb10, pb11) = self._b_prev
+            bp0, bp1 = exact2.matvec(pb00, pb01, pb10, pb11, delta[0], delta[1])
+            bn0, bn1 = exact2.matvec(b00, b01, b10, b11, delta[0], delta[1])
             fp0, fp1 = self._f_prev
             xp0, xp1 = self._xdd_prev
             mp0, mp1 = fp0 + bp0 - xp0, fp1 + bp1 - xp1
@@ -444,11 +447,10 @@ class DisturbanceObserver:
                 f"step {self._k}; inputs out of range (x1={list(x1)}, x2={list(x2)}, "
                 f"delta={list(delta)})"
             )
-        d_hat = np.array([dh0, dh1])
         self._L = (l0, l1)
         self._h_prev = (h0, h1)
         self._f_prev = (f0, f1)
         self._b_prev = b_new
         self._xdd_prev = xd_ddot
         self._k += 1
-        return d_hat
+        return dh0, dh1

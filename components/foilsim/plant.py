@@ -42,6 +42,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.pairs import fast_pair
 
 __all__ = [
@@ -363,7 +364,6 @@ class PlantModel:
         self._zeros: list[float] = []
         self._n_sub_last = 0
         self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
-        self._bu_arrays = (np.zeros((2, 2)), np.zeros(2), np.zeros(2))  # B, u, B u of outputs()
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -547,6 +547,13 @@ class PlantModel:
 
         dist = (actual x2_dot with true coefficients and waves) - f_bar - B u (nominal).
         """
+        z, theta, z_dot, q, w, dist_z, dist_theta, eta = self.output_values(u)
+        return PlantOutputs(z=z, theta=theta, z_dot=z_dot, theta_dot=q, w=w, q=q,
+                            dist_z=dist_z, dist_theta=dist_theta, wave_elevation=eta)
+
+    def output_values(self, u) -> tuple:
+        """:meth:`outputs` as Python floats (z, theta, z_dot, theta_dot, w, dist_z, dist_theta,
+        wave_elevation) (theta_dot = q)."""
         z, theta, w, q = self.x
         k = self.k
         # the forcing at t0 + k h = half-step index 2k (the last stage of the previous advance)
@@ -563,24 +570,10 @@ class PlantModel:
         if nominal is not self._flap_key:
             self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
         f0, f1, b00, b01, b10, b11 = _nominal_terms(nominal, self._flap_acc, z, theta, z_dot, q)
-        # B u with numpy (its 2x2 product may fuse multiply-adds: keep the same operation), in
-        # preallocated arrays (the same product written into them)
-        bmat, uvec, bu = self._bu_arrays
-        bmat[0, 0], bmat[0, 1], bmat[1, 0], bmat[1, 1] = b00, b01, b10, b11
-        uvec[0], uvec[1] = d_f, d_a
-        bu0, bu1 = np.matmul(bmat, uvec, out=bu).tolist()
+        # B u as numpy's 2x2 product rounds it (a fused multiply-add, foilsim.exact2)
+        bu0, bu1 = exact2.matvec(b00, b01, b10, b11, d_f, d_a)
         eta = self._elevation_at(k)
-        return PlantOutputs(
-            z=z,
-            theta=theta,
-            z_dot=z_dot,
-            theta_dot=q,
-            w=w,
-            q=q,
-            dist_z=(z_ddot - f0) - bu0,
-            dist_theta=(q_dot - f1) - bu1,
-            wave_elevation=eta,
-        )
+        return z, theta, z_dot, q, w, (z_ddot - f0) - bu0, (q_dot - f1) - bu1, eta
 
 
 def craft_in_sea(

@@ -157,6 +157,9 @@ class ReferenceParameters:
             )
 
 
+_ZERO_PAIRS = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+
+
 class HeightReference:
     """Reference x_d = [z_d, theta_d] with x_d_dot and x_d_ddot as pure functions of time.
 
@@ -197,6 +200,18 @@ class HeightReference:
             np.array([z[1], th[1]]),
             np.array([z[2], th[2]]),
         )
+
+    def evaluate_values(self, t: float) -> tuple:
+        """:meth:`evaluate` as three pairs of Python floats (ref, ref_dot, ref_ddot)."""
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            raise ValueError(f"HeightReference.evaluate: t = {t!r} s: must be a finite number")
+        p = self.params
+        if p.mode == "regulation":
+            return _ZERO_PAIRS
+        z = tanh_step(t, p.z_amplitude, p.z_step_time, p.z_width, p.z_offset)
+        th = tanh_step(t, p.theta_amplitude, p.theta_step_time, p.theta_width, p.theta_offset)
+        return ((float(z[0]), float(th[0])), (float(z[1]), float(th[1])),
+                (float(z[2]), float(th[2])))
 
     # -- uniform component interface: there is no evolving state ------------------------------
     def get_state(self) -> dict:
