@@ -55,6 +55,8 @@ def fma(a: float, b: float, c: float) -> float:
     """a * b + c with one rounding (IEEE fused multiply-add)."""
     p = a * b
     if not (_TINY < abs(p) < 1e300):
+        if a == 0.0 or b == 0.0:
+            return p + c  # the product is an exact (signed) zero: one rounding of the sum
         return _fma_exact(a, b, c)
     t = _SPLIT * a
     ah = t - (t - a)
