@@ -70,7 +70,7 @@ def fma(a: float, b: float, c: float) -> float:
     t = (p - (s - bv)) + (c - bv)  # s + t == p + c exactly
     v = t + e
     bw = v - t
-    if (t - (v - bw)) + (e - bw) == 0.0 and math.isfinite(s):  # t + e == v exactly
+    if (t - (v - bw)) + (e - bw) == 0.0 and s - s == 0.0:  # t + e == v exactly, s finite
         return s + v
     return _fma_exact(a, b, c)
 
@@ -129,6 +129,18 @@ class Powers:
         self._base = np.zeros(len(slow_exp))
         self._out = np.zeros(len(slow_exp))
         self._plain = not EXACT
+        if not self._plain and len(slow_exp) == len(self.exponents) in (2, 4):
+            self.of = self._of2 if len(slow_exp) == 2 else self._of4  # no fast path: one call
+
+    def _of2(self, x0, x1) -> list:
+        base = self._base
+        base[0], base[1] = x0, x1
+        return np.power(base, self._exp, self._out).tolist()
+
+    def _of4(self, x0, x1, x2, x3) -> list:
+        base = self._base
+        base[0], base[1], base[2], base[3] = x0, x1, x2, x3
+        return np.power(base, self._exp, self._out).tolist()
 
     def of(self, *bases) -> list:
         """[bases[i] ** exponents[i]] with numpy's rounding."""

@@ -556,7 +556,7 @@ class GrunwaldLetnikov:
             if len(x) != self.channels:
                 return None
             for v in x:
-                if type(v) is not float or not math.isfinite(v):
+                if type(v) is not float or v - v != 0.0:  # v - v == 0.0 iff v finite
                     return None
             return x
         if t is np.ndarray and x.shape == self._shape and x.dtype == np.float64:

@@ -9,24 +9,26 @@ which raises with the caller's message (component, argument, channel).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 __all__ = ["fast_pair", "sign"]
 
 
 def fast_pair(value) -> tuple[float, float] | None:
-    """The two finite floats of ``value``, or None when the checked path must decide."""
+    """The two finite floats of ``value``, or None when the checked path must decide.
+
+    x - x == 0.0 exactly for a finite float and is NaN for inf and NaN: the finiteness test
+    without a function call (the hot path calls this 16 times per macro step).
+    """
     t = type(value)
     if t is tuple or t is list:
         if len(value) == 2:
             a, b = value
-            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
-                return a, b
+            if type(a) is float and type(b) is float and a - a == 0.0 and b - b == 0.0:
+                return (a, b) if t is list else value
     elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
         a, b = value.tolist()
-        if math.isfinite(a) and math.isfinite(b):
+        if a - a == 0.0 and b - b == 0.0:
             return a, b
     return None
 

@@ -477,7 +477,6 @@ class PlantModel:
         hh, h6 = 0.5 * h, h / 6.0
         lim = self.limits
         z_low, z_max, th_max = -lim.foil_depth, lim.max_heave, lim.max_pitch
-        isfinite = math.isfinite
         z, th, w, q = self.x
         for i in range(n_sub):
             j = off + 2 * i
@@ -514,7 +513,7 @@ class PlantModel:
             qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + (rm - b1 * rz) / det)
             # envelope (fast path; NaN fails every comparison): the full check builds the message
             if not (z_low <= zn and abs(zn) <= z_max and abs(tn) <= th_max
-                    and isfinite(wn) and isfinite(qn)):
+                    and wn - wn == 0.0 and qn - qn == 0.0):  # x - x == 0: x finite
                 self.x, self.k = [z, th, w, q], k + i
                 self._check([zn, tn, wn, qn], self.t0 + (k + i + 1) * h)
             z, th, w, q = zn, tn, wn, qn
