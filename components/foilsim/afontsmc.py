@@ -412,7 +412,7 @@ class Afontsmc(_FractionalBase):
         dh0, dh1 = d_hat
         pv0, pv1 = d_hat if self._n == 0 else self._dhat_prev
         dr0, dr1 = lam * (dh0 - pv0) / h, lam * (dh1 - pv1) / h
-        j0, j1 = self._surface_op.step([ed0, ed1]).tolist()
+        j0, j1 = self._surface_op.step2(ed0, ed1)
         s0 = j0 + chi0 * e0 + t0 + lam * dh0
         s1 = j1 + chi1 * e1 + t1 + lam * dh1
         s_norm = math.sqrt(exact2.dot(s0, s1))  # = np.linalg.norm(s)
@@ -433,9 +433,7 @@ class Afontsmc(_FractionalBase):
             kg = k * gamma
             r0, r1 = r0 - kg * s0 / den, r1 - kg * s1 / den
         self._target = (r0, r1)
-        a0, a1 = self._demand_op.step(
-            [r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1]
-        ).tolist()
+        a0, a1 = self._demand_op.step2(r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1)
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self.common.feedforward:  # - d_hat in u (eqs 23-25); lambda d_hat in S stays
             r0, r1 = r0 - dh0, r1 - dh1

@@ -544,6 +544,38 @@ class GrunwaldLetnikov:
         self._n += 1
         return self._result(y, scalar)
 
+    def step2(self, a: float, b: float) -> tuple[float, float]:
+        """:meth:`step` of a two-channel operator on two Python floats, y_n as two floats (the
+        per-step form of the controllers and the observer; the same operations)."""
+        if self._bounded and self.channels == 2 and type(a) is float and type(b) is float \
+                and a - a == 0.0 and b - b == 0.0:  # finite floats: the inlined bounded step
+            first = self._n == 0
+            x0a, x0b = (a, b) if first else self._x0l
+            if self._shifted:
+                a, b = a - x0a, b - x0b
+            z = self._z
+            if self._derivative:
+                u = self._inc
+                np.subtract(self._row_l1, self._row_l, u)
+            else:
+                u = self._row_l
+            tmp = self._tmp
+            np.multiply(self._d, z, tmp)
+            np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
+            np.add(z, u, z)
+            self._win_dst[...] = self._win_src
+            row = self._Sv
+            row[0, 0], row[0, 1] = a, b
+            y0, y1 = (self._K @ row).tolist()
+            if first:
+                self._x0 = np.array([x0a, x0b])
+                self._x0f = x0a
+                self._x0l = [x0a, x0b]
+            self._n += 1
+            return y0, y1
+        y0, y1 = np.asarray(self.step([a, b]), dtype=float).tolist()
+        return y0, y1
+
     def _fast_values(self, x):
         """x as a list or tuple of ``channels`` finite Python floats, or None.
 

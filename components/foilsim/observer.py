@@ -401,10 +401,10 @@ class DisturbanceObserver:
         if self._fractional:
             lam = p.lambda1
             pw0, pw1 = self._pow.of(abs(e0), abs(e1))
-            s = [sign(e0) * pw0, sign(e1) * pw1]  # sig^lambda2(e1)
-            i0, i1 = self._integral.step(s).tolist()
+            s0, s1 = sign(e0) * pw0, sign(e1) * pw1  # sig^lambda2(e1)
+            i0, i1 = self._integral.step2(s0, s1)
             h0, h1 = h0 + lam * i0, h1 + lam * i1
-            q0, q1 = self._derivative.step(s).tolist()
+            q0, q1 = self._derivative.step2(s0, s1)
             fd0, fd1 = lam * q0, lam * q1
         coeffs = p.coefficients
         if coeffs is not self._flap_key:

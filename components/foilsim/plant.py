@@ -279,10 +279,11 @@ class PlantOutputs:
     wave_elevation: float
 
 
-FORCING_BLOCK = 201
-"""Half steps of wave forcing evaluated per call of the forcing [-] (20 macro steps of 5 RK4
-steps). Grid forcing cost per 5 ms macro step: 5.9 us at 51, 3.6 us at 201, 3.3 us at 801
-(``bench/hot_path.py --forcing``); larger blocks only waste work past the end of a run."""
+FORCING_BLOCK = 801
+"""Half steps of wave forcing evaluated per call of the forcing [-] (80 macro steps of 5 RK4
+steps). Grid forcing cost per 5 ms macro step: 5.6 us at 51, 3.8 us at 201, 2.9 us at 801
+(``bench/hot_path.py --forcing``, 2026-12-16); larger blocks gain little and waste work past
+the end of a run (at most one block, about 0.25 ms of CPU)."""
 
 ELEVATION_BLOCK = 20
 """Communication points of wave elevation evaluated per call of the elevation [-]."""

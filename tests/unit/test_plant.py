@@ -241,5 +241,6 @@ def test_forcing_is_evaluated_once_per_block():
     for _ in range(100):
         plant.advance((0.0, 0.0), 5)
         plant.outputs((0.0, 0.0))
-    # 100 steps of 10 half steps: the first block starts at 0, each block holds 20 steps
+    # 100 steps of 10 half steps: the first block starts at 0, each block holds
+    # (FORCING_BLOCK - 1) / 10 steps
     assert calls == [FORCING_BLOCK] * math.ceil(100 * 10 / (FORCING_BLOCK - 1))
