@@ -57,7 +57,7 @@ import numpy as np
 
 from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.pairs import fast_pair, sign
+from foilsim.pairs import fast_pair, float_pairs, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -379,17 +379,29 @@ class DisturbanceObserver:
         ValueError
             On a non-finite or mis-shaped input (named), |theta| >= pi/2, or a non-finite result.
         """
+        if not float_pairs((x1, x2, delta, xd, xd_dot, xd_ddot)):  # else convert and check
+            x1, x2, delta, xd, xd_dot, xd_ddot = self._checked(x1, x2, delta, xd, xd_dot,
+                                                               xd_ddot)
+        if not abs(x1[1]) < 0.5 * math.pi:
+            raise ValueError(
+                f"DisturbanceObserver.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed "
+                "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
+            )
+        return self._estimate(x1, x2, delta, xd, xd_dot, xd_ddot)
+
+    @staticmethod
+    def _checked(x1, x2, delta, xd, xd_dot, xd_ddot):
+        """The six inputs as pairs of Python floats, or a ValueError naming the bad one."""
         x1 = _vector2("x1", x1)
         x2 = _vector2("x2", x2, ("z_dot", "theta_dot"))
         delta = _vector2("delta", delta, ("flap_fore", "flap_aft"))
         xd = _vector2("xd", xd)
         xd_dot = _vector2("xd_dot", xd_dot, ("z_ref_dot", "theta_ref_dot"))
         xd_ddot = _vector2("xd_ddot", xd_ddot, ("z_ref_ddot", "theta_ref_ddot"))
-        if not abs(x1[1]) < 0.5 * math.pi:
-            raise ValueError(
-                f"DisturbanceObserver.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed "
-                "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
-            )
+        return x1, x2, delta, xd, xd_dot, xd_ddot
+
+    def _estimate(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> tuple[float, float]:
+        """d_hat from checked inputs (pairs of finite floats, |theta| < pi/2)."""
         # Per channel on Python floats, the same operations as the vector form of the module
         # docstring; numpy's rounding where it differs (the power of sig, the B products:
         # foilsim.exact2).

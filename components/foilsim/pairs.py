@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["fast_pair", "sign"]
+__all__ = ["fast_pair", "float_pairs", "sign"]
 
 
 def fast_pair(value) -> tuple[float, float] | None:
@@ -31,6 +31,18 @@ def fast_pair(value) -> tuple[float, float] | None:
         if a - a == 0.0 and b - b == 0.0:
             return a, b
     return None
+
+
+def float_pairs(values) -> bool:
+    """True when every item of ``values`` is a tuple of two finite Python floats (the per-step
+    inputs of the in-process loop: they need no conversion)."""
+    for v in values:
+        if type(v) is not tuple or len(v) != 2:
+            return False
+        a, b = v
+        if type(a) is not float or type(b) is not float or a - a != 0.0 or b - b != 0.0:
+            return False
+    return True
 
 
 def sign(x: float) -> float:

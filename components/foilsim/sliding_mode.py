@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim import exact2
-from foilsim.pairs import fast_pair, sign
+from foilsim.pairs import fast_pair, float_pairs, sign
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
@@ -374,6 +374,14 @@ class _SlidingModeBase:
     def _inputs(self, x1, x2, xd, xd_dot, xd_ddot, d_hat, excess):
         """The seven inputs validated, each as a pair of Python floats."""
         o = type(self).__name__
+        vals = (x1, x2, xd, xd_dot, xd_ddot, d_hat, excess)
+        if float_pairs(vals):  # the common case: already pairs of finite floats
+            if not abs(x1[1]) < 0.5 * math.pi:
+                raise ValueError(
+                    f"{o}.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed range is "
+                    "(-pi/2, pi/2)"
+                )
+            return vals
         vals = (
             _vec2(o, "x1", x1),
             _vec2(o, "x2", x2),
