@@ -38,7 +38,10 @@ PARTS = ("advance", "outputs", "reference", "observer", "controller", "actuator"
 
 def _parts(kind: str, stop: float) -> dict:
     """us per macro step of each part of the in-process loop (instrumented copy; with the
-    sensor of ``foilsim.closed_loop`` when the tree has one, counted under "reference")."""
+    sensor of ``foilsim.closed_loop`` when the tree has one, counted under "reference"). A tree
+    whose components have the Python-float forms (``plant.output_values``, ``step_values``, as
+    ``run_closed_loop`` calls them) is timed through them, an older one through ``outputs`` /
+    ``step``."""
     import numpy as np
 
     from foilsim.closed_loop import LoopOptions, _build
@@ -49,6 +52,8 @@ def _parts(kind: str, stop: float) -> dict:
         plant, sensor, observer, controller, servo, reference = built
     else:
         (plant, observer, controller, servo, reference), sensor = built, None
+    if hasattr(plant, "output_values"):
+        return _parts_values(opt, plant, sensor, observer, controller, servo, reference)
     n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
     act = servo.evaluate(np.zeros(2))
     flap, excess = act.flap, act.excess
@@ -73,6 +78,38 @@ def _parts(kind: str, stop: float) -> dict:
         t5 = clock()
         act = servo.step(out.cmd, h)
         flap, excess = act.flap, act.excess
+        t6 = clock()
+        for i, dt in enumerate((t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
+            acc[i] += dt
+    return {p: a / n * 1e6 for p, a in zip(PARTS, acc, strict=True)}
+
+
+def _parts_values(opt, plant, sensor, observer, controller, servo, reference) -> dict:
+    """:func:`_parts` through the Python-float forms (the loop of ``run_closed_loop``)."""
+    import numpy as np
+
+    n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
+    act = servo.evaluate(np.zeros(2))
+    flap, excess = tuple(act.flap.tolist()), tuple(act.excess.tolist())
+    plant.output_values(flap)
+    acc = [0.0] * len(PARTS)
+    clock = time.process_time
+    for k in range(1, n + 1):
+        t0 = clock()
+        plant.advance(flap, n_sub)
+        t1 = clock()
+        z, th, z_dot, q, _, _, _, _ = plant.output_values(flap)
+        t2 = clock()
+        ref, ref_dot, ref_ddot = reference.evaluate_values(k * h)
+        meas = sensor.step((z, th, z_dot, q))
+        x1, x2 = (meas[0], meas[1]), (meas[2], meas[3])
+        t3 = clock()
+        d_hat = observer.step_values(x1, x2, flap, ref, ref_dot, ref_ddot)
+        t4 = clock()
+        c0, c1, _, _, _ = controller.step_values(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
+        t5 = clock()
+        f0, f1, e0, e1 = servo.step_values((c0, c1), h)
+        flap, excess = (f0, f1), (e0, e1)
         t6 = clock()
         for i, dt in enumerate((t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
             acc[i] += dt

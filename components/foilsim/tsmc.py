@@ -72,6 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.pairs import sign
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
@@ -204,6 +205,8 @@ class Tsmc(_SlidingModeBase):
         self._c1_f, self._c2_f = fo["c1"], fo["c2"]
         self._sig_a1 = _RegularisedSig(fo["a1"], fo["zone_e"])
         self._sig_a2 = tuple(_RegularisedSig(fo["a2"], zd) for zd in fo["zone_edot"])
+        # the four sig^r of the surface outside their zones, in one numpy call
+        self._outer4 = exact2.Powers((fo["a1"], fo["a1"], fo["a2"], fo["a2"]))
         self.reset()
 
     def reset(self) -> None:
@@ -277,9 +280,7 @@ class Tsmc(_SlidingModeBase):
         else:
             edd0 = (ed0 - self._ed_prev[0]) / h
             edd1 = (ed1 - self._ed_prev[1]) / h
-        p0, p1, _, _ = self._sig_a1.pair(e0, e1, slope=False)
-        q0 = self._sig_a2[0].pair(ed0, 0.0, slope=False)[0]
-        q1 = self._sig_a2[1].pair(0.0, ed1, slope=False)[1]
+        p0, p1, q0, q1 = self._surface_sigs(e0, e1, ed0, ed1)
         (c10, c11), (c20, c21) = self._c1_f, self._c2_f
         g0, g1 = c20 * q0 + c10 * p0, c21 * q1 + c11 * p1  # the surface's state terms
         s0, s1 = edd0 + g0, edd1 + g1
@@ -293,6 +294,20 @@ class Tsmc(_SlidingModeBase):
         self._v = (v0, v1)
         self._ed_prev = (ed0, ed1)
         return out
+
+    def _surface_sigs(self, e0, e1, ed0, ed1):
+        """sigma_a1(e1) and sigma_a2(e1_dot) per channel: (p0, p1, q0, q1). Outside all four
+        zones sign(x) |x|^r from one numpy call (the same powers as the pair forms), else the
+        pair forms of :class:`foilsim.sliding_mode._RegularisedSig`."""
+        sa1, (sa20, sa21) = self._sig_a1, self._sig_a2
+        a0, a1, b0, b1 = abs(e0), abs(e1), abs(ed0), abs(ed1)
+        if a0 >= sa1.e_c and a1 >= sa1.e_c and b0 >= sa20.e_c and b1 >= sa21.e_c:
+            p0, p1, q0, q1 = self._outer4.of(a0, a1, b0, b1)
+            return sign(e0) * p0, sign(e1) * p1, sign(ed0) * q0, sign(ed1) * q1
+        p0, p1, _, _ = sa1.pair(e0, e1, slope=False)
+        q0 = sa20.pair(ed0, 0.0, slope=False)[0]
+        q1 = sa21.pair(0.0, ed1, slope=False)[1]
+        return p0, p1, q0, q1
 
     def _step_first_order(self, x1, x2, xd, xd_dot, xd_ddot, d_hat):
         # per channel on Python floats, the same operations as the vector form
