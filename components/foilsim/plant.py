@@ -181,12 +181,27 @@ def _nominal_terms(coeffs: Coefficients, flap_acc, z: float, theta: float, z_dot
     The one implementation of f_bar and B (``nominal_model`` wraps it in arrays); ``flap_acc`` is
     ``_flap_accelerations(coeffs)``, which per-step callers look up once (hashing the
     coefficients at every call costs more than the model itself).
+
+    The last result is kept with its arguments: a call with the SAME objects (identity, so the
+    same bits) returns it. In the loop the plant's lumped-disturbance output, the observer and
+    the controller evaluate the model at one state (the measurement objects are the plant's
+    own with an ideal sensor), so the second and third calls cost a comparison.
     """
+    m = _NOMINAL_MEMO
+    if (z is m[2] and theta is m[3] and z_dot is m[4] and q is m[5] and coeffs is m[0]
+            and flap_acc is m[1]):
+        return m[6]
     c, s = math.cos(theta), math.sin(theta)
     w = (z_dot + coeffs.speed * s) / c
     wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
     (b00, b01), (b10, b11) = flap_acc
-    return wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
+    out = wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
+    m[:] = coeffs, flap_acc, z, theta, z_dot, q, out
+    return out
+
+
+_NOMINAL_MEMO: list = [None] * 7
+"""(coeffs, flap_acc, z, theta, z_dot, q, result) of the last :func:`_nominal_terms` call."""
 
 
 @functools.lru_cache(maxsize=64)
