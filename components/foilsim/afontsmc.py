@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim import exact2
-from foilsim.fractional import BoundedPair, GrunwaldLetnikov
+from foilsim.fractional import GrunwaldLetnikov
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,
@@ -206,27 +206,6 @@ class _FractionalBase(_SlidingModeBase):
         self._demand_op = GrunwaldLetnikov(1.0 - a, self.h, channels=2, memory=memory,
                                            caputo=False)
         self._tanh_buf = np.zeros(2)  # np.tanh of the pair in place (numpy's rounding)
-        # both sample at every step: their mode updates run together (_ops_advance)
-        self._pair = (BoundedPair(self._surface_op, self._demand_op) if memory == "bounded"
-                      else None)
-
-    def _ops_advance(self) -> None:
-        """The input-independent part of both operators' step (bounded memory); the samples
-        then go in with :meth:`_surface` and :meth:`_demand`."""
-        if self._pair is not None:
-            self._pair.advance()
-
-    def _surface(self, a: float, b: float) -> tuple[float, float]:
-        """D^(alpha-1) of the sample (a, b) (after :meth:`_ops_advance`)."""
-        if self._pair is not None:
-            return self._surface_op.output2(a, b)
-        return self._surface_op.step2(a, b)
-
-    def _demand(self, a: float, b: float) -> tuple[float, float]:
-        """D^(1-alpha)_RL of the sample (a, b) (after :meth:`_ops_advance`)."""
-        if self._pair is not None:
-            return self._demand_op.output2(a, b)
-        return self._demand_op.step2(a, b)
 
     def _tanh(self, x0: float, x1: float) -> tuple[float, float]:
         """np.tanh of the pair (x0, x1), in a preallocated array."""
@@ -433,8 +412,7 @@ class Afontsmc(_FractionalBase):
         dh0, dh1 = d_hat
         pv0, pv1 = d_hat if self._n == 0 else self._dhat_prev
         dr0, dr1 = lam * (dh0 - pv0) / h, lam * (dh1 - pv1) / h
-        self._ops_advance()
-        j0, j1 = self._surface(ed0, ed1)
+        j0, j1 = self._surface_op.step2(ed0, ed1)
         s0 = j0 + chi0 * e0 + t0 + lam * dh0
         s1 = j1 + chi1 * e1 + t1 + lam * dh1
         s_norm = math.sqrt(exact2.dot(s0, s1))  # = np.linalg.norm(s)
@@ -455,7 +433,7 @@ class Afontsmc(_FractionalBase):
             kg = k * gamma
             r0, r1 = r0 - kg * s0 / den, r1 - kg * s1 / den
         self._target = (r0, r1)
-        a0, a1 = self._demand(r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1)
+        a0, a1 = self._demand_op.step2(r0 - chi0 * ed0 - tr0 - dr0, r1 - chi1 * ed1 - tr1 - dr1)
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self.common.feedforward:  # - d_hat in u (eqs 23-25); lambda d_hat in S stays
             r0, r1 = r0 - dh0, r1 - dh1

@@ -190,15 +190,14 @@ class Fotsmc(_FractionalBase):
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
         ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
         t0, t1, tr0, tr1 = self._terminal(e0, e1, ed0, ed1)
-        self._ops_advance()
-        j0, j1 = self._surface(ed0, ed1)
+        j0, j1 = self._surface_op.step2(ed0, ed1)
         s0, s1 = j0 + chi0 * e0 + t0, j1 + chi1 * e1 + t1
         k = self.fractional.k_tanh
         p0, p1 = self._reaching_power(s0, s1)
         th0, th1 = self._tanh(s0 / eps, s1 / eps)
         r0, r1 = p0 - k * th0, p1 - k * th1
         self._target = (r0, r1)
-        a0, a1 = self._demand(r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1)
+        a0, a1 = self._demand_op.step2(r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1)
         cmd = self._command(x1, x2, a0, a1, xd_ddot, d_hat)
         out = self._finish(cmd, (s0, s1), k)
         self._n += 1

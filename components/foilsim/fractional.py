@@ -66,7 +66,6 @@ __all__ = [
     "WINDOW",
     "X_HI",
     "X_LO",
-    "BoundedPair",
     "GrunwaldLetnikov",
     "gl_reference",
     "gl_weights",
@@ -296,7 +295,6 @@ class GrunwaldLetnikov:
             self._nrows = L + 1 + coef.size
             # per mode and channel (a full array: the product then needs no broadcasting)
             self._d = d if self.channels == 1 else np.repeat(d[:, None], self.channels, axis=1)
-        self._storage = None  # the rows of a BoundedPair's shared array, when bound to one
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -307,11 +305,7 @@ class GrunwaldLetnikov:
         self._x0f = 0.0
         self._x0l = self._x0.tolist()
         if self.memory == "bounded":
-            if self._storage is None:
-                self._S = np.zeros((self._nrows, self.channels))
-            else:  # bound to a BoundedPair: cleared in place
-                self._S = self._storage
-                self._S[...] = 0.0
+            self._S = np.zeros((self._nrows, self.channels))
             # views used by the stepping code (1-D when there is one channel)
             S = self._S[:, 0] if self.channels == 1 else self._S
             L = WINDOW
@@ -550,26 +544,6 @@ class GrunwaldLetnikov:
         self._n += 1
         return self._result(y, scalar)
 
-    def output2(self, a: float, b: float) -> tuple[float, float]:
-        """The input-dependent rest of :meth:`step2` after :meth:`BoundedPair.advance` did the
-        window shift and the mode update: the new row, y_n = K S_n, the count."""
-        if not (type(a) is float and type(b) is float and a - a == 0.0 and b - b == 0.0):
-            self._coerce([a, b])  # raises the error of step (the pair has advanced already)
-            a, b = float(a), float(b)
-        first = self._n == 0
-        x0a, x0b = (a, b) if first else self._x0l
-        if self._shifted:
-            a, b = a - x0a, b - x0b
-        row = self._Sv
-        row[0, 0], row[0, 1] = a, b
-        y0, y1 = (self._K @ row).tolist()
-        if first:
-            self._x0 = np.array([x0a, x0b])
-            self._x0f = x0a
-            self._x0l = [x0a, x0b]
-        self._n += 1
-        return y0, y1
-
     def step2(self, a: float, b: float) -> tuple[float, float]:
         """:meth:`step` of a two-channel operator on two Python floats, y_n as two floats (the
         per-step form of the controllers and the observer; the same operations)."""
@@ -685,60 +659,3 @@ class GrunwaldLetnikov:
             f"{_NAME}(order={self.order!r}, step={self.step_size!r}, channels={self.channels}, "
             f"memory={self.memory!r}, caputo={self.caputo!r})"
         )
-
-
-class BoundedPair:
-    """Two bounded-memory, two-channel operators sampled at the same instants, stepped together.
-
-    The input-independent part of a step (the SOE mode update z <- z - d z + u and the window
-    shift) of both operators runs in one numpy call per operation on one shared array; each
-    operator then takes its own sample with :meth:`GrunwaldLetnikov.output2`. Element by
-    element these are the operations of :meth:`GrunwaldLetnikov.step` in the same order, so
-    ``advance(); first.output2(x); second.output2(x')`` gives the bits of ``first.step(x);
-    second.step(x')``. The operators keep their own state (get_state / set_state / reset work
-    on their rows of the shared array, in place).
-
-    Parameters
-    ----------
-    first, second : GrunwaldLetnikov
-        Bounded memory, 2 channels each (any orders and Caputo flags: the SOE tails have the
-        same number of modes for every order).
-    """
-
-    def __init__(self, first: GrunwaldLetnikov, second: GrunwaldLetnikov):
-        ops = (first, second)
-        for op in ops:
-            if not (isinstance(op, GrunwaldLetnikov) and op.memory == "bounded"
-                    and op.channels == 2):
-                raise ValueError(f"BoundedPair: {op!r} is not a bounded 2-channel operator")
-        if first._nrows != second._nrows:
-            raise ValueError("BoundedPair: the operators differ in their number of rows")
-        self.ops = ops
-        L = WINDOW
-        bank = np.zeros((2, first._nrows, 2))
-        for i, op in enumerate(ops):
-            state = op.get_state()
-            op._storage = bank[i]
-            op.reset()
-            op.set_state(state)
-        self._z = bank[:, L + 1 :]
-        self._d = np.stack([first._d, second._d])
-        self._tmp = np.zeros_like(self._z)
-        self._u = np.zeros((2, 1, 2))
-        self._win_dst = bank[:, 1 : L + 1]
-        self._win_src = bank[:, 0:L]
-
-    def advance(self) -> None:
-        """Window shift and mode update of both operators (the part of a step that does not
-        depend on the new sample); then call each operator's ``output2`` once."""
-        u = self._u
-        for i, op in enumerate(self.ops):
-            if op._derivative:  # increment xs_{n-L} - xs_{n-L-1}
-                np.subtract(op._row_l1, op._row_l, u[i])
-            else:  # xs_{n-L-1}
-                np.copyto(u[i], op._row_l)
-        z, tmp = self._z, self._tmp
-        np.multiply(self._d, z, tmp)
-        np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-        np.add(z, u, z)
-        self._win_dst[...] = self._win_src

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim import exact2
-from foilsim.fractional import BoundedPair, GrunwaldLetnikov
+from foilsim.fractional import GrunwaldLetnikov
 from foilsim.pairs import fast_pair, float_pairs, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
@@ -261,9 +261,6 @@ class DisturbanceObserver:
             self._derivative = GrunwaldLetnikov(
                 params.alpha, self.h, channels=2, memory=params.memory, caputo=True
             )
-            # both sample s at the same instants: their mode updates run together
-            self._pair = (BoundedPair(self._integral, self._derivative)
-                          if params.memory == "bounded" else None)
         else:
             self._integral = self._derivative = None
         self.reset()
@@ -417,14 +414,9 @@ class DisturbanceObserver:
             lam = p.lambda1
             pw0, pw1 = self._pow.of(abs(e0), abs(e1))
             s0, s1 = sign(e0) * pw0, sign(e1) * pw1  # sig^lambda2(e1)
-            if self._pair is not None:
-                self._pair.advance()
-                i0, i1 = self._integral.output2(s0, s1)
-                q0, q1 = self._derivative.output2(s0, s1)
-            else:
-                i0, i1 = self._integral.step2(s0, s1)
-                q0, q1 = self._derivative.step2(s0, s1)
+            i0, i1 = self._integral.step2(s0, s1)
             h0, h1 = h0 + lam * i0, h1 + lam * i1
+            q0, q1 = self._derivative.step2(s0, s1)
             fd0, fd1 = lam * q0, lam * q1
         coeffs = p.coefficients
         if coeffs is not self._flap_key:

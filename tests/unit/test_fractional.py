@@ -430,34 +430,3 @@ def test_bench_quick_runs():
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "PASS" in proc.stdout and "state bytes equal at every n: True" in proc.stdout
-
-
-# -- BoundedPair: two operators stepped together ------------------------------------------------
-@pytest.mark.parametrize("orders", [((-0.5, True), (0.5, True)), ((-0.4, True), (0.4, False))])
-def test_bounded_pair_is_bit_identical_to_separate_steps_and_keeps_state(orders):
-    from foilsim.fractional import BoundedPair, GrunwaldLetnikov
-
-    def make():
-        return [GrunwaldLetnikov(o, 5e-3, channels=2, caputo=c) for o, c in orders]
-
-    rng = np.random.default_rng(12)
-    xs = (np.cumsum(rng.normal(size=(300, 2, 2)), axis=0) * 1e-2).tolist()
-    alone, paired = make(), make()
-    pair = BoundedPair(*paired)
-    for k, (xa, xb) in enumerate(xs):
-        ya = [alone[0].step(xa).tolist(), alone[1].step(xb).tolist()]
-        pair.advance()
-        yb = [list(paired[0].output2(*xa)), list(paired[1].output2(*xb))]
-        assert ya == yb, k  # exact: the same operations element by element
-        if k == 150:  # a state round trip through JSON in the middle, in place in the pair
-            import json
-
-            for op in paired:
-                op.set_state(json.loads(json.dumps(op.get_state())))
-    assert [op.get_state() for op in alone] == [op.get_state() for op in paired]
-    for op in paired:
-        op.reset()
-        assert op.n == 0 and not np.any(op._S)
-    with pytest.raises(ValueError, match="not finite"):
-        pair.advance()
-        paired[0].output2(float("nan"), 0.0)
