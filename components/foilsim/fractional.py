@@ -317,6 +317,14 @@ class GrunwaldLetnikov:
             self._z = S[L + 1 :]
             self._tmp = np.zeros_like(self._z)
             self._inc = np.zeros_like(self._row_l)
+            self._zc = self._uc = None
+            if self.channels == 2:
+                # z += u with each row's two float64 viewed as one complex128: complex addition
+                # is the two float additions (the same bits), and u broadcasts as a scalar,
+                # about 6 times faster than adding a (1, 2) row (measured 0.32 against 2.1 us).
+                self._zc = self._z.view(np.complex128)[:, 0]
+                src = self._inc if self._derivative else self._row_l
+                self._uc = src.view(np.complex128).reshape(())
         else:
             self._cap = 0
             self._hist = np.zeros((0, self.channels))
@@ -502,7 +510,10 @@ class GrunwaldLetnikov:
             u = self._row_l  # xs_{n-L-1} enters the modes (row L before the shift)
         np.multiply(self._d, z, out=self._tmp)
         z -= self._tmp  # (1 - d_k) z_k with d_k exact, even when 1 - d_k rounds to 1
-        z += u
+        if self._zc is not None:
+            np.add(self._zc, self._uc, self._zc)  # z += u (complex view, the same bits)
+        else:
+            z += u
         self._win_dst[...] = self._win_src  # numpy copies overlapping slices correctly
         self._Sv[0] = xs
 
@@ -562,7 +573,10 @@ class GrunwaldLetnikov:
             tmp = self._tmp
             np.multiply(self._d, z, tmp)
             np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-            np.add(z, u, z)
+            if self._zc is not None:
+                np.add(self._zc, self._uc, self._zc)  # z += u, complex view
+            else:
+                np.add(z, u, z)
             self._win_dst[...] = self._win_src
             row = self._Sv
             row[0, 0], row[0, 1] = a, b
@@ -616,7 +630,10 @@ class GrunwaldLetnikov:
         tmp = self._tmp
         np.multiply(self._d, z, tmp)
         np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-        np.add(z, u, z)
+        if self._zc is not None:
+            np.add(self._zc, self._uc, self._zc)  # z += u, complex view
+        else:
+            np.add(z, u, z)
         self._win_dst[...] = self._win_src  # numpy copies overlapping slices correctly
         row = self._Sv
         if len(xs) == 2:
