@@ -48,7 +48,10 @@ def _fma_exact(a: float, b: float, c: float) -> float:
     num = na * nb * dc + nc * da * db
     if num == 0:
         return a * b + c  # exact zero: the signed-zero rule of a * b + c
-    return num / (da * db * dc)  # int / int: correctly rounded
+    try:
+        return num / (da * db * dc)  # int / int: correctly rounded
+    except OverflowError:
+        return math.inf if num > 0 else -math.inf
 
 
 def fma(a: float, b: float, c: float) -> float:
