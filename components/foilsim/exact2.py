@@ -17,9 +17,11 @@ function below performs the operations of the numpy call it stands for, in its o
   call with an array of exponents (elementwise, the same pow per element).
 
 fma(a, b, c) = a b + c rounded once (Python 3.11 has no math.fma): Dekker's exact product
-(Veltkamp split) and two exact sums give a b + c = s + t + e exactly; when t + e is exact the
-one rounding of s + (t + e) is the correctly rounded result, otherwise (rare) the exact
-rational sum is rounded by Python's correctly rounded integer division.
+(Veltkamp split) and exact sums give a b + c = s + v + w exactly (w the error of v = t + e);
+when w = 0 the one rounding of s + v is the correctly rounded result; otherwise r = s + v is,
+unless the remainder q + w is within a hair of half an ulp of r; only then (rare: ties, zero
+results, overflow) is the exact rational sum rounded by Python's correctly rounded integer
+division.
 
 Every function is checked against numpy once, at import, on fixed random inputs
 (:func:`_self_check`); where numpy rounds differently (another BLAS, CPU or numpy version), the
@@ -73,8 +75,22 @@ def fma(a: float, b: float, c: float) -> float:
     t = (p - (s - bv)) + (c - bv)  # s + t == p + c exactly
     v = t + e
     bw = v - t
-    if (t - (v - bw)) + (e - bw) == 0.0 and s - s == 0.0:  # t + e == v exactly, s finite
-        return s + v
+    w = (t - (v - bw)) + (e - bw)  # t + e == v + w exactly
+    if s - s == 0.0:  # s finite
+        if w == 0.0:
+            return s + v  # the exact value s + v, rounded once
+        r = s + v
+        br = r - s
+        q = (s - (r - br)) + (v - br)  # s + v == r + q exactly, so a b + c == r + q + w
+        if r != 0.0:
+            # r is the rounding of r + q + w unless q + w reaches half the gap to r's
+            # neighbour on its side (the gap below a power of two is half the one above)
+            m = q + w
+            half = 0.5 * math.ulp(r)
+            if (m > 0.0) != (r > 0.0) and abs(math.frexp(r)[0]) == 0.5:
+                half *= 0.5
+            if abs(m) < 0.9999999 * half:
+                return r
     return _fma_exact(a, b, c)
 
 
