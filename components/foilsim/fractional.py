@@ -317,7 +317,7 @@ class GrunwaldLetnikov:
             self._z = S[L + 1 :]
             self._tmp = np.zeros_like(self._z)
             self._inc = np.zeros_like(self._row_l)
-            self._zc = self._uc = None
+            self._zc = self._uc = self._views2 = None
             if self.channels == 2:
                 # z += u with each row's two float64 viewed as one complex128: complex addition
                 # is the two float additions (the same bits), and u broadcasts as a scalar,
@@ -325,7 +325,12 @@ class GrunwaldLetnikov:
                 self._zc = self._z.view(np.complex128)[:, 0]
                 src = self._inc if self._derivative else self._row_l
                 self._uc = src.view(np.complex128).reshape(())
+                # everything step2 touches, looked up once
+                self._views2 = (self._z, self._d, self._tmp, self._zc, self._uc, self._win_dst,
+                                self._win_src, self._Sv, self._K, self._inc, self._row_l1,
+                                self._row_l)
         else:
+            self._views2 = None
             self._cap = 0
             self._hist = np.zeros((0, self.channels))
             self._wrev = np.zeros(0)
@@ -558,29 +563,22 @@ class GrunwaldLetnikov:
     def step2(self, a: float, b: float) -> tuple[float, float]:
         """:meth:`step` of a two-channel operator on two Python floats, y_n as two floats (the
         per-step form of the controllers and the observer; the same operations)."""
-        if self._bounded and self.channels == 2 and type(a) is float and type(b) is float \
+        views = self._views2
+        if views is not None and type(a) is float and type(b) is float \
                 and a - a == 0.0 and b - b == 0.0:  # finite floats: the inlined bounded step
+            z, d, tmp, zc, uc, dst, src, row, K, inc, row_l1, row_l = views
             first = self._n == 0
             x0a, x0b = (a, b) if first else self._x0l
             if self._shifted:
                 a, b = a - x0a, b - x0b
-            z = self._z
             if self._derivative:
-                u = self._inc
-                np.subtract(self._row_l1, self._row_l, u)
-            else:
-                u = self._row_l
-            tmp = self._tmp
-            np.multiply(self._d, z, tmp)
+                np.subtract(row_l1, row_l, inc)  # u = xs_{n-L} - xs_{n-L-1}
+            np.multiply(d, z, tmp)
             np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-            if self._zc is not None:
-                np.add(self._zc, self._uc, self._zc)  # z += u, complex view
-            else:
-                np.add(z, u, z)
-            self._win_dst[...] = self._win_src
-            row = self._Sv
+            np.add(zc, uc, zc)  # z += u, complex view
+            dst[...] = src
             row[0, 0], row[0, 1] = a, b
-            y0, y1 = (self._K @ row).tolist()
+            y0, y1 = (K @ row).tolist()
             if first:
                 self._x0 = np.array([x0a, x0b])
                 self._x0f = x0a
