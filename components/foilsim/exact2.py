@@ -148,12 +148,18 @@ class Powers:
         self._base = np.zeros(len(slow_exp))
         self._out = np.zeros(len(slow_exp))
         self._plain = not EXACT
-        if not self._plain and len(slow_exp) == len(self.exponents) in (2, 4):
-            self.of = self._of2 if len(slow_exp) == 2 else self._of4  # no fast path: one call
+        if not self._plain and len(slow_exp) == len(self.exponents) in (2, 3, 4):
+            # no fast path: the bases go straight into the one call
+            self.of = {2: self._of2, 3: self._of3, 4: self._of4}[len(slow_exp)]
 
     def _of2(self, x0, x1) -> list:
         base = self._base
         base[0], base[1] = x0, x1
+        return np.power(base, self._exp, self._out).tolist()
+
+    def _of3(self, x0, x1, x2) -> list:
+        base = self._base
+        base[0], base[1], base[2] = x0, x1, x2
         return np.power(base, self._exp, self._out).tolist()
 
     def _of4(self, x0, x1, x2, x3) -> list:
