@@ -125,21 +125,11 @@ def _vec2(owner: str, name: str, value) -> tuple[float, float]:
     return a, b
 
 
-def _powers(values, exponent) -> list:
-    """values ** exponent computed by numpy, as a list of floats.
-
-    The per-step code works on Python floats but takes its powers from numpy: numpy's ``**``
-    (vectorized pow; sqrt, square and reciprocal for the exponents 0.5, 2 and -1) rounds
-    differently from ``math.pow`` in the last bit, and the results must not depend on it.
-    """
-    return (np.array(values) ** exponent).tolist()
-
-
 class _RegularisedSig:
     """:func:`regularised_sig` of one (r, e_c) on two Python floats, the per-step form.
 
-    The same floating-point operations as the array function (with its powers from numpy,
-    :func:`_powers`), the constants e_c^r, e_c^(r-1), a, b computed once.
+    The same floating-point operations as the array function (its powers from numpy, batched
+    by :class:`foilsim.exact2.Powers`), the constants e_c^r, e_c^(r-1), a, b computed once.
     """
 
     def __init__(self, r: float, e_c: float):

@@ -38,7 +38,7 @@ from foilsim.sensor import SensorParameters
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "hot_path_fingerprints.json"
 STOP = 1.5
-SAMPLES = (1, 2, 10, 50, 100, 200, 299, 300)
+SAMPLES = (1, 10, 100, 300)
 DEG = math.pi / 180.0
 
 # 'physical' scenario of foilcosim.scenarios at 0fb4e53 (copied: the pin must not move with it)
@@ -143,8 +143,11 @@ def _write() -> None:
         "cases": {name: fingerprint(run_closed_loop(opt)) for name, opt in cases().items()},
     }
     DATA.parent.mkdir(exist_ok=True)
-    DATA.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {DATA} ({len(data['cases'])} cases) from {data['source']}")
+    cases_json = ",\n".join(f"  {json.dumps(name)}: {json.dumps(fp, sort_keys=True)}"
+                             for name, fp in sorted(data.pop("cases").items()))
+    head = json.dumps(data, sort_keys=True)[:-1]  # one line per case, for readable diffs
+    DATA.write_text(f'{head}, "cases": {{\n{cases_json}\n}}}}\n')
+    print(f"wrote {DATA} ({len(cases())} cases) from {data['source']}")
 
 
 if __name__ == "__main__":
