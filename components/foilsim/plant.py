@@ -187,21 +187,22 @@ def _nominal_terms(coeffs: Coefficients, flap_acc, z: float, theta: float, z_dot
     the controller evaluate the model at one state (the measurement objects are the plant's
     own with an ideal sensor), so the second and third calls cost a comparison.
     """
-    m = _NOMINAL_MEMO
-    if (z is m[2] and theta is m[3] and z_dot is m[4] and q is m[5] and coeffs is m[0]
-            and flap_acc is m[1]):
+    m = _NOMINAL_MEMO[0]  # one read of one tuple: consistent even with threads
+    if (m is not None and z is m[2] and theta is m[3] and z_dot is m[4] and q is m[5]
+            and coeffs is m[0] and flap_acc is m[1]):
         return m[6]
     c, s = math.cos(theta), math.sin(theta)
     w = (z_dot + coeffs.speed * s) / c
     wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
     (b00, b01), (b10, b11) = flap_acc
     out = wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
-    m[:] = coeffs, flap_acc, z, theta, z_dot, q, out
+    _NOMINAL_MEMO[0] = (coeffs, flap_acc, z, theta, z_dot, q, out)  # one atomic store
     return out
 
 
-_NOMINAL_MEMO: list = [None] * 7
-"""(coeffs, flap_acc, z, theta, z_dot, q, result) of the last :func:`_nominal_terms` call."""
+_NOMINAL_MEMO: list = [None]
+"""[(coeffs, flap_acc, z, theta, z_dot, q, result)] of the last :func:`_nominal_terms` call
+(a cache of a pure function, not state)."""
 
 
 @functools.lru_cache(maxsize=64)
