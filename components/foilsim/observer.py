@@ -55,8 +55,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.pairs import fast_pair, sign
+from foilsim.pairs import fast_pair, float_pairs, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -250,9 +251,8 @@ class DisturbanceObserver:
         self._a_f = tuple(self._a.tolist())
         self._b_f = tuple(self._b.tolist())
         self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
-        # work arrays of step(): |e1| and its power; [B_prev, B_new], delta and their products
-        self._pow_arrays = (np.zeros(2), np.zeros(2))
-        self._bd_arrays = (np.zeros((2, 2, 2)), np.zeros(2), np.zeros((2, 2)))
+        # |e1|^lambda2 of both channels in one numpy call (numpy's rounding, exact2.Powers)
+        self._pow = exact2.Powers((params.lambda2, params.lambda2))
         self._fractional = bool(params.fractional)
         if self._fractional:
             self._integral = GrunwaldLetnikov(
@@ -349,6 +349,14 @@ class DisturbanceObserver:
     def step(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> np.ndarray:
         """Take the measurement at the new communication point and return d_hat there.
 
+        :meth:`step_values` as a fresh ndarray (2,); parameters and errors there.
+        """
+        dh0, dh1 = self.step_values(x1, x2, delta, xd, xd_dot, xd_ddot)
+        return np.array([dh0, dh1])
+
+    def step_values(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> tuple[float, float]:
+        """Take the measurement at the new communication point and return d_hat there.
+
         Parameters
         ----------
         x1 : array_like, shape (2,)
@@ -363,7 +371,7 @@ class DisturbanceObserver:
 
         Returns
         -------
-        ndarray, shape (2,)
+        (float, float)
             d_hat = [heave (m/s^2), pitch (rad/s^2)] estimate of the lumped disturbance.
 
         Raises
@@ -371,19 +379,32 @@ class DisturbanceObserver:
         ValueError
             On a non-finite or mis-shaped input (named), |theta| >= pi/2, or a non-finite result.
         """
+        if not float_pairs((x1, x2, delta, xd, xd_dot, xd_ddot)):  # else convert and check
+            x1, x2, delta, xd, xd_dot, xd_ddot = self._checked(x1, x2, delta, xd, xd_dot,
+                                                               xd_ddot)
+        if not abs(x1[1]) < 0.5 * math.pi:
+            raise ValueError(
+                f"DisturbanceObserver.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed "
+                "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
+            )
+        return self._estimate(x1, x2, delta, xd, xd_dot, xd_ddot)
+
+    @staticmethod
+    def _checked(x1, x2, delta, xd, xd_dot, xd_ddot):
+        """The six inputs as pairs of Python floats, or a ValueError naming the bad one."""
         x1 = _vector2("x1", x1)
         x2 = _vector2("x2", x2, ("z_dot", "theta_dot"))
         delta = _vector2("delta", delta, ("flap_fore", "flap_aft"))
         xd = _vector2("xd", xd)
         xd_dot = _vector2("xd_dot", xd_dot, ("z_ref_dot", "theta_ref_dot"))
         xd_ddot = _vector2("xd_ddot", xd_ddot, ("z_ref_ddot", "theta_ref_ddot"))
-        if not abs(x1[1]) < 0.5 * math.pi:
-            raise ValueError(
-                f"DisturbanceObserver.step: x1[1] (theta) = {np.float64(x1[1])!r} rad: allowed "
-                "range is (-pi/2, pi/2) (nominal model divides by cos(theta))"
-            )
+        return x1, x2, delta, xd, xd_dot, xd_ddot
+
+    def _estimate(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> tuple[float, float]:
+        """d_hat from checked inputs (pairs of finite floats, |theta| < pi/2)."""
         # Per channel on Python floats, the same operations as the vector form of the module
-        # docstring; numpy where its rounding differs (the power of sig, the B products).
+        # docstring; numpy's rounding where it differs (the power of sig, the B products:
+        # foilsim.exact2).
         p = self.params
         g0, g1 = self._g_f
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
@@ -391,13 +412,11 @@ class DisturbanceObserver:
         fd0 = fd1 = 0.0
         if self._fractional:
             lam = p.lambda1
-            mag, pw = self._pow_arrays  # numpy's power, in preallocated arrays
-            mag[0], mag[1] = abs(e0), abs(e1)
-            pw0, pw1 = np.power(mag, p.lambda2, out=pw).tolist()
-            s = [sign(e0) * pw0, sign(e1) * pw1]  # sig^lambda2(e1)
-            i0, i1 = self._integral.step(s).tolist()
+            pw0, pw1 = self._pow.of(abs(e0), abs(e1))
+            s0, s1 = sign(e0) * pw0, sign(e1) * pw1  # sig^lambda2(e1)
+            i0, i1 = self._integral.step2(s0, s1)
             h0, h1 = h0 + lam * i0, h1 + lam * i1
-            q0, q1 = self._derivative.step(s).tolist()
+            q0, q1 = self._derivative.step2(s0, s1)
             fd0, fd1 = lam * q0, lam * q1
         coeffs = p.coefficients
         if coeffs is not self._flap_key:
@@ -410,14 +429,10 @@ class DisturbanceObserver:
             ng0, ng1 = self._ng_f
             l0, l1 = ng0 * h0, ng1 * h1
         else:
-            # B delta with numpy (its 2x2 product may fuse multiply-adds: keep the operation);
-            # B_prev and B_new in one stacked product, which applies the same 2x2 product to
-            # each matrix (bit-identical to two products, tests/unit/test_observer.py)
-            bb, dv, bd = self._bd_arrays
-            (bb[0, 0, 0], bb[0, 0, 1]), (bb[0, 1, 0], bb[0, 1, 1]) = self._b_prev
-            bb[1, 0, 0], bb[1, 0, 1], bb[1, 1, 0], bb[1, 1, 1] = b00, b01, b10, b11
-            dv[0], dv[1] = delta
-            (bp0, bp1), (bn0, bn1) = np.matmul(bb, dv, out=bd).tolist()
+            # B_prev delta and B_new delta as numpy's 2x2 product rounds them (exact2)
+            (pb00, pb01), (pb10, pb11) = self._b_prev
+            bp0, bp1 = exact2.matvec(pb00, pb01, pb10, pb11, delta[0], delta[1])
+            bn0, bn1 = exact2.matvec(b00, b01, b10, b11, delta[0], delta[1])
             fp0, fp1 = self._f_prev
             xp0, xp1 = self._xdd_prev
             mp0, mp1 = fp0 + bp0 - xp0, fp1 + bp1 - xp1
@@ -444,11 +459,10 @@ class DisturbanceObserver:
                 f"step {self._k}; inputs out of range (x1={list(x1)}, x2={list(x2)}, "
                 f"delta={list(delta)})"
             )
-        d_hat = np.array([dh0, dh1])
         self._L = (l0, l1)
         self._h_prev = (h0, h1)
         self._f_prev = (f0, f1)
         self._b_prev = b_new
         self._xdd_prev = xd_ddot
         self._k += 1
-        return d_hat
+        return dh0, dh1

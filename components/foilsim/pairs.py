@@ -9,26 +9,40 @@ which raises with the caller's message (component, argument, channel).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-__all__ = ["fast_pair", "sign"]
+__all__ = ["fast_pair", "float_pairs", "sign"]
 
 
 def fast_pair(value) -> tuple[float, float] | None:
-    """The two finite floats of ``value``, or None when the checked path must decide."""
+    """The two finite floats of ``value``, or None when the checked path must decide.
+
+    x - x == 0.0 exactly for a finite float and is NaN for inf and NaN: the finiteness test
+    without a function call (the hot path calls this 16 times per macro step).
+    """
     t = type(value)
     if t is tuple or t is list:
         if len(value) == 2:
             a, b = value
-            if type(a) is float and type(b) is float and math.isfinite(a) and math.isfinite(b):
-                return a, b
+            if type(a) is float and type(b) is float and a - a == 0.0 and b - b == 0.0:
+                return (a, b) if t is list else value
     elif t is np.ndarray and value.shape == (2,) and value.dtype == np.float64:
         a, b = value.tolist()
-        if math.isfinite(a) and math.isfinite(b):
+        if a - a == 0.0 and b - b == 0.0:
             return a, b
     return None
+
+
+def float_pairs(values) -> bool:
+    """True when every item of ``values`` is a tuple of two finite Python floats (the per-step
+    inputs of the in-process loop: they need no conversion)."""
+    for v in values:
+        if type(v) is not tuple or len(v) != 2:
+            return False
+        a, b = v
+        if type(a) is not float or type(b) is not float or a - a != 0.0 or b - b != 0.0:
+            return False
+    return True
 
 
 def sign(x: float) -> float:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.pairs import fast_pair
 
 __all__ = [
@@ -180,12 +181,28 @@ def _nominal_terms(coeffs: Coefficients, flap_acc, z: float, theta: float, z_dot
     The one implementation of f_bar and B (``nominal_model`` wraps it in arrays); ``flap_acc`` is
     ``_flap_accelerations(coeffs)``, which per-step callers look up once (hashing the
     coefficients at every call costs more than the model itself).
+
+    The last result is kept with its arguments: a call with the SAME objects (identity, so the
+    same bits) returns it. In the loop the plant's lumped-disturbance output, the observer and
+    the controller evaluate the model at one state (the measurement objects are the plant's
+    own with an ideal sensor), so the second and third calls cost a comparison.
     """
+    m = _NOMINAL_MEMO[0]  # one read of one tuple: consistent even with threads
+    if (m is not None and z is m[2] and theta is m[3] and z_dot is m[4] and q is m[5]
+            and coeffs is m[0] and flap_acc is m[1]):
+        return m[6]
     c, s = math.cos(theta), math.sin(theta)
     w = (z_dot + coeffs.speed * s) / c
     wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
     (b00, b01), (b10, b11) = flap_acc
-    return wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
+    out = wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
+    _NOMINAL_MEMO[0] = (coeffs, flap_acc, z, theta, z_dot, q, out)  # one atomic store
+    return out
+
+
+_NOMINAL_MEMO: list = [None]
+"""[(coeffs, flap_acc, z, theta, z_dot, q, result)] of the last :func:`_nominal_terms` call
+(a cache of a pure function, not state)."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -278,10 +295,11 @@ class PlantOutputs:
     wave_elevation: float
 
 
-FORCING_BLOCK = 201
-"""Half steps of wave forcing evaluated per call of the forcing [-] (20 macro steps of 5 RK4
-steps). Grid forcing cost per 5 ms macro step: 5.9 us at 51, 3.6 us at 201, 3.3 us at 801
-(``bench/hot_path.py --forcing``); larger blocks only waste work past the end of a run."""
+FORCING_BLOCK = 801
+"""Half steps of wave forcing evaluated per call of the forcing [-] (80 macro steps of 5 RK4
+steps). Grid forcing cost per 5 ms macro step: 5.6 us at 51, 3.8 us at 201, 2.9 us at 801
+(``bench/hot_path.py --forcing``, 2026-12-16); larger blocks gain little and waste work past
+the end of a run (at most one block, about 0.25 ms of CPU)."""
 
 ELEVATION_BLOCK = 20
 """Communication points of wave elevation evaluated per call of the elevation [-]."""
@@ -363,7 +381,6 @@ class PlantModel:
         self._zeros: list[float] = []
         self._n_sub_last = 0
         self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
-        self._bu_arrays = (np.zeros((2, 2)), np.zeros(2), np.zeros(2))  # B, u, B u of outputs()
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -477,7 +494,6 @@ class PlantModel:
         hh, h6 = 0.5 * h, h / 6.0
         lim = self.limits
         z_low, z_max, th_max = -lim.foil_depth, lim.max_heave, lim.max_pitch
-        isfinite = math.isfinite
         z, th, w, q = self.x
         for i in range(n_sub):
             j = off + 2 * i
@@ -514,7 +530,7 @@ class PlantModel:
             qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + (rm - b1 * rz) / det)
             # envelope (fast path; NaN fails every comparison): the full check builds the message
             if not (z_low <= zn and abs(zn) <= z_max and abs(tn) <= th_max
-                    and isfinite(wn) and isfinite(qn)):
+                    and wn - wn == 0.0 and qn - qn == 0.0):  # x - x == 0: x finite
                 self.x, self.k = [z, th, w, q], k + i
                 self._check([zn, tn, wn, qn], self.t0 + (k + i + 1) * h)
             z, th, w, q = zn, tn, wn, qn
@@ -547,6 +563,13 @@ class PlantModel:
 
         dist = (actual x2_dot with true coefficients and waves) - f_bar - B u (nominal).
         """
+        z, theta, z_dot, q, w, dist_z, dist_theta, eta = self.output_values(u)
+        return PlantOutputs(z=z, theta=theta, z_dot=z_dot, theta_dot=q, w=w, q=q,
+                            dist_z=dist_z, dist_theta=dist_theta, wave_elevation=eta)
+
+    def output_values(self, u) -> tuple:
+        """:meth:`outputs` as Python floats (z, theta, z_dot, theta_dot, w, dist_z, dist_theta,
+        wave_elevation) (theta_dot = q)."""
         z, theta, w, q = self.x
         k = self.k
         # the forcing at t0 + k h = half-step index 2k (the last stage of the previous advance)
@@ -563,24 +586,10 @@ class PlantModel:
         if nominal is not self._flap_key:
             self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
         f0, f1, b00, b01, b10, b11 = _nominal_terms(nominal, self._flap_acc, z, theta, z_dot, q)
-        # B u with numpy (its 2x2 product may fuse multiply-adds: keep the same operation), in
-        # preallocated arrays (the same product written into them)
-        bmat, uvec, bu = self._bu_arrays
-        bmat[0, 0], bmat[0, 1], bmat[1, 0], bmat[1, 1] = b00, b01, b10, b11
-        uvec[0], uvec[1] = d_f, d_a
-        bu0, bu1 = np.matmul(bmat, uvec, out=bu).tolist()
+        # B u as numpy's 2x2 product rounds it (a fused multiply-add, foilsim.exact2)
+        bu0, bu1 = exact2.matvec(b00, b01, b10, b11, d_f, d_a)
         eta = self._elevation_at(k)
-        return PlantOutputs(
-            z=z,
-            theta=theta,
-            z_dot=z_dot,
-            theta_dot=q,
-            w=w,
-            q=q,
-            dist_z=(z_ddot - f0) - bu0,
-            dist_theta=(q_dot - f1) - bu1,
-            wave_elevation=eta,
-        )
+        return z, theta, z_dot, q, w, (z_ddot - f0) - bu0, (q_dot - f1) - bu1, eta
 
 
 def craft_in_sea(

@@ -72,6 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim import exact2
 from foilsim.pairs import sign
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
@@ -152,6 +153,13 @@ def full_order_constants(common: ControllerGains = DEFAULT_COMMON) -> dict:
             "zone_edot": zone_edot, "c1": c1, "c2": c2}
 
 
+def _sig_value(sig, e, outer, x, power):
+    """sigma(e) of one value from its power: sign(e) |e|^r outside, e_c^r (a x + b x^3) inside."""
+    if outer:
+        return sign(e) * power
+    return sig.c_sig * (sig.a * x + sig.b * power)
+
+
 class Tsmc(_SlidingModeBase):
     """Integer-order fast terminal SMC (paper Sec. 4.2 "TSMC"), two variants (module docstring).
 
@@ -204,6 +212,13 @@ class Tsmc(_SlidingModeBase):
         self._c1_f, self._c2_f = fo["c1"], fo["c2"]
         self._sig_a1 = _RegularisedSig(fo["a1"], fo["zone_e"])
         self._sig_a2 = tuple(_RegularisedSig(fo["a2"], zd) for zd in fo["zone_edot"])
+        # the four regularised powers of the surface in one numpy call, per pattern of the
+        # zones (bit k set: value k outside its zone): x^3 inside, |x|^r outside
+        sigs = (self._sig_a1, self._sig_a1, *self._sig_a2)
+        self._surface_pw = [
+            exact2.Powers([sig.r if key >> k & 1 else 3.0 for k, sig in enumerate(sigs)])
+            for key in range(16)
+        ]
         self.reset()
 
     def reset(self) -> None:
@@ -239,7 +254,7 @@ class Tsmc(_SlidingModeBase):
         self._v = tuple(v.tolist())
         self._ed_prev = tuple(ed_prev.tolist())
 
-    def step(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
+    def step_values(self, x1, x2, xd, xd_dot, xd_ddot, d_hat=(0.0, 0.0), excess=(0.0, 0.0)):
         """Command at the current communication point (d_hat and excess are ignored).
 
         Parameters
@@ -253,8 +268,9 @@ class Tsmc(_SlidingModeBase):
 
         Returns
         -------
-        ControllerOutput
-            s = [s_z, s_theta]: m/s^2, rad/s^2 (variant 0) or m/s, rad/s (variant 1).
+        (cmd_fore, cmd_aft, s_z, s_theta, gain) : floats
+            [rad], s: m/s^2, rad/s^2 (variant 0) or m/s, rad/s (variant 1); gain 0
+            (:meth:`step` returns them as a ControllerOutput).
         """
         x1, x2, xd, xd_dot, xd_ddot, d_hat, _ = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
@@ -276,9 +292,7 @@ class Tsmc(_SlidingModeBase):
         else:
             edd0 = (ed0 - self._ed_prev[0]) / h
             edd1 = (ed1 - self._ed_prev[1]) / h
-        p0, p1, _, _ = self._sig_a1.pair(e0, e1, slope=False)
-        q0 = self._sig_a2[0].pair(ed0, 0.0, slope=False)[0]
-        q1 = self._sig_a2[1].pair(0.0, ed1, slope=False)[1]
+        p0, p1, q0, q1 = self._surface_sigs(e0, e1, ed0, ed1)
         (c10, c11), (c20, c21) = self._c1_f, self._c2_f
         g0, g1 = c20 * q0 + c10 * p0, c21 * q1 + c11 * p1  # the surface's state terms
         s0, s1 = edd0 + g0, edd1 + g1
@@ -286,12 +300,28 @@ class Tsmc(_SlidingModeBase):
         if not first:
             kv0, kv1 = self._k_v_f
             v0, v1 = v0 - h * kv0 * sign(s0), v1 - h * kv1 * sign(s1)
-        self.target_rate = np.array([s0 - v0, s1 - v1])  # the error acceleration not explained
+        self._target = (s0 - v0, s1 - v1)  # the error acceleration not explained
         cmd = self._command(x1, x2, v0 - g0, v1 - g1, xd_ddot, d_hat)
-        out = self._finish(cmd, np.array([s0, s1]), 0.0)
+        out = self._finish(cmd, (s0, s1), 0.0)
         self._v = (v0, v1)
         self._ed_prev = (ed0, ed1)
         return out
+
+    def _surface_sigs(self, e0, e1, ed0, ed1):
+        """sigma_a1(e1) and sigma_a2(e1_dot) per channel: (p0, p1, q0, q1), the operations of
+        :meth:`foilsim.sliding_mode._RegularisedSig.pair` per value (inside the zone x = e/e_c,
+        e_c^r (a x + b x^3); outside sign(e) |e|^r), the four powers in one numpy call."""
+        sa1, (sa20, sa21) = self._sig_a1, self._sig_a2
+        o0, o1 = abs(e0) >= sa1.e_c, abs(e1) >= sa1.e_c
+        o2, o3 = abs(ed0) >= sa20.e_c, abs(ed1) >= sa21.e_c
+        x0 = abs(e0) if o0 else e0 / sa1.e_c
+        x1 = abs(e1) if o1 else e1 / sa1.e_c
+        x2 = abs(ed0) if o2 else ed0 / sa20.e_c
+        x3 = abs(ed1) if o3 else ed1 / sa21.e_c
+        pw = self._surface_pw[o0 | o1 << 1 | o2 << 2 | o3 << 3]
+        p0, p1, q0, q1 = pw.of(x0, x1, x2, x3)
+        return (_sig_value(sa1, e0, o0, x0, p0), _sig_value(sa1, e1, o1, x1, p1),
+                _sig_value(sa20, ed0, o2, x2, q0), _sig_value(sa21, ed1, o3, x3, q1))
 
     def _step_first_order(self, x1, x2, xd, xd_dot, xd_ddot, d_hat):
         # per channel on Python floats, the same operations as the vector form
@@ -305,7 +335,7 @@ class Tsmc(_SlidingModeBase):
         p0, p1 = self._reaching_power(s0, s1)
         ksw0, ksw1 = self._k_sw_f
         r0, r1 = p0 - ksw0 * sign(s0), p1 - ksw1 * sign(s1)
-        self.target_rate = np.array([r0, r1])
+        self._target = (r0, r1)
         cmd = self._command(x1, x2, r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1, xd_ddot, d_hat)
-        return self._finish(cmd, np.array([s0, s1]), 0.0)
+        return self._finish(cmd, (s0, s1), 0.0)
 
