@@ -17,7 +17,6 @@ units and ranges are added here. The common gains have the same names in all thr
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 
 from fmu_base import SampledSlave, Var
@@ -175,18 +174,14 @@ class ControllerSlave(SampledSlave):
 
     def sample(self):
         v = self.__dict__
-        out = self.CORE.step(
+        c0, c1, s0, s1, gain = self.CORE.step_values(  # Python floats, checked finite
             self.core,
             (v["z"], v["theta"]), (v["z_dot"], v["theta_dot"]),
             (v["z_ref"], v["theta_ref"]), (v["z_ref_dot"], v["theta_ref_dot"]),
             (v["z_ref_ddot"], v["theta_ref_ddot"]), (v["dhat_z"], v["dhat_theta"]),
             (v["excess_fore"], v["excess_aft"]),
         )
-        self.cmd_fore, self.cmd_aft = out.cmd.tolist()  # Python floats
-        self.s_z, self.s_theta = out.s.tolist()
-        self.gain_hat = float(out.gain_hat)
-        if not all(map(math.isfinite, (self.cmd_fore, self.cmd_aft))):
-            raise ValueError(f"{self.modelName}: command became non-finite")
+        self.cmd_fore, self.cmd_aft, self.s_z, self.s_theta, self.gain_hat = c0, c1, s0, s1, gain
 
 
 COMMON = ((ControllerGains, "common"),)

@@ -63,8 +63,7 @@ class DisturbanceObserver(SampledSlave):
 
     def sample(self):
         ref = [getattr(self, n) for n, _ in REFERENCES]
-        d_hat = self.core.step(
+        self.dhat_z, self.dhat_theta = self.core.step_values(  # Python floats
             (self.z, self.theta), (self.z_dot, self.theta_dot), (self.flap_fore, self.flap_aft),
             (ref[0], ref[3]), (ref[1], ref[4]), (ref[2], ref[5]),
         )
-        self.dhat_z, self.dhat_theta = float(d_hat[0]), float(d_hat[1])

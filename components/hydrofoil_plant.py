@@ -99,9 +99,9 @@ class HydrofoilPlant(FoilSlave):
         self._publish()
 
     def _publish(self):
-        out = self.core.outputs((self.flap_fore, self.flap_aft))
-        for name, _, _ in OUTPUTS:
-            setattr(self, name, getattr(out, name))
+        (self.z, self.theta, self.z_dot, self.theta_dot, self.w, self.dist_z, self.dist_theta,
+         self.wave_elevation) = self.core.output_values((self.flap_fore, self.flap_aft))
+        self.q = self.theta_dot  # body pitch rate = dtheta/dt (foilsim.plant.PlantModel.outputs)
 
     def core_state(self):
         return self.core.get_state()
