@@ -132,3 +132,20 @@ def test_report_section_without_campaigns_and_with_a_table_only(tmp_path):
     text = write_report(tmp_path).read_text()
     assert text.count("Not run. `make campaigns`") == 1
     assert "examples/campaign_robustness.toml --resume" in text
+
+
+def test_ladder_reading_sorts_removals_by_their_effect():
+    """Removals raising the heave RMSE by > 10 % are 'helps', lowering it 'costs', else none."""
+    from foilcosim.campaigns.digest import _ladder_reading
+
+    def rec(sc, v, ratio):
+        return {"scenario": sc, "variant": v, "label": v, "heave_rmse_ratio_to_full": ratio}
+
+    text = _ladder_reading([rec("paper", "full", 1.0), rec("paper", "a", 2.0),
+                            rec("paper", "b", 0.5), rec("paper", "c", 1.05),
+                            rec("paper", "d", float("nan"))], "full")
+    line = text.splitlines()[-1]
+    assert line.startswith("- paper:")
+    assert "helps): a (x2.00);" in line and "accuracy): b (x0.50);" in line
+    assert "10%: c (x1.05)." in line and " d " not in line
+    assert _ladder_reading([rec("paper", "full", 1.0)], "full") == ""

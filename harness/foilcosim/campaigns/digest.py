@@ -84,7 +84,37 @@ def _ladder(spec, rows) -> tuple[str, list[dict]]:
         "that lost control have no RMSE: they are counted in 'lost' and left out of the mean.\n\n"
         + _table(["scenario", "variant", "runs", "lost", *(label for _, label, _ in metrics)],
                  body))
-    return text, records
+    reading = _ladder_reading(records, variants[0])
+    return text + ("\n\n" + reading if reading else ""), records
+
+
+EFFECT_BAND = 0.10  # a removal changing the mean heave RMSE by less than 10 % has "no effect"
+
+
+def _ladder_reading(records: list[dict], full: str) -> str:
+    """Per scenario, which addition buys what in heave RMSE: removals that raise it by more
+    than :data:`EFFECT_BAND` (the addition helps), lower it (it hurts), or neither."""
+    key = "heave_rmse_ratio_to_full"
+    lines = []
+    for sc in dict.fromkeys(r["scenario"] for r in records):
+        rs = [r for r in records if r["scenario"] == sc and r["variant"] != full
+              and math.isfinite(r.get(key, math.nan))]
+        if not rs:
+            continue
+        helps = sorted((r for r in rs if r[key] > 1 + EFFECT_BAND), key=lambda r: -r[key])
+        hurts = sorted((r for r in rs if r[key] < 1 - EFFECT_BAND), key=lambda r: r[key])
+        none = [r for r in rs if r not in helps and r not in hurts]
+
+        def names(group):
+            return ", ".join(f"{r['label']} (x{r[key]:.2f})" for r in group) or "none"
+
+        lines.append(f"- {sc}: removing raises the heave RMSE (the addition helps): "
+                     f"{names(helps)}; removing lowers it (the addition costs accuracy): "
+                     f"{names(hurts)}; within {EFFECT_BAND:.0%}: {names(none)}.")
+    if not lines:
+        return ""
+    return ("Reading (heave RMSE, ratio of the mean to the full controller's; a change under "
+            f"{EFFECT_BAND:.0%} counts as none):\n\n" + "\n".join(lines))
 
 
 def _breaks(spec, rows) -> tuple[str, list[dict]]:
