@@ -149,3 +149,16 @@ def test_ladder_reading_sorts_removals_by_their_effect():
     assert "helps): a (x2.00);" in line and "accuracy): b (x0.50);" in line
     assert "10%: c (x1.05)." in line and " d " not in line
     assert _ladder_reading([rec("paper", "full", 1.0)], "full") == ""
+
+
+def test_report_rewrite_keeps_the_compare_wall_time(tmp_path):
+    """`foilcosim report` (and `make campaigns`) after `compare` keep compare's wall time."""
+    from foilcosim.report import write_report
+
+    write_report(tmp_path, compare_wall_time=123.4)
+    assert "`foilcosim compare`: 123.4 s" in (tmp_path / "report.md").read_text()
+    write_report(tmp_path)  # a rewrite without a compare run
+    assert "`foilcosim compare`: 123.4 s" in (tmp_path / "report.md").read_text()
+    (tmp_path / "compare_info.json").write_text("not json")
+    write_report(tmp_path)
+    assert "`foilcosim compare`:" not in (tmp_path / "report.md").read_text()

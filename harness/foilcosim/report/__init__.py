@@ -12,6 +12,7 @@ paper's published numbers.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from pathlib import Path
@@ -182,6 +183,23 @@ def _scenario_part(out: Path, scenario: str, claims: list[dict]) -> list[str]:
     return parts
 
 
+COMPARE_INFO = "compare_info.json"  # the last `foilcosim compare`'s wall time, for rewrites
+
+
+def _compare_wall_time(out: Path, given: float | None) -> float | None:
+    """The given wall time, stored in ``out/compare_info.json``; without one (``foilcosim
+    report``, ``make campaigns``) the stored one of the last compare, if any."""
+    info = out / COMPARE_INFO
+    if given is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        info.write_text(json.dumps({"compare_wall_time_s": given}) + "\n", encoding="utf-8")
+        return given
+    try:
+        return float(json.loads(info.read_text(encoding="utf-8"))["compare_wall_time_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def write_report(
     out: str | os.PathLike = ROOT / "results",
     compare_wall_time: float | None = None,
@@ -204,6 +222,7 @@ def write_report(
         The report written.
     """
     out = Path(out)
+    compare_wall_time = _compare_wall_time(out, compare_wall_time)
     scenarios = _scenarios(out)
     claims = {sc: check_claims(out / sc) for sc in scenarios}
     wall = ("" if compare_wall_time is None or not math.isfinite(compare_wall_time) else
