@@ -18,7 +18,10 @@ dM [rad/s^2] are the wave forcing terms (see ``foilsim.waves``). Kinematics (pap
     z_dot = w cos(theta) - U sin(theta),   theta_dot = q.
 
 State x = [z, theta, w, q]; fixed-step RK4 on an internal grid t = t0 + k h_int (integer k), the
-flaps held constant over each call of :meth:`PlantModel.advance` (zero-order hold).
+flaps held constant over each call of :meth:`PlantModel.advance` (zero-order hold). The RK4 runs
+in the C kernel ``foilsim._rk4`` (``_rk4.c``, built by ``make fmus``), bit-identical to the
+Python loop of :meth:`PlantModel.advance`, which stays as the fallback (no compiled kernel, or
+FOILSIM_NATIVE_PLANT=0; tests/unit/test_plant_native.py runs both).
 
 State-space form of the paper (eq 10), x1 = [z, theta], x2 = [z_dot, theta_dot]:
 
@@ -37,6 +40,8 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 
@@ -129,6 +134,31 @@ def perturbed_coefficients(
         for name, ri in zip(PERTURBED_FIELDS, r, strict=True)
     }
     return replace(nominal, **values)
+
+
+def _load_kernel():
+    """``foilsim._rk4.advance`` (the C RK4), or None: FOILSIM_NATIVE_PLANT=0 or not built."""
+    if os.environ.get("FOILSIM_NATIVE_PLANT", "1").strip() == "0":
+        return None
+    try:
+        from foilsim import _rk4
+    except ImportError:
+        return None
+    return _rk4.advance if getattr(_rk4, "PACKED_COUNT", None) == 19 else None
+
+
+KERNEL = _load_kernel()
+"""The C RK4 ``foilsim._rk4.advance`` when it is built and enabled, else None (the plants then
+integrate in Python); :attr:`PlantModel.native` chooses per plant."""
+
+
+def _packed_kernel_args(c: Coefficients, lim: PlantLimits, h: float) -> bytes:
+    """The 19 doubles the C kernel reads, in its order (``_rk4.c``, enum P_*): the same values
+    (negations exact) that :meth:`PlantModel.advance` binds before its loop."""
+    return struct.pack(
+        "=19d", h, c.speed, c.a3, c.b1, -c.a1, c.a2, c.a4, c.a5, -c.b2, c.b3, c.b4, c.b5,
+        c.a6, c.a7, c.b6, c.b7, -lim.foil_depth, lim.max_heave, lim.max_pitch,
+    )
 
 
 def _body_accelerations(c: Coefficients, z, theta, w, q, d_f, d_a, dz, dm):
@@ -345,6 +375,9 @@ class PlantModel:
         Envelope checked after every internal step.
     nominal : Coefficients
         Nominal model used to define the lumped disturbance output.
+
+    Attribute ``native`` (not state): True (default where :data:`KERNEL` exists) integrates in
+    the C kernel, False in Python; the results are the same bits.
     """
 
     def __init__(
@@ -381,6 +414,9 @@ class PlantModel:
         self._zeros: list[float] = []
         self._n_sub_last = 0
         self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
+        self._zeros_array = np.zeros(0)
+        self._packed = (None, None, None, b"")  # (coeffs, limits, h, kernel arguments)
+        self.native = KERNEL is not None
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -435,13 +471,38 @@ class PlantModel:
             start, values_z = blk[0], blk[2]
             if start <= m and m + count <= start + len(values_z):
                 return values_z, blk[3], m - start
+        blk = self._new_block(forcing, grid, m, count)
+        return blk[2], blk[3], 0
+
+    def _forcing_arrays(self, m: int, count: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """:meth:`_forcing_span` as the block's float64 arrays (for the C kernel)."""
+        grid = self.forcing_grid
+        forcing = self.forcing if grid is None else grid
+        if forcing is None:
+            zeros = self._zeros_array
+            if len(zeros) < count:
+                zeros = self._zeros_array = np.zeros(count)
+            return zeros, zeros, 0
+        blk = self._fblock
+        if blk is not None and blk[1] is forcing:
+            start = blk[0]
+            if start <= m and m + count <= start + len(blk[2]):
+                return blk[4], blk[5], m - start
+        blk = self._new_block(forcing, grid, m, count)
+        return blk[4], blk[5], 0
+
+    def _new_block(self, forcing, grid, m: int, count: int) -> tuple:
+        """Evaluate and cache the forcing block from half step m: (m, forcing, dZ list, dM list,
+        dZ array, dM array) (lists for Python, contiguous float64 arrays for the C kernel)."""
         n = max(count, FORCING_BLOCK)
         if grid is not None:
             dz, dm = grid(self.t0, 0.5 * self.h, m, n)
         else:
             dz, dm = forcing(self.t0 + (m + np.arange(n)) * (0.5 * self.h))
-        blk = self._fblock = (m, forcing, dz.tolist(), dm.tolist())
-        return blk[2], blk[3], 0
+        dz = np.ascontiguousarray(dz, dtype=np.float64)
+        dm = np.ascontiguousarray(dm, dtype=np.float64)
+        blk = self._fblock = (m, forcing, dz.tolist(), dm.tolist(), dz, dm)
+        return blk
 
     def _elevation_at(self, k: int) -> float:
         """Wave elevation at the grid time t0 + k h (0 without an elevation callable).
@@ -478,6 +539,20 @@ class PlantModel:
         d_f, d_a = (float(u[0]), float(u[1])) if pair is None else pair
         h = self.h
         k = self.k
+        x = self.x
+        if self.native and KERNEL is not None and type(n_sub) is int and type(x) is list:
+            c, lim, packed = self.coeffs, self.limits, self._packed
+            if packed[0] is not c or packed[1] is not lim or packed[2] is not h:
+                packed = self._packed = (c, lim, h, _packed_kernel_args(c, lim, h))
+            dz, dm, off = self._forcing_arrays(2 * k, 2 * n_sub + 1)
+            x = KERNEL(x, d_f, d_a, n_sub, packed[3], dz, dm, off)
+            if x is not None:
+                self.x = x
+                self.k = k + n_sub
+                self._n_sub_last = n_sub
+                return
+            # None: the envelope was left (or sin/cos of inf): the Python loop below redoes the
+            # call from the same state and raises the same error at the same step.
         # Forcing at all RK stage times t0 + (k + j/2) h, j = 0 .. 2 n_sub, of this call: from
         # the block cache (half-step index 2k + j at position off + j).
         dz_all, dm_all, off = self._forcing_span(2 * k, 2 * n_sub + 1)

@@ -13,6 +13,11 @@ interpreter for C hosts (docs/model.md section 11): the Python prefix (default P
 its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
 ``$VIRTUAL_ENV``'s site-packages).
 
+``make fmus`` also compiles the plant's RK4 (``components/foilsim/_rk4.c``, the CPython
+extension ``foilsim._rk4``, :func:`build_plant_kernel`) into the core package, so that the
+in-process loop and the FMUs (which bundle ``foilsim/``) use it; foilsim.plant falls back to
+its Python RK4 without it.
+
 It also builds, on first use, the master's C Gauss-Seidel round
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
 Python; foilcosim.gsround), which is no part of any FMU.
@@ -178,6 +183,60 @@ def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
     except OSError as exc:  # a read-only checkout: the master keeps its Python round
         return None, f"cannot build in {build_dir}: {exc}"
     return library, ""
+
+
+PLANT_KERNEL_SOURCE = ROOT / "components" / "foilsim" / "_rk4.c"
+PLANT_KERNEL_SWITCH = "FOILSIM_NATIVE_PLANT"
+"""Environment variable: "0" builds no plant kernel (and foilsim.plant does not load one)."""
+PLANT_KERNEL_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden",
+                       "-ffp-contract=off", "-fno-fast-math", "-fno-builtin-sin",
+                       "-fno-builtin-cos")
+"""No fused multiply-add, no reassociation, sin/cos from the C library as Python's math calls
+them: the kernel is bit-identical to the Python RK4 (tests/unit/test_plant_native.py)."""
+
+
+def plant_kernel_path() -> Path:
+    """Where the plant's C RK4 goes: ``components/foilsim/_rk4<EXT_SUFFIX>``, inside the core
+    package, so that the FMUs (which bundle ``foilsim/``) carry it."""
+    return PLANT_KERNEL_SOURCE.with_name("_rk4" + sysconfig.get_config_var("EXT_SUFFIX"))
+
+
+def build_plant_kernel() -> tuple[Path | None, str]:
+    """Compile the plant's RK4 (``components/foilsim/_rk4.c``, a CPython extension module
+    ``foilsim._rk4``) for this interpreter, only when its source or command changed;
+    (module, reason) or (None, reason). Without a compiler or the Python headers, or with
+    FOILSIM_NATIVE_PLANT=0, nothing is built and the plant keeps its Python RK4."""
+    if os.environ.get(PLANT_KERNEL_SWITCH, "1").strip() == "0":
+        return None, f"{PLANT_KERNEL_SWITCH}=0"
+    if sys.platform != "linux":
+        return None, f"platform {sys.platform}: only linux is built"
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return None, "no C compiler (cc/gcc) found"
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").exists():
+        return None, f"no Python headers ({include}/Python.h missing)"
+    module = plant_kernel_path()
+    cmd = [cc, *PLANT_KERNEL_CFLAGS, "-shared", f"-I{include}", str(PLANT_KERNEL_SOURCE),
+           "-o", str(module), "-lm"]
+    digest = hashlib.sha256(
+        "\0".join(cmd).encode() + PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    stamp = BUILD_DIR / (module.name + ".sha256")
+    try:
+        if module.exists() and stamp.exists() and stamp.read_text() == digest:
+            return module, f"up to date ({Path(cc).name})"
+        BUILD_DIR.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=BUILD_DIR) as tmp:
+            partial = Path(tmp) / module.name
+            proc = subprocess.run([str(partial) if a == str(module) else a for a in cmd],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
+            os.replace(partial, module)  # atomic: a running process keeps the old inode
+        stamp.write_text(digest)
+    except OSError as exc:  # a read-only checkout: the plant keeps its Python RK4
+        return None, f"cannot build {module}: {exc}"
+    return module, f"compiled with {Path(cc).name}"
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,0 +1,189 @@
+/* foilsim._rk4: the plant's fixed-step RK4 (foilsim.plant.PlantModel.advance) in C.
+ *
+ * BIT-IDENTICAL to the Python loop of PlantModel.advance: the same IEEE double operations in
+ * the same order (every expression below is the Python expression, evaluated left to right),
+ * sin/cos from the C library that Python's math.sin/math.cos call (glibc), compiled with
+ * -O2 -ffp-contract=off -fno-fast-math (no fused multiply-add, no reassociation) and
+ * -fno-builtin-sin -fno-builtin-cos (no sincos merging, no constant folding by the compiler's
+ * own routines). tests/unit/test_plant_native.py compares it with the Python path bit for bit.
+ *
+ * Equations (docs/model.md section 3, paper eqs (7)-(9)): x = [z, theta, w, q],
+ *   z_dot = w cos(theta) - U sin(theta), theta_dot = q,
+ *   rz = -a1 w - a2 z - a4 q - a5 theta - a6 d_f - a7 d_a + dZ,
+ *   rm = -b2 w - b3 z - b4 q - b5 theta - b6 d_f - b7 d_a + dM,
+ *   w_dot = (rz - a3 rm) / det, q_dot = (rm - b1 rz) / det, det = 1 - a3 b1.
+ *
+ * advance(x, d_f, d_a, n_sub, packed, dz, dm, off) -> list [z, theta, w, q] after n_sub steps,
+ * or None when the Python path must decide (the state leaves the envelope, a sine or cosine
+ * argument is infinite, where math.sin raises, or det == 0): the caller then reruns the step
+ * in Python, which raises the same error at the same point. x: list of 4 floats; packed: bytes
+ * of 19 doubles (see plant._packed_kernel_args); dz, dm: contiguous float64 buffers, the
+ * forcing at half-step m + j at index off + j, j = 0 .. 2 n_sub.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+enum {
+    P_H, P_SPEED, P_A3, P_B1, P_NA1, P_A2, P_A4, P_A5, P_NB2, P_B3, P_B4, P_B5,
+    P_A6, P_A7, P_B6, P_B7, P_ZLOW, P_ZMAX, P_THMAX, P_COUNT
+};
+
+static PyObject *
+rk4_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: needs 8 arguments");
+        return NULL;
+    }
+    PyObject *xs = args[0];
+    if (!PyList_CheckExact(xs) || PyList_GET_SIZE(xs) != 4) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: x must be a list of 4 floats");
+        return NULL;
+    }
+    double x[4];
+    for (int i = 0; i < 4; i++) {
+        x[i] = PyFloat_AsDouble(PyList_GET_ITEM(xs, i));
+        if (x[i] == -1.0 && PyErr_Occurred())
+            return NULL;
+    }
+    double d_f = PyFloat_AsDouble(args[1]);
+    if (d_f == -1.0 && PyErr_Occurred())
+        return NULL;
+    double d_a = PyFloat_AsDouble(args[2]);
+    if (d_a == -1.0 && PyErr_Occurred())
+        return NULL;
+    Py_ssize_t n_sub = PyLong_AsSsize_t(args[3]);
+    if (n_sub == -1 && PyErr_Occurred())
+        return NULL;
+    if (!PyBytes_CheckExact(args[4]) || PyBytes_GET_SIZE(args[4]) != P_COUNT * sizeof(double)) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: packed must be 19 doubles");
+        return NULL;
+    }
+    double p[P_COUNT];
+    memcpy(p, PyBytes_AS_STRING(args[4]), sizeof p);
+    Py_ssize_t off = PyLong_AsSsize_t(args[7]);
+    if (off == -1 && PyErr_Occurred())
+        return NULL;
+
+    Py_buffer bz, bm;
+    if (PyObject_GetBuffer(args[5], &bz, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        return NULL;
+    if (PyObject_GetBuffer(args[6], &bm, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&bz);
+        return NULL;
+    }
+    PyObject *result = NULL;
+    if (bz.itemsize != sizeof(double) || bm.itemsize != sizeof(double) || !bz.format
+        || !bm.format || strcmp(bz.format, "d") != 0 || strcmp(bm.format, "d") != 0) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: forcing must be float64");
+        goto done;
+    }
+    Py_ssize_t len_z = bz.len / (Py_ssize_t)sizeof(double);
+    Py_ssize_t len_m = bm.len / (Py_ssize_t)sizeof(double);
+    if (n_sub < 0 || off < 0 || off + 2 * n_sub >= len_z || off + 2 * n_sub >= len_m) {
+        PyErr_SetString(PyExc_IndexError, "foilsim._rk4.advance: forcing span out of range");
+        goto done;
+    }
+    const double *dz_all = (const double *)bz.buf, *dm_all = (const double *)bm.buf;
+
+    const double h = p[P_H], speed = p[P_SPEED], a3 = p[P_A3], b1 = p[P_B1];
+    const double na1 = p[P_NA1], a2 = p[P_A2], a4 = p[P_A4], a5 = p[P_A5];
+    const double nb2 = p[P_NB2], b3 = p[P_B3], b4 = p[P_B4], b5 = p[P_B5];
+    const double flap_z = p[P_A6] * d_f, flap_m = p[P_A7] * d_a;
+    const double flap_mz = p[P_B6] * d_f, flap_mm = p[P_B7] * d_a;
+    const double det = 1.0 - a3 * b1;
+    const double hh = 0.5 * h, h6 = h / 6.0;
+    const double z_low = p[P_ZLOW], z_max = p[P_ZMAX], th_max = p[P_THMAX];
+    double z = x[0], th = x[1], w = x[2], q = x[3];
+    int ok = det != 0.0;
+
+    for (Py_ssize_t i = 0; ok && i < n_sub; i++) {
+        Py_ssize_t j = off + 2 * i;
+        double dz1 = dz_all[j + 1], dm1 = dm_all[j + 1];
+        double rz, rm, za, ta, wa, qa;
+        /* k1 at x (k1 of theta is q itself) */
+        if (isinf(th)) { ok = 0; break; }
+        rz = na1 * w - a2 * z - a4 * q - a5 * th - flap_z - flap_m + dz_all[j];
+        rm = nb2 * w - b3 * z - b4 * q - b5 * th - flap_mz - flap_mm + dm_all[j];
+        double k1z = w * cos(th) - speed * sin(th);
+        double k1w = (rz - a3 * rm) / det;
+        double k1q = (rm - b1 * rz) / det;
+        /* k2 at x + h/2 k1 */
+        za = z + hh * k1z; ta = th + hh * q; wa = w + hh * k1w; qa = q + hh * k1q;
+        if (isinf(ta)) { ok = 0; break; }
+        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1;
+        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1;
+        double k2z = wa * cos(ta) - speed * sin(ta);
+        double k2t = qa;
+        double k2w = (rz - a3 * rm) / det;
+        double k2q = (rm - b1 * rz) / det;
+        /* k3 at x + h/2 k2 */
+        za = z + hh * k2z; ta = th + hh * k2t; wa = w + hh * k2w; qa = q + hh * k2q;
+        if (isinf(ta)) { ok = 0; break; }
+        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1;
+        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1;
+        double k3z = wa * cos(ta) - speed * sin(ta);
+        double k3t = qa;
+        double k3w = (rz - a3 * rm) / det;
+        double k3q = (rm - b1 * rz) / det;
+        /* k4 at x + h k3 */
+        za = z + h * k3z; ta = th + h * k3t; wa = w + h * k3w; qa = q + h * k3q;
+        if (isinf(ta)) { ok = 0; break; }
+        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz_all[j + 2];
+        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm_all[j + 2];
+        double zn = z + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + (wa * cos(ta) - speed * sin(ta)));
+        double tn = th + h6 * (q + 2.0 * k2t + 2.0 * k3t + qa);
+        double wn = w + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + (rz - a3 * rm) / det);
+        double qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + (rm - b1 * rz) / det);
+        /* envelope, as the Python fast path (NaN fails every comparison) */
+        if (!(z_low <= zn && fabs(zn) <= z_max && fabs(tn) <= th_max
+              && wn - wn == 0.0 && qn - qn == 0.0)) {
+            ok = 0;
+            break;
+        }
+        z = zn; th = tn; w = wn; q = qn;
+    }
+    if (!ok) {
+        result = Py_NewRef(Py_None);
+        goto done;
+    }
+    result = PyList_New(4);
+    if (result == NULL)
+        goto done;
+    double out[4] = {z, th, w, q};
+    for (int i = 0; i < 4; i++) {
+        PyObject *v = PyFloat_FromDouble(out[i]);
+        if (v == NULL) {
+            Py_CLEAR(result);
+            goto done;
+        }
+        PyList_SET_ITEM(result, i, v);
+    }
+done:
+    PyBuffer_Release(&bm);
+    PyBuffer_Release(&bz);
+    return result;
+}
+
+static PyMethodDef rk4_methods[] = {
+    {"advance", (PyCFunction)(void (*)(void))rk4_advance, METH_FASTCALL,
+     "advance(x, d_f, d_a, n_sub, packed, dz, dm, off) -> [z, theta, w, q] or None"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef rk4_module = {
+    PyModuleDef_HEAD_INIT, "_rk4",
+    "The plant's RK4 in C, bit-identical to foilsim.plant.PlantModel.advance.", -1,
+    rk4_methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC
+PyInit__rk4(void)
+{
+    PyObject *m = PyModule_Create(&rk4_module);
+    if (m != NULL && PyModule_AddIntConstant(m, "PACKED_COUNT", P_COUNT) < 0)
+        Py_CLEAR(m);
+    return m;
+}
