@@ -5,10 +5,11 @@ Mechanical naming: ``components/hydrofoil_plant.py`` -> class ``HydrofoilPlant``
 pythonfmu FMUs in one process share one interpreter and one ``sys.modules``): ``fmu_base.py``
 and the core package ``foilsim/``. Each FMU is built in its own subprocess
 (``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``), and only
-when the FMU is older than its script, a support file or any file of the core package, or when
-its native binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer
-compiled from ``components/native/`` where a C compiler and the Python headers exist, else
-pythonfmu's stock binary). ``--no-variable-step``: communication steps must be integer multiples
+when the FMU is older than its script, a support file or any file of the core package (its
+sources and the plant's C kernel ``foilsim/_rk4*.so``, compiled first), or when its native
+binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer compiled from
+``components/native/`` where a C compiler and the Python headers exist, else pythonfmu's stock
+binary). ``--no-variable-step``: communication steps must be integer multiples
 of the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
 """
 
@@ -20,7 +21,13 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from foilcosim.nativebuild import NativeLayer, has_layer, install, selected_layer
+from foilcosim.nativebuild import (
+    NativeLayer,
+    build_plant_kernel,
+    has_layer,
+    install,
+    selected_layer,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPONENTS = ROOT / "components"
@@ -49,8 +56,9 @@ def support_files(components: Path = COMPONENTS) -> list[Path]:
 def _newest_mtime(paths) -> float:
     newest = 0.0
     for path in paths:
-        files = [path] if path.is_file() else [
-            f for f in path.rglob("*.py") if "__pycache__" not in f.parts
+        files = [path] if path.is_file() else [  # the sources and the plant's C kernel
+            f for f in path.rglob("*") if f.suffix in (".py", ".so", ".c")
+            and "__pycache__" not in f.parts
         ]
         newest = max([newest] + [f.stat().st_mtime for f in files])
     return newest
@@ -88,6 +96,7 @@ def build_fmu(script: Path, dest: Path, layer: NativeLayer | None = None) -> Pat
 def build_all(dest: Path, force: bool = False, jobs: int = 2) -> list[Path]:
     """Build the stale FMUs (all with ``force``) in parallel; return the FMUs rebuilt."""
     dest = Path(dest).resolve()
+    build_plant_kernel()  # into components/foilsim/, which every FMU bundles
     layer = selected_layer()  # compiled once, copied into every FMU
     todo = [
         s for s in fmu_scripts()
@@ -104,6 +113,8 @@ def main(argv=None) -> int:
     parser.add_argument("-j", "--jobs", type=int, default=2, help="parallel builds")
     args = parser.parse_args(argv)
     print(selected_layer().describe())
+    kernel, reason = build_plant_kernel()
+    print(f"plant kernel: {'foilsim._rk4' if kernel else 'Python RK4'} ({reason})")
     built = build_all(args.dest, force=args.force, jobs=args.jobs)
     for fmu in built:
         print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}")
