@@ -19,6 +19,14 @@
  * in Python, which raises the same error at the same point. x: list of 4 floats; packed: bytes
  * of 19 doubles (see plant._packed_kernel_args); dz, dm: contiguous float64 buffers, the
  * forcing at half-step m + j at index off + j, j = 0 .. 2 n_sub.
+ *
+ * outputs(x, d_f, d_a, packed, dz, dm, off, nominal) -> (z_dot, dist_z, dist_theta, f0, f1,
+ * B00, B01): the arithmetic of PlantModel.output_values (true accelerations, z_dot, z_ddot,
+ * the nominal f_bar and B of foilsim.plant._nominal_terms, B u as numpy's 2x2 product with one
+ * fused multiply-add per row, C's fma, as foilsim.exact2.matvec), or None for the Python path
+ * (theta infinite, cos(theta) == 0, a zero determinant). nominal: bytes of 23 doubles, the
+ * nominal coefficients in the P_ order (h and the limits unused) and then its flap matrix
+ * B00, B01, B10, B11 (foilsim.plant._flap_accelerations).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -28,6 +36,120 @@ enum {
     P_H, P_SPEED, P_A3, P_B1, P_NA1, P_A2, P_A4, P_A5, P_NB2, P_B3, P_B4, P_B5,
     P_A6, P_A7, P_B6, P_B7, P_ZLOW, P_ZMAX, P_THMAX, P_COUNT
 };
+
+/* foilsim.plant._body_accelerations, operation for operation (args in its order). */
+static inline void
+body_accelerations(const double *c, double z, double theta, double w, double q, double d_f,
+                   double d_a, double dz, double dm, double *w_dot, double *q_dot)
+{
+    double rz = c[P_NA1] * w - c[P_A2] * z - c[P_A4] * q - c[P_A5] * theta - c[P_A6] * d_f
+                - c[P_A7] * d_a + dz;
+    double rm = c[P_NB2] * w - c[P_B3] * z - c[P_B4] * q - c[P_B5] * theta - c[P_B6] * d_f
+                - c[P_B7] * d_a + dm;
+    double det = 1.0 - c[P_A3] * c[P_B1];
+    *w_dot = (rz - c[P_A3] * rm) / det;
+    *q_dot = (rm - c[P_B1] * rz) / det;
+}
+
+static int
+get_forcing(PyObject *oz, PyObject *om, Py_buffer *bz, Py_buffer *bm)
+{
+    if (PyObject_GetBuffer(oz, bz, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        return -1;
+    if (PyObject_GetBuffer(om, bm, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(bz);
+        return -1;
+    }
+    if (bz->itemsize != sizeof(double) || bm->itemsize != sizeof(double) || !bz->format
+        || !bm->format || strcmp(bz->format, "d") != 0 || strcmp(bm->format, "d") != 0) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4: forcing must be float64");
+        PyBuffer_Release(bm);
+        PyBuffer_Release(bz);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *
+rk4_outputs(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.outputs: needs 8 arguments");
+        return NULL;
+    }
+    PyObject *xs = args[0];
+    if (!PyList_CheckExact(xs) || PyList_GET_SIZE(xs) != 4) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.outputs: x must be a list of 4 floats");
+        return NULL;
+    }
+    double x[4];
+    for (int i = 0; i < 4; i++) {
+        x[i] = PyFloat_AsDouble(PyList_GET_ITEM(xs, i));
+        if (x[i] == -1.0 && PyErr_Occurred())
+            return NULL;
+    }
+    double d_f = PyFloat_AsDouble(args[1]);
+    if (d_f == -1.0 && PyErr_Occurred())
+        return NULL;
+    double d_a = PyFloat_AsDouble(args[2]);
+    if (d_a == -1.0 && PyErr_Occurred())
+        return NULL;
+    if (!PyBytes_CheckExact(args[3]) || PyBytes_GET_SIZE(args[3]) != P_COUNT * sizeof(double)
+        || !PyBytes_CheckExact(args[7])
+        || PyBytes_GET_SIZE(args[7]) != (P_COUNT + 4) * sizeof(double)) {
+        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.outputs: packed must be 19 doubles, "
+                        "nominal 23");
+        return NULL;
+    }
+    double c[P_COUNT], n[P_COUNT + 4];
+    memcpy(c, PyBytes_AS_STRING(args[3]), sizeof c);
+    memcpy(n, PyBytes_AS_STRING(args[7]), sizeof n);
+    Py_ssize_t off = PyLong_AsSsize_t(args[6]);
+    if (off == -1 && PyErr_Occurred())
+        return NULL;
+    Py_buffer bz, bm;
+    if (get_forcing(args[4], args[5], &bz, &bm) < 0)
+        return NULL;
+    PyObject *result = NULL;
+    if (off < 0 || off >= bz.len / (Py_ssize_t)sizeof(double)
+        || off >= bm.len / (Py_ssize_t)sizeof(double)) {
+        PyErr_SetString(PyExc_IndexError, "foilsim._rk4.outputs: forcing index out of range");
+        goto done;
+    }
+    double dz = ((const double *)bz.buf)[off], dm = ((const double *)bm.buf)[off];
+    double z = x[0], theta = x[1], w = x[2], q = x[3];
+    if (isinf(theta) || 1.0 - c[P_A3] * c[P_B1] == 0.0 || 1.0 - n[P_A3] * n[P_B1] == 0.0) {
+        result = Py_NewRef(Py_None);
+        goto done;
+    }
+    /* PlantModel.output_values */
+    double w_dot, q_dot;
+    body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm, &w_dot, &q_dot);
+    double ct = cos(theta), st = sin(theta);
+    double z_dot = w * ct - c[P_SPEED] * st;
+    double z_ddot = w_dot * ct - q * (w * st + c[P_SPEED] * ct);
+    /* _nominal_terms(nominal, flap_acc, z, theta, z_dot, q): its cos and sin are ct, st */
+    const double cn = ct, sn = st;
+    if (cn == 0.0) {
+        result = Py_NewRef(Py_None);
+        goto done;
+    }
+    double wn = (z_dot + n[P_SPEED] * sn) / cn;
+    double wd0, qd0;
+    body_accelerations(n, z, theta, wn, q, 0.0, 0.0, 0.0, 0.0, &wd0, &qd0);
+    double f0 = wd0 * cn - q * (wn * sn + n[P_SPEED] * cn), f1 = qd0;
+    double b00 = n[P_COUNT] * cn, b01 = n[P_COUNT + 1] * cn;
+    double b10 = n[P_COUNT + 2], b11 = n[P_COUNT + 3];
+    /* exact2.matvec: fma(b00, u0, b01 * u1), fma(b10, u0, b11 * u1) */
+    double bu0 = fma(b00, d_f, b01 * d_a), bu1 = fma(b10, d_f, b11 * d_a);
+    result = Py_BuildValue("(ddddddd)", z_dot, (z_ddot - f0) - bu0, (q_dot - f1) - bu1,
+                           f0, f1, b00, b01);
+done:
+    PyBuffer_Release(&bm);
+    PyBuffer_Release(&bz);
+    return result;
+}
 
 static PyObject *
 rk4_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -170,6 +292,9 @@ done:
 static PyMethodDef rk4_methods[] = {
     {"advance", (PyCFunction)(void (*)(void))rk4_advance, METH_FASTCALL,
      "advance(x, d_f, d_a, n_sub, packed, dz, dm, off) -> [z, theta, w, q] or None"},
+    {"outputs", (PyCFunction)(void (*)(void))rk4_outputs, METH_FASTCALL,
+     "outputs(x, d_f, d_a, packed, dz, dm, off, nominal) -> (z_dot, dist_z, dist_theta, f0, "
+     "f1, B00, B01) or None"},
     {NULL, NULL, 0, NULL},
 };
 

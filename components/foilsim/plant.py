@@ -137,19 +137,20 @@ def perturbed_coefficients(
 
 
 def _load_kernel():
-    """``foilsim._rk4.advance`` (the C RK4), or None: FOILSIM_NATIVE_PLANT=0 or not built."""
+    """The module ``foilsim._rk4`` (the C kernel), or None: FOILSIM_NATIVE_PLANT=0 or not built."""
     if os.environ.get("FOILSIM_NATIVE_PLANT", "1").strip() == "0":
         return None
     try:
         from foilsim import _rk4
     except ImportError:
         return None
-    return _rk4.advance if getattr(_rk4, "PACKED_COUNT", None) == 19 else None
+    return _rk4 if getattr(_rk4, "PACKED_COUNT", None) == 19 else None
 
 
 KERNEL = _load_kernel()
-"""The C RK4 ``foilsim._rk4.advance`` when it is built and enabled, else None (the plants then
-integrate in Python); :attr:`PlantModel.native` chooses per plant."""
+"""The C kernel ``foilsim._rk4`` (``advance``: the RK4 of :meth:`PlantModel.advance`;
+``outputs``: the arithmetic of :meth:`PlantModel.output_values`) when it is built and enabled,
+else None (the plants then compute in Python); :attr:`PlantModel.native` chooses per plant."""
 
 
 def _packed_kernel_args(c: Coefficients, lim: PlantLimits, h: float) -> bytes:
@@ -159,6 +160,15 @@ def _packed_kernel_args(c: Coefficients, lim: PlantLimits, h: float) -> bytes:
         "=19d", h, c.speed, c.a3, c.b1, -c.a1, c.a2, c.a4, c.a5, -c.b2, c.b3, c.b4, c.b5,
         c.a6, c.a7, c.b6, c.b7, -lim.foil_depth, lim.max_heave, lim.max_pitch,
     )
+
+
+def _packed_nominal(c: Coefficients, flap_acc) -> bytes:
+    """The 23 doubles of the nominal model the C kernel's ``outputs`` reads: the coefficients in
+    the order of :func:`_packed_kernel_args` (step and limits unused, 0) and the flap matrix
+    ``flap_acc`` = :func:`_flap_accelerations` (B00, B01, B10, B11)."""
+    (b00, b01), (b10, b11) = flap_acc
+    return _packed_kernel_args(c, PlantLimits(0.0, 0.0, 0.0), 0.0) + struct.pack(
+        "=4d", b00, b01, b10, b11)
 
 
 def _body_accelerations(c: Coefficients, z, theta, w, q, d_f, d_a, dz, dm):
@@ -416,6 +426,7 @@ class PlantModel:
         self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
         self._zeros_array = np.zeros(0)
         self._packed = (None, None, None, b"")  # (coeffs, limits, h, kernel arguments)
+        self._npacked = (None, None, b"")  # (nominal, flap matrix, kernel arguments)
         self.native = KERNEL is not None
         self.reset()
 
@@ -541,11 +552,8 @@ class PlantModel:
         k = self.k
         x = self.x
         if self.native and KERNEL is not None and type(n_sub) is int and type(x) is list:
-            c, lim, packed = self.coeffs, self.limits, self._packed
-            if packed[0] is not c or packed[1] is not lim or packed[2] is not h:
-                packed = self._packed = (c, lim, h, _packed_kernel_args(c, lim, h))
             dz, dm, off = self._forcing_arrays(2 * k, 2 * n_sub + 1)
-            x = KERNEL(x, d_f, d_a, n_sub, packed[3], dz, dm, off)
+            x = KERNEL.advance(x, d_f, d_a, n_sub, self._kernel_args(), dz, dm, off)
             if x is not None:
                 self.x = x
                 self.k = k + n_sub
@@ -613,6 +621,15 @@ class PlantModel:
         self.k = k + n_sub
         self._n_sub_last = n_sub
 
+    def _kernel_args(self) -> bytes:
+        """:func:`_packed_kernel_args` of the current coefficients, limits and step (cached by
+        identity: the attributes may be replaced, the frozen objects not changed)."""
+        c, lim, h, packed = self._packed
+        if c is not self.coeffs or lim is not self.limits or h is not self.h:
+            packed = _packed_kernel_args(self.coeffs, self.limits, self.h)
+            self._packed = (self.coeffs, self.limits, self.h, packed)
+        return packed
+
     def _check(self, x, t) -> None:
         z, theta = x[0], x[1]
         lim = self.limits
@@ -645,21 +662,36 @@ class PlantModel:
     def output_values(self, u) -> tuple:
         """:meth:`outputs` as Python floats (z, theta, z_dot, theta_dot, w, dist_z, dist_theta,
         wave_elevation) (theta_dot = q)."""
-        z, theta, w, q = self.x
+        x = self.x
+        z, theta, w, q = x
         k = self.k
+        pair = fast_pair(u)
+        d_f, d_a = (float(u[0]), float(u[1])) if pair is None else pair
+        nominal = self.nominal
+        if nominal is not self._flap_key:
+            self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
+        if self.native and KERNEL is not None and type(x) is list and exact2.EXACT:
+            # the C kernel: the same operations as below (exact2.matvec as C's fma)
+            npk = self._npacked
+            if npk[0] is not nominal or npk[1] is not self._flap_acc:
+                npk = self._npacked = (nominal, self._flap_acc,
+                                       _packed_nominal(nominal, self._flap_acc))
+            dz, dm, off = self._forcing_arrays(2 * k, 1)
+            r = KERNEL.outputs(x, d_f, d_a, self._kernel_args(), dz, dm, off, npk[2])
+            if r is not None:
+                z_dot, dist_z, dist_theta, f0, f1, b00, b01 = r
+                (_, _), (b10, b11) = fa = self._flap_acc
+                # the memo of _nominal_terms, as its call below would leave it
+                _NOMINAL_MEMO[0] = (nominal, fa, z, theta, z_dot, q, (f0, f1, b00, b01, b10, b11))
+                return z, theta, z_dot, q, w, dist_z, dist_theta, self._elevation_at(k)
         # the forcing at t0 + k h = half-step index 2k (the last stage of the previous advance)
         dz_all, dm_all, off = self._forcing_span(2 * k, 1)
         dz, dm = dz_all[off], dm_all[off]
-        pair = fast_pair(u)
-        d_f, d_a = (float(u[0]), float(u[1])) if pair is None else pair
         c = self.coeffs
         w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
         ct, st = math.cos(theta), math.sin(theta)
         z_dot = w * ct - c.speed * st
         z_ddot = w_dot * ct - q * (w * st + c.speed * ct)
-        nominal = self.nominal
-        if nominal is not self._flap_key:
-            self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
         f0, f1, b00, b01, b10, b11 = _nominal_terms(nominal, self._flap_acc, z, theta, z_dot, q)
         # B u as numpy's 2x2 product rounds it (a fused multiply-add, foilsim.exact2)
         bu0, bu1 = exact2.matvec(b00, b01, b10, b11, d_f, d_a)

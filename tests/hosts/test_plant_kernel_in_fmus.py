@@ -37,7 +37,7 @@ import sys
 from fmpy import simulate_fmu
 simulate_fmu(sys.argv[1], stop_time=0.05)
 plant, rk4 = sys.modules["foilsim.plant"], sys.modules["foilsim._rk4"]
-print(plant.KERNEL is rk4.advance, "resources/foilsim" in rk4.__file__, rk4.__file__)
+print(plant.KERNEL is rk4, "resources/foilsim" in rk4.__file__, rk4.__file__)
 """
 
 

@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def kernel():
-    """foilsim._rk4.advance, built here if needed; skip where it cannot be built."""
+    """The module foilsim._rk4, built here if needed; skip where it cannot be built."""
     if plant_mod.KERNEL is not None:
         return plant_mod.KERNEL
     if os.environ.get("FOILSIM_NATIVE_PLANT", "1").strip() == "0":
@@ -46,7 +46,7 @@ def kernel():
         pytest.skip(f"the plant kernel cannot be built here: {reason}")
     from foilsim import _rk4
 
-    return _rk4.advance
+    return _rk4
 
 
 @pytest.fixture
@@ -75,12 +75,14 @@ class TableForcing:
 def _pair(rng, seed):
     """Two plants with the same random coefficients, forcing, step and limits: C and Python."""
     coeffs = perturbed_coefficients(NOMINAL, 0.3, seed)
+    nominal = NOMINAL if seed % 2 else perturbed_coefficients(NOMINAL, 0.2, seed + 1000)
     forcing = TableForcing(rng) if rng.random() < 0.8 else None
     h = float(rng.choice([1e-3, 5e-4, 2e-3, 1.0 / 3.0 * 1e-2]))
     t0 = float(rng.uniform(0.0, 10.0))
     made = []
     for native in (True, False):
-        p = PlantModel(coeffs=coeffs, forcing_grid=forcing, internal_step=h, start_time=t0)
+        p = PlantModel(coeffs=coeffs, forcing_grid=forcing, internal_step=h, start_time=t0,
+                       nominal=nominal)
         p.native = native
         made.append(p)
     return made
@@ -127,8 +129,31 @@ def test_random_states_flaps_and_forcing_bit_for_bit(native):
             if err_c is not None:
                 diverged += 1
                 break
-            assert bits(c_plant.output_values(u)) == bits(py_plant.output_values(u)), case
+            out_c = c_plant.output_values(u)
+            memo_c = plant_mod._NOMINAL_MEMO[0]
+            out_py = py_plant.output_values(u)
+            memo_py = plant_mod._NOMINAL_MEMO[0]
+            assert bits(out_c) == bits(out_py), case
+            # the memo of _nominal_terms: same key objects (the returned ones), same values
+            assert memo_c[2] is out_c[0] and memo_c[4] is out_c[2] and memo_c[5] is out_c[3]
+            assert memo_c[0] is memo_py[0] and memo_c[1] is memo_py[1]
+            assert bits(memo_c[2:6]) == bits(memo_py[2:6]), case
+            assert bits(memo_c[6]) == bits(memo_py[6]), case
     assert diverged > 10  # the random flaps drive some runs out of the envelope: compared too
+
+
+def test_outputs_with_array_flaps_and_large_values(native):
+    """output_values with flaps as a float64 array, and at states where products are large."""
+    rng = np.random.default_rng(7)
+    c_plant, py_plant = PlantModel(), PlantModel()
+    py_plant.native = False
+    for _ in range(500):
+        x = [float(v) for v in rng.normal(0.0, 1.0, 4) * 10.0 ** rng.uniform(-8, 8, 4)]
+        x[1] = float(rng.uniform(-1.5, 1.5))
+        u = rng.normal(0.0, 1.0, 2) * 10.0 ** rng.uniform(-6, 3)
+        for p in (c_plant, py_plant):
+            p.set_state({"x": x, "k": 0})
+        assert bits(c_plant.output_values(u)) == bits(py_plant.output_values(u)), x
 
 
 @pytest.mark.parametrize("x", [
