@@ -230,7 +230,9 @@ def build_plant_kernel() -> tuple[Path | None, str]:
             partial = Path(tmp) / module.name
             proc = subprocess.run([str(partial) if a == str(module) else a for a in cmd],
                                   capture_output=True, text=True)
-            if proc.returncode != 0:
+            if proc.returncode != 0:  # no stale kernel of an older source stays behind
+                module.unlink(missing_ok=True)
+                stamp.unlink(missing_ok=True)
                 return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
             os.replace(partial, module)  # atomic: a running process keeps the old inode
         stamp.write_text(digest)
