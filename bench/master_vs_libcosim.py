@@ -1,7 +1,7 @@
 """Our master vs libcosim on the same SSP archive: wall time per run and the ratio.
 
-Per controller, the archive ``ssp/build/ClosedLoop_<Controller>.ssp`` (``make ssp``; packed into
-a temporary folder when absent) runs ``--stop`` s at its 5 ms OSP step:
+Per controller, the archive ``ClosedLoop_<Controller>.ssp`` (what ``make ssp`` writes, packed
+afresh into a temporary folder from ``fmus/``) runs ``--stop`` s at its 5 ms OSP step:
 
 - ours: ``foilcosim.master.simulate`` (fmpy), default Gauss-Seidel ordering and 'jacobi-plain'
   (libcosim's semantics: the two engines agree bit for bit, tests/system/test_libcosim.py);
@@ -29,7 +29,7 @@ from foilcosim.engines import NANOSECONDS, run_libcosim
 from foilcosim.fmubuild import ROOT, build_all
 from foilcosim.master import MasterOptions, simulate
 from foilcosim.ssd import read_ssp
-from foilcosim.system import CONTROLLERS, pack_all
+from foilcosim.system import pack_all
 
 
 def timed(fn) -> float:
@@ -39,9 +39,9 @@ def timed(fn) -> float:
 
 
 def archives(fmu_dir: Path, tmp: Path) -> list[Path]:
-    """The packed archives, one per controller (ssp/build or freshly packed into tmp)."""
-    packed = sorted((ROOT / "ssp" / "build").glob("ClosedLoop_*.ssp"))
-    return packed if len(packed) == len(CONTROLLERS) else list(pack_all(fmu_dir, tmp))
+    """The archives, one per controller, packed afresh into tmp from the FMUs in `fmu_dir` (an
+    ssp/build archive from an earlier `make ssp` may hold older FMUs)."""
+    return list(pack_all(fmu_dir, tmp))
 
 
 def libcosim_bare(archive: Path, stop: float) -> None:
