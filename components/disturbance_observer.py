@@ -62,8 +62,9 @@ class DisturbanceObserver(SampledSlave):
         return Observer(self.config, step)
 
     def sample(self):
-        ref = [getattr(self, n) for n, _ in REFERENCES]
+        v = self.__dict__
         self.dhat_z, self.dhat_theta = self.core.step_values(  # Python floats
-            (self.z, self.theta), (self.z_dot, self.theta_dot), (self.flap_fore, self.flap_aft),
-            (ref[0], ref[3]), (ref[1], ref[4]), (ref[2], ref[5]),
+            (v["z"], v["theta"]), (v["z_dot"], v["theta_dot"]), (v["flap_fore"], v["flap_aft"]),
+            (v["z_ref"], v["theta_ref"]), (v["z_ref_dot"], v["theta_ref_dot"]),
+            (v["z_ref_ddot"], v["theta_ref_ddot"]),
         )

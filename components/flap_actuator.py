@@ -57,8 +57,11 @@ class FlapActuator(FoilSlave):
         return (self.cmd_fore, self.cmd_aft)
 
     def advance(self, time, n_sub):
-        cmd = self._cmd()
-        self._publish(self.core.step(cmd, n_sub * self.internal_step_size))
+        cmd, core = self._cmd(), self.core
+        # step_values + saturated: the floats and flags of core.step's ActuatorOutputs
+        self.flap_fore, self.flap_aft, self.excess_fore, self.excess_aft = core.step_values(
+            cmd, n_sub * self.internal_step_size)
+        self.saturated_fore, self.saturated_aft = core.saturated
         # ideal servo: step(cmd) gives evaluate(cmd) (foilsim.actuator), so the published
         # outputs are those of the held command: no re-evaluation at the next read
         self._live_key = struct.pack("<2d", *cmd) if self.core.feedthrough else None

@@ -235,6 +235,13 @@ class FlapServo:
         return self.params.feedthrough
 
     @property
+    def saturated(self) -> tuple[bool, bool]:
+        """Per flap, a limit (position or rate) acted in the last :meth:`step` (the
+        ``saturated`` flags of its :class:`ActuatorOutputs`)."""
+        (p0, p1), (r0, r1) = self._pos, self._rate
+        return p0 or r0, p1 or r1
+
+    @property
     def flap(self) -> np.ndarray:
         """Applied angles [fore, aft] [rad] (a copy)."""
         return np.array(self._flap)

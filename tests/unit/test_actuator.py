@@ -210,3 +210,18 @@ def test_bad_initial_and_shape():
         FlapServo(initial=(0.0, 1.0))
     with pytest.raises(ValueError, match="2 values"):
         FlapServo().step((0.0, 0.0, 0.0), 5e-3)
+
+
+@pytest.mark.parametrize("rate_limit, time_constant", [(0.0, 0.0), (0.5, 0.0), (0.0, 0.05),
+                                                       (0.5, 0.05)])
+def test_step_values_and_saturated_equal_step(rate_limit, time_constant):
+    """The FMU's path (step_values + saturated) gives step()'s outputs bit for bit."""
+    params = ActuatorParameters(limit_fore=0.2, limit_aft=0.3, rate_limit=rate_limit,
+                                time_constant=time_constant)
+    a, b = FlapServo(params), FlapServo(params)
+    rng = np.random.default_rng(7)
+    for cmd in rng.uniform(-0.6, 0.6, size=(300, 2)):
+        out = a.step(cmd, 0.005)
+        f0, f1, e0, e1 = b.step_values(cmd, 0.005)
+        assert (f0, f1) == tuple(out.flap.tolist()) and (e0, e1) == tuple(out.excess.tolist())
+        assert b.saturated == out.saturated
