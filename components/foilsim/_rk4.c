@@ -70,30 +70,41 @@ get_forcing(PyObject *oz, PyObject *om, Py_buffer *bz, Py_buffer *bm)
     return 0;
 }
 
+/* The common leading arguments (x: list of 4 floats, d_f, d_a) of both entry points, with
+ * the argument count (8); -1 with a Python exception set when one is wrong. */
+static int
+state_and_flaps(const char *fn, PyObject *const *args, Py_ssize_t nargs, double *x,
+                double *d_f, double *d_a)
+{
+    if (nargs != 8) {
+        PyErr_Format(PyExc_TypeError, "%s: needs 8 arguments", fn);
+        return -1;
+    }
+    PyObject *xs = args[0];
+    if (!PyList_CheckExact(xs) || PyList_GET_SIZE(xs) != 4) {
+        PyErr_Format(PyExc_TypeError, "%s: x must be a list of 4 floats", fn);
+        return -1;
+    }
+    for (int i = 0; i < 4; i++) {
+        x[i] = PyFloat_AsDouble(PyList_GET_ITEM(xs, i));
+        if (x[i] == -1.0 && PyErr_Occurred())
+            return -1;
+    }
+    *d_f = PyFloat_AsDouble(args[1]);
+    if (*d_f == -1.0 && PyErr_Occurred())
+        return -1;
+    *d_a = PyFloat_AsDouble(args[2]);
+    if (*d_a == -1.0 && PyErr_Occurred())
+        return -1;
+    return 0;
+}
+
 static PyObject *
 rk4_outputs(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.outputs: needs 8 arguments");
-        return NULL;
-    }
-    PyObject *xs = args[0];
-    if (!PyList_CheckExact(xs) || PyList_GET_SIZE(xs) != 4) {
-        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.outputs: x must be a list of 4 floats");
-        return NULL;
-    }
-    double x[4];
-    for (int i = 0; i < 4; i++) {
-        x[i] = PyFloat_AsDouble(PyList_GET_ITEM(xs, i));
-        if (x[i] == -1.0 && PyErr_Occurred())
-            return NULL;
-    }
-    double d_f = PyFloat_AsDouble(args[1]);
-    if (d_f == -1.0 && PyErr_Occurred())
-        return NULL;
-    double d_a = PyFloat_AsDouble(args[2]);
-    if (d_a == -1.0 && PyErr_Occurred())
+    double x[4], d_f, d_a;
+    if (state_and_flaps("foilsim._rk4.outputs", args, nargs, x, &d_f, &d_a) < 0)
         return NULL;
     if (!PyBytes_CheckExact(args[3]) || PyBytes_GET_SIZE(args[3]) != P_COUNT * sizeof(double)
         || !PyBytes_CheckExact(args[7])
@@ -155,26 +166,8 @@ static PyObject *
 rk4_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: needs 8 arguments");
-        return NULL;
-    }
-    PyObject *xs = args[0];
-    if (!PyList_CheckExact(xs) || PyList_GET_SIZE(xs) != 4) {
-        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: x must be a list of 4 floats");
-        return NULL;
-    }
-    double x[4];
-    for (int i = 0; i < 4; i++) {
-        x[i] = PyFloat_AsDouble(PyList_GET_ITEM(xs, i));
-        if (x[i] == -1.0 && PyErr_Occurred())
-            return NULL;
-    }
-    double d_f = PyFloat_AsDouble(args[1]);
-    if (d_f == -1.0 && PyErr_Occurred())
-        return NULL;
-    double d_a = PyFloat_AsDouble(args[2]);
-    if (d_a == -1.0 && PyErr_Occurred())
+    double x[4], d_f, d_a;
+    if (state_and_flaps("foilsim._rk4.advance", args, nargs, x, &d_f, &d_a) < 0)
         return NULL;
     Py_ssize_t n_sub = PyLong_AsSsize_t(args[3]);
     if (n_sub == -1 && PyErr_Occurred())

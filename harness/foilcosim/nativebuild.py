@@ -91,8 +91,8 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def compile_command(output: Path) -> tuple[list[str] | None, str]:
-    """The compiler command for ``output``, or None and the reason it cannot be built here."""
+def _compiler():
+    """(cc, Python include folder), or (None, the reason nothing can be compiled here)."""
     if sys.platform != "linux":
         return None, f"platform {sys.platform}: only linux64 is built"
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
@@ -101,6 +101,14 @@ def compile_command(output: Path) -> tuple[list[str] | None, str]:
     include = Path(sysconfig.get_paths()["include"])
     if not (include / "Python.h").exists():
         return None, f"no Python headers ({include}/Python.h missing)"
+    return cc, include
+
+
+def compile_command(output: Path) -> tuple[list[str] | None, str]:
+    """The compiler command for ``output``, or None and the reason it cannot be built here."""
+    cc, include = _compiler()
+    if cc is None:
+        return None, include
     fmi = _fmi_headers()
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
@@ -208,14 +216,9 @@ def build_plant_kernel() -> tuple[Path | None, str]:
     FOILSIM_NATIVE_PLANT=0, nothing is built and the plant keeps its Python RK4."""
     if os.environ.get(PLANT_KERNEL_SWITCH, "1").strip() == "0":
         return None, f"{PLANT_KERNEL_SWITCH}=0"
-    if sys.platform != "linux":
-        return None, f"platform {sys.platform}: only linux is built"
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        return None, "no C compiler (cc/gcc) found"
-    include = Path(sysconfig.get_paths()["include"])
-    if not (include / "Python.h").exists():
-        return None, f"no Python headers ({include}/Python.h missing)"
+    cc, include = _compiler()
+    if cc is None:
+        return None, include
     module = plant_kernel_path()
     cmd = [cc, *PLANT_KERNEL_CFLAGS, "-shared", f"-I{include}", str(PLANT_KERNEL_SOURCE),
            "-o", str(module), "-lm"]
