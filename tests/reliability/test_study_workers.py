@@ -71,11 +71,32 @@ def _workers(pid: int) -> list[int]:
     return [c for c in _children(pid) if "resource_tracker" not in _cmdline(c)]
 
 
+def _cpu_ticks(pid: int) -> int:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return -1
+    return int(fields[11]) + int(fields[12])  # utime + stime
+
+
+def _busy_worker(workers: list[int]) -> int:
+    """A worker that is running a case (its CPU time grows over 0.2 s), so that killing it
+    loses a case; an idle worker, killed between two cases, would hold none (and the pool
+    would rightly have nothing to run again). Cases take far longer than 0.2 s."""
+    for _ in range(50):
+        before = [_cpu_ticks(w) for w in workers]
+        time.sleep(0.2)
+        for w, b in zip(workers, before, strict=True):
+            if b >= 0 and _cpu_ticks(w) > b:
+                return w
+    return workers[0]
+
+
 def test_killing_one_worker_costs_no_case(fmu_dir, tmp_path):
     proc, lines, reader = _start_study(tmp_path, fmu_dir)
     workers = _workers(proc.pid)
     assert len(workers) == 2, [_cmdline(c) for c in _children(proc.pid)]
-    os.kill(workers[0], signal.SIGKILL)
+    os.kill(_busy_worker(workers), signal.SIGKILL)
     out = proc.stdout.read()
     proc.wait(timeout=600)
     reader.join(10)
