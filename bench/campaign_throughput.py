@@ -73,7 +73,7 @@ def main(argv=None) -> int:
                 record(label, out, t0, run_campaign(spec, out, fmu_dir, workers=workers))
             t0 = time.perf_counter()
             with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                              host="127.0.0.1", dashboard_address=None) as cluster:
+                              host="127.0.0.1", dashboard_address=":0") as cluster:
                 for label in ("dask, cold", "dask, 2 workers"):
                     out = Path(tmp) / f"{rep}_{label[6:]}"
                     t0 = t0 if label == "dask, cold" else time.perf_counter()

@@ -77,7 +77,7 @@ def test_dask_cluster_gives_the_same_table(spec, local_run, fmu_dir, tmp_path):
 
     out_local, _, _ = local_run
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:
         run = run_campaign(spec, tmp_path, fmu_dir, scheduler=cluster.scheduler_address)
     assert run.n_run == 4 and run.engine.startswith("dask tcp://127.0.0.1:")
     for name in ("cases", "summary"):
@@ -163,7 +163,7 @@ def test_one_ctrl_c_stops_a_dask_campaign_and_keeps_the_finished_rows(fmu_dir, t
     stream = _StopOnFirstCase()
     monkeypatch.setattr("sys.stderr", stream)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:
         code = main(["campaign", str(spec_file), "--out", str(tmp_path / "out"), "--fmu-dir",
                      str(fmu_dir), "--no-build", "--scheduler", cluster.scheduler_address])
     assert code == 130  # 128 + SIGINT, as the local pool
