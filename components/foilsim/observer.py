@@ -57,7 +57,7 @@ import numpy as np
 
 from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.pairs import fast_pair, float_pairs, sign
+from foilsim.pairs import checked_pair, float_pairs, sign
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -176,28 +176,9 @@ class ObserverParameters:
         return np.array([self.g_z, self.g_theta], dtype=float)
 
 
-def _vector(name: str, value, labels=("z", "theta")) -> np.ndarray:
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape != (2,):
-        raise ValueError(
-            f"DisturbanceObserver.step: {name} must hold 2 values {list(labels)}, got shape "
-            f"{np.shape(value)}"
-        )
-    for i in range(2):
-        if not math.isfinite(v[i]):
-            raise ValueError(
-                f"DisturbanceObserver.step: {name}[{i}] ({labels[i]}) = {v[i]!r}: must be finite"
-            )
-    return v
-
-
 def _vector2(name: str, value, labels=("z", "theta")) -> tuple[float, float]:
-    """:func:`_vector` as two Python floats (fast path: :func:`foilsim.pairs.fast_pair`)."""
-    pair = fast_pair(value)
-    if pair is not None:
-        return pair
-    a, b = _vector(name, value, labels).tolist()  # the checked path (raises with the message)
-    return a, b
+    """An input pair of :meth:`DisturbanceObserver.step` as two Python floats, checked."""
+    return checked_pair("DisturbanceObserver.step", name, value, labels)
 
 
 class DisturbanceObserver:

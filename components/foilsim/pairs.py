@@ -9,9 +9,11 @@ which raises with the caller's message (component, argument, channel).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["fast_pair", "float_pairs", "sign"]
+__all__ = ["checked_pair", "fast_pair", "float_pairs", "sign"]
 
 
 def fast_pair(value) -> tuple[float, float] | None:
@@ -31,6 +33,25 @@ def fast_pair(value) -> tuple[float, float] | None:
         if a - a == 0.0 and b - b == 0.0:
             return a, b
     return None
+
+
+def checked_pair(where: str, name: str, value, labels=None) -> tuple[float, float]:
+    """The two finite floats of ``value``: :func:`fast_pair`, else the checked conversion, whose
+    ValueError names ``where`` (e.g. ``'DisturbanceObserver.step'``), the argument and, with
+    ``labels`` (the two channel names), the channel."""
+    pair = fast_pair(value)
+    if pair is not None:
+        return pair
+    v = np.asarray(value, dtype=float).reshape(-1)
+    if v.shape != (2,):
+        held = f" {list(labels)}" if labels else ""
+        raise ValueError(f"{where}: {name} must hold 2 values{held}, got shape {np.shape(value)}")
+    for i in range(2):
+        if not math.isfinite(v[i]):
+            channel = f" ({labels[i]})" if labels else ""
+            raise ValueError(f"{where}: {name}[{i}]{channel} = {v[i]!r}: must be finite")
+    a, b = v.tolist()
+    return a, b
 
 
 def float_pairs(values) -> bool:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foilsim import exact2
-from foilsim.pairs import fast_pair, float_pairs, sign
+from foilsim.pairs import checked_pair, float_pairs, sign
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
@@ -104,25 +104,6 @@ def regularised_sig(e, r: float, e_c: float) -> tuple[np.ndarray, np.ndarray]:
     sig_out = np.sign(e) * safe**r
     dsig_out = r * safe ** (r - 1.0)
     return np.where(outer, sig_out, sig_in), np.where(outer, dsig_out, dsig_in)
-
-
-def _vec(owner: str, name: str, value) -> np.ndarray:
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape != (2,):
-        raise ValueError(f"{owner}.step: {name} must hold 2 values, got shape {np.shape(value)}")
-    for i in range(2):
-        if not math.isfinite(v[i]):
-            raise ValueError(f"{owner}.step: {name}[{i}] = {v[i]!r}: must be finite")
-    return v
-
-
-def _vec2(owner: str, name: str, value) -> tuple[float, float]:
-    """:func:`_vec` as two Python floats (fast path: :func:`foilsim.pairs.fast_pair`)."""
-    pair = fast_pair(value)
-    if pair is not None:
-        return pair
-    a, b = _vec(owner, name, value).tolist()  # the checked path (raises with the message)
-    return a, b
 
 
 class _RegularisedSig:
@@ -372,15 +353,9 @@ class _SlidingModeBase:
                     "(-pi/2, pi/2)"
                 )
             return vals
-        vals = (
-            _vec2(o, "x1", x1),
-            _vec2(o, "x2", x2),
-            _vec2(o, "xd", xd),
-            _vec2(o, "xd_dot", xd_dot),
-            _vec2(o, "xd_ddot", xd_ddot),
-            _vec2(o, "d_hat", d_hat),
-            _vec2(o, "excess", excess),
-        )
+        where = f"{o}.step"
+        vals = tuple(checked_pair(where, name, v) for name, v in zip(
+            ("x1", "x2", "xd", "xd_dot", "xd_ddot", "d_hat", "excess"), vals, strict=True))
         if not abs(vals[0][1]) < 0.5 * math.pi:
             raise ValueError(
                 f"{o}.step: x1[1] (theta) = {np.float64(vals[0][1])!r} rad: allowed range is "
