@@ -51,6 +51,16 @@ body_accelerations(const double *c, double z, double theta, double w, double q, 
     *q_dot = (rm - c[P_B1] * rz) / det;
 }
 
+/* One RK4 stage of foilsim.plant.PlantModel.advance: (z_dot, w_dot, q_dot) at the state
+ * (z, theta, w, q) with flaps (d_f, d_a) and forcing (dz, dm); theta_dot is q itself. */
+static inline void
+stage(const double *c, double z, double theta, double w, double q, double d_f, double d_a,
+      double dz, double dm, double *kz, double *kw, double *kq)
+{
+    body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm, kw, kq);
+    *kz = w * cos(theta) - c[P_SPEED] * sin(theta);
+}
+
 static int
 get_forcing(PyObject *oz, PyObject *om, Py_buffer *bz, Py_buffer *bm)
 {
@@ -183,18 +193,9 @@ rk4_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         return NULL;
 
     Py_buffer bz, bm;
-    if (PyObject_GetBuffer(args[5], &bz, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+    if (get_forcing(args[5], args[6], &bz, &bm) < 0)
         return NULL;
-    if (PyObject_GetBuffer(args[6], &bm, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
-        PyBuffer_Release(&bz);
-        return NULL;
-    }
     PyObject *result = NULL;
-    if (bz.itemsize != sizeof(double) || bm.itemsize != sizeof(double) || !bz.format
-        || !bm.format || strcmp(bz.format, "d") != 0 || strcmp(bm.format, "d") != 0) {
-        PyErr_SetString(PyExc_TypeError, "foilsim._rk4.advance: forcing must be float64");
-        goto done;
-    }
     Py_ssize_t len_z = bz.len / (Py_ssize_t)sizeof(double);
     Py_ssize_t len_m = bm.len / (Py_ssize_t)sizeof(double);
     if (n_sub < 0 || off < 0 || off + 2 * n_sub >= len_z || off + 2 * n_sub >= len_m) {
@@ -203,55 +204,37 @@ rk4_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     const double *dz_all = (const double *)bz.buf, *dm_all = (const double *)bm.buf;
 
-    const double h = p[P_H], speed = p[P_SPEED], a3 = p[P_A3], b1 = p[P_B1];
-    const double na1 = p[P_NA1], a2 = p[P_A2], a4 = p[P_A4], a5 = p[P_A5];
-    const double nb2 = p[P_NB2], b3 = p[P_B3], b4 = p[P_B4], b5 = p[P_B5];
-    const double flap_z = p[P_A6] * d_f, flap_m = p[P_A7] * d_a;
-    const double flap_mz = p[P_B6] * d_f, flap_mm = p[P_B7] * d_a;
-    const double det = 1.0 - a3 * b1;
+    const double h = p[P_H];
     const double hh = 0.5 * h, h6 = h / 6.0;
     const double z_low = p[P_ZLOW], z_max = p[P_ZMAX], th_max = p[P_THMAX];
     double z = x[0], th = x[1], w = x[2], q = x[3];
-    int ok = det != 0.0;
+    int ok = 1.0 - p[P_A3] * p[P_B1] != 0.0;  /* the mass matrix's determinant */
 
     for (Py_ssize_t i = 0; ok && i < n_sub; i++) {
         Py_ssize_t j = off + 2 * i;
         double dz1 = dz_all[j + 1], dm1 = dm_all[j + 1];
-        double rz, rm, za, ta, wa, qa;
+        double za, ta, wa, qa, k1z, k1w, k1q, k2z, k2w, k2q, k3z, k3w, k3q, k4z, k4w, k4q;
         /* k1 at x (k1 of theta is q itself) */
         if (isinf(th)) { ok = 0; break; }
-        rz = na1 * w - a2 * z - a4 * q - a5 * th - flap_z - flap_m + dz_all[j];
-        rm = nb2 * w - b3 * z - b4 * q - b5 * th - flap_mz - flap_mm + dm_all[j];
-        double k1z = w * cos(th) - speed * sin(th);
-        double k1w = (rz - a3 * rm) / det;
-        double k1q = (rm - b1 * rz) / det;
+        stage(p, z, th, w, q, d_f, d_a, dz_all[j], dm_all[j], &k1z, &k1w, &k1q);
         /* k2 at x + h/2 k1 */
         za = z + hh * k1z; ta = th + hh * q; wa = w + hh * k1w; qa = q + hh * k1q;
         if (isinf(ta)) { ok = 0; break; }
-        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1;
-        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1;
-        double k2z = wa * cos(ta) - speed * sin(ta);
+        stage(p, za, ta, wa, qa, d_f, d_a, dz1, dm1, &k2z, &k2w, &k2q);
         double k2t = qa;
-        double k2w = (rz - a3 * rm) / det;
-        double k2q = (rm - b1 * rz) / det;
         /* k3 at x + h/2 k2 */
         za = z + hh * k2z; ta = th + hh * k2t; wa = w + hh * k2w; qa = q + hh * k2q;
         if (isinf(ta)) { ok = 0; break; }
-        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1;
-        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1;
-        double k3z = wa * cos(ta) - speed * sin(ta);
+        stage(p, za, ta, wa, qa, d_f, d_a, dz1, dm1, &k3z, &k3w, &k3q);
         double k3t = qa;
-        double k3w = (rz - a3 * rm) / det;
-        double k3q = (rm - b1 * rz) / det;
         /* k4 at x + h k3 */
         za = z + h * k3z; ta = th + h * k3t; wa = w + h * k3w; qa = q + h * k3q;
         if (isinf(ta)) { ok = 0; break; }
-        rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz_all[j + 2];
-        rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm_all[j + 2];
-        double zn = z + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + (wa * cos(ta) - speed * sin(ta)));
+        stage(p, za, ta, wa, qa, d_f, d_a, dz_all[j + 2], dm_all[j + 2], &k4z, &k4w, &k4q);
+        double zn = z + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z);
         double tn = th + h6 * (q + 2.0 * k2t + 2.0 * k3t + qa);
-        double wn = w + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + (rz - a3 * rm) / det);
-        double qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + (rm - b1 * rz) / det);
+        double wn = w + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
+        double qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
         /* envelope, as the Python fast path (NaN fails every comparison) */
         if (!(z_low <= zn && fabs(zn) <= z_max && fabs(tn) <= th_max
               && wn - wn == 0.0 && qn - qn == 0.0)) {
