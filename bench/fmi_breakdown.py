@@ -1,12 +1,12 @@
 """Where the FMI tax goes: the closed loop through the FMUs, split per layer and component.
 
 The FMUs' Python code runs in this interpreter (our native layer uses the running one), so the
-slave methods can be timed from here. The master's Gauss-Seidel round runs in C
-(foilcosim.gsround: one ctypes call per macro step for every fmi2SetReal/fmi2DoStep/
-fmi2GetReal); that call is wrapped, and so are the shared base's ``do_step``/``get_real``/
-``set_real`` (called by the native layer only where it cannot read or write the slave's
-values itself: live outputs) and each component's ``advance`` (the core step and publishing
-its outputs). Per macro step and component, in us:
+slave methods can be timed from here. The master's round runs in C (foilcosim.master.fmiround:
+one ctypes call per macro step for every fmi2SetReal/fmi2DoStep/fmi2GetReal); that call is
+wrapped, and so are the shared base's ``do_step``/``get_real``/``set_real`` (called by the
+native layer only where it cannot read or write the slave's values itself: live outputs) and
+each component's ``advance`` (the core step and publishing its outputs). Per macro step and
+component, in us:
 
     base     - the slave's do_step/get_real/set_real minus ``advance`` (fmu_base: guards, the
                fixed-step check, live-output getters)
@@ -20,9 +20,8 @@ and for all components together:
     master   - the master's own Python (stepping loop, recording): total - C round
 
 The timers add their own overhead (about 0.5 us per wrapped call), so the parts add up to more
-than the plain loop; the plain loops are timed first, without wrappers: with the C round and
-with the master's Python round (``FOILCOSIM_NATIVE_ROUND=0`` semantics: three ctypes calls per
-FMU). CPU time of the process (``time.process_time``), fastest of ``--repeat``.
+than the plain loop; the plain loop is timed first, without wrappers. CPU time of the process
+(``time.process_time``), fastest of ``--repeat``.
 
     .venv/bin/python bench/fmi_breakdown.py [--controller tsmc] [--stop 5] [--repeat 3]
 """
@@ -34,21 +33,17 @@ import sys
 import time
 from pathlib import Path
 
-from foilcosim import gsround
 from foilcosim.fmubuild import ROOT, build_all
-from foilcosim.master import Master, MasterOptions
+from foilcosim.master import Master, MasterOptions, fmiround
 from foilcosim.system import closed_loop
 
 LAYERS = ("base", "advance")
 
 
-def _run(system, fmus, stop: float, instrument: bool, native: bool = True):
+def _run(system, fmus, stop: float, instrument: bool):
     """Seconds of the stepping loop and, if instrumented, seconds per (component, layer)."""
     clock = time.process_time
     acc: dict = {}
-    function = gsround._function
-    if not native:
-        gsround._function = lambda: None
     master = Master(system, fmus, MasterOptions())
     restore = []
     try:
@@ -75,17 +70,15 @@ def _run(system, fmus, stop: float, instrument: bool, native: bool = True):
             for sl in master._slaves:
                 cls = type(next(iter(_instances(sl.name))))
                 wrap(cls, "advance", lambda s: (s.instance_name, "advance"))
-            wrap(gsround.NativeRound, "run", lambda s: ("", "round"))
+            wrap(fmiround.Round, "run", lambda s: ("", "round"))
         start = clock()
         master.run(stop)
         total = clock() - start
-        used = getattr(master._ordering, "_native", None) is not None
     finally:
         for owner, name, orig in restore:
             setattr(owner, name, orig)
-        gsround._function = function
         master.terminate()
-    return total, acc, used
+    return total, acc
 
 
 def _instances(name: str):
@@ -107,20 +100,14 @@ def main(argv=None) -> int:
     system = closed_loop(args.controller, fmu_dir)
     fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
     steps = round(args.stop / 0.005)
-    plain = plain_py = float("inf")
-    used = False
-    for _ in range(args.repeat):
-        total, _, used = _run(system, fmus, args.stop, False)
-        plain = min(plain, total)
-        plain_py = min(plain_py, _run(system, fmus, args.stop, False, native=False)[0])
+    plain = min(_run(system, fmus, args.stop, False)[0] for _ in range(args.repeat))
     runs = [_run(system, fmus, args.stop, True) for _ in range(args.repeat)]
-    total, acc, _ = min(runs, key=lambda r: r[0])
+    total, acc = min(runs, key=lambda r: r[0])
     us = {k: v / steps * 1e6 for k, v in acc.items()}
     names = sorted({k[0] for k in us if k[0]})
     print(f"FMI loop ({args.controller}), {args.stop:g} s at 5 ms ({steps} macro steps), us per "
           f"macro step, fastest of {args.repeat}")
-    print(f"plain loop {plain / steps * 1e6:.1f} (C round{'' if used else ' unavailable'}), "
-          f"{plain_py / steps * 1e6:.1f} (Python round); instrumented {total / steps * 1e6:.1f}")
+    print(f"plain loop {plain / steps * 1e6:.1f}; instrumented {total / steps * 1e6:.1f}")
     print(f"{'component':<18}" + "".join(f"{x:>9}" for x in LAYERS))
     sums = dict.fromkeys(LAYERS, 0.0)
     for n in names:

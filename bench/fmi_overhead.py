@@ -1,14 +1,14 @@
 """FMI overhead: the closed loop through the FMUs and our master vs the same loop in-process.
 
 Both compute bit-identical results (tests/system/test_fmi_matches_in_process.py), so the
-difference is the cost of FMI: the master's round of FMI calls (in C, foilcosim.gsround), our
-native layer (components/native: value access, the do_step call), the FMU base's guards and the
-scripts' adapters. Runs are interleaved and the fastest of ``--repeat`` is kept (the machine
-may be shared). Prints per-macro-step times and their ratio, per controller. The FMI figure is a
-whole ``simulate`` call, so it includes the master's setup and terminate (extracting, loading and
-removing the FMUs: 0.05-0.2 s per run measured here, i.e. 50-200 us per macro step of a 5 s
-run);
-bench/hot_path.py times the stepping apart from them, in CPU time.
+difference is the cost of FMI: the master's round of FMI calls (in C,
+foilcosim.master.fmiround), our native layer (components/native: value access, the do_step
+call), the FMU base's guards and the scripts' adapters. Runs are interleaved and the fastest of
+``--repeat`` is kept (the machine may be shared). Prints per-macro-step times and their ratio,
+per controller. The FMI figure is a whole ``simulate`` call, so it includes the master's setup
+and terminate (extracting, loading and removing the FMUs: 0.05-0.2 s per run measured here, i.e.
+50-200 us per macro step of a 5 s run); bench/hot_path.py times the stepping apart from them, in
+CPU time.
 
     .venv/bin/python bench/fmi_overhead.py [--stop 10] [--repeat 3]
 """

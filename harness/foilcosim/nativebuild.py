@@ -18,9 +18,9 @@ extension ``foilsim._rk4``, :func:`build_plant_kernel`) into the core package, s
 in-process loop and the FMUs (which bundle ``foilsim/``) use it; foilsim.plant falls back to
 its Python RK4 without it.
 
-It also builds, on first use, the master's C Gauss-Seidel round
+It also builds, on first use, the master's round of FMI calls
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
-Python; foilcosim.gsround), which is no part of any FMU.
+Python; foilcosim.master.fmiround), which is no part of any FMU; the master has no other round.
 """
 
 from __future__ import annotations
@@ -162,18 +162,22 @@ ROUND_SOURCE = NATIVE_SOURCES / "round" / "gsround.c"
 ROUND_LIBRARY = "libfoilcosim-round.so"
 
 
-def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
-    """Compile the master's C Gauss-Seidel round (``components/native/round/gsround.c``, plain
-    C, no Python) into ``build_dir`` (only when it changed); (library, "") or (None, reason).
+ROUND_CFLAGS = (*CFLAGS, "-ffp-contract=off", "-fno-fast-math")
+"""No fused multiply-add: a connection's factor x + offset rounds twice, in the stated order."""
 
-    Used by foilcosim.gsround; not part of any FMU."""
+
+def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
+    """Compile the master's round (``components/native/round/gsround.c``, plain C, no Python)
+    into ``build_dir`` (only when it changed); (library, "") or (None, reason).
+
+    Used by foilcosim.master.fmiround; not part of any FMU."""
     if sys.platform != "linux":
         return None, f"platform {sys.platform}"
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         return None, "no C compiler (cc/gcc) found"
     library = build_dir / ROUND_LIBRARY
-    cmd = [cc, *CFLAGS, "-shared", str(ROUND_SOURCE), "-o", str(library)]
+    cmd = [cc, *ROUND_CFLAGS, "-shared", str(ROUND_SOURCE), "-o", str(library)]
     digest = hashlib.sha256("\0".join(cmd).encode() + ROUND_SOURCE.read_bytes()).hexdigest()
     stamp = build_dir / (ROUND_LIBRARY + ".sha256")
     try:
@@ -188,7 +192,7 @@ def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
                 return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
             os.replace(partial, library)  # atomic: parallel builds never see a partial file
         stamp.write_text(digest)
-    except OSError as exc:  # a read-only checkout: the master keeps its Python round
+    except OSError as exc:  # a read-only checkout: the master reports it
         return None, f"cannot build in {build_dir}: {exc}"
     return library, ""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import io
 import math
 
@@ -279,37 +280,43 @@ def test_progress_bar_and_simulate(mock_sources):
 # the orderings as strategy objects, on recording stand-ins (no FMU) ------------------------
 
 
-class _CallLog:
-    """A stand-in for one slave: every per-step call appends (name, operation[, t, h]) to log.
+_SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                        ctypes.c_void_p)
+_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                         ctypes.c_int)
 
-    Integer in- and outputs (``n_in_int``, ``n_out_int``) send the Gauss-Seidel fast path through
-    the slave's own ``set_inputs`` / ``read_outputs``, so no ctypes buffers are needed.
+
+class _CallLog:
+    """A stand-in for one bound slave: its fmi2SetReal / fmi2DoStep / fmi2GetReal are C
+    callbacks that append (name, operation[, t, h]) to log, called by the master's C round.
+
+    One Real input (reading signal 0) and one Real output (signal `out`) each, so that every
+    set, step and get is one FMI call.
     """
 
-    def __init__(self, name, log, step_status=0):
+    def __init__(self, name, log, signals, out, step_status=0):
+        from foilcosim.master.slave import vr_array
+
         self.name, self.log, self.failed_status = name, log, -1
-        self.n_in_int, self.n_out_int, self.n_in_bool, self.n_out_bool = 1, 1, 0, 0
-        self.n_in_real = self.n_out_real = 0
-        self.in_real_scale = None
-        self._take = self.in_real_src = self.in_real_buf = self._setReal = self._c = None
-        self.in_real_vr = self.in_real_ptr = self._getReal = self.out_real_vr = None
-        self.out_real_ptr = None
+        self.signals, self.embeds_python, self.component_address = signals, False, None
+        self.n_in_real, self.n_out_real = 1, 1
+        self.n_in_int = self.n_out_int = self.n_in_bool = self.n_out_bool = 0
+        self.in_real_vr, self.out_real_vr = vr_array([0]), vr_array([1])
+        self.in_real_src, self.in_real_buf = np.array([0], dtype=np.intp), np.zeros(1)
+        self.in_real_scale, self.out_start = None, out
         self._step_status = step_status
+        self._callbacks = (_SET(lambda c, vr, n, v: self._call("set")),
+                           _STEP(self._step),
+                           _SET(lambda c, vr, n, v: self._call("read")))
+        self.functions = dict(zip(("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"),
+                                  (ctypes.cast(f, ctypes.c_void_p).value
+                                   for f in self._callbacks), strict=True))
 
-    def set_inputs(self):
-        self.log.append((self.name, "set"))
+    def _call(self, what):
+        self.log.append((self.name, what))
+        return 0
 
-    def read_outputs(self):
-        self.log.append((self.name, "read"))
-
-    def do_step(self, t, h):  # as Slave.do_step: a status above warning raises
-        from fmpy.fmi1 import FMICallException
-
-        status = self._doStep(None, t, h, 1)
-        if status > 1:
-            raise FMICallException("fmi2DoStep", status)
-
-    def _doStep(self, c, t, h, flag):  # the raw fmi2DoStep signature, returns the status
+    def _step(self, c, t, h, flag):  # the fmi2DoStep signature, returns the status
         self.log.append((self.name, "step", t, h))
         return self._step_status
 
@@ -321,8 +328,9 @@ def _strategy(name, step_status=0):
     from foilcosim.master import STRATEGIES
     from foilcosim.master.schedule import Schedule
 
-    log = []
-    a, b, f = (_CallLog(n, log, step_status if n == "b" else 0) for n in "abf")
+    log, signals = [], np.zeros(3)
+    a, b, f = (_CallLog(n, log, signals, i, step_status if n == "b" else 0)
+               for i, n in enumerate("abf"))
     # Gauss-Seidel: step a, refresh the feedthrough f, step b; f is the feedthrough component
     plan = Schedule(gs_ops=[(1, a), (0, f), (1, b)], refresh_all=[f])
     return STRATEGIES[name]([a, b, f], plan), log
@@ -364,7 +372,7 @@ def test_ordering_round_makes_the_calls_its_schedule_states(name, calls, schedul
     assert [f"{e[0]} {e[1]}" for e in log] == calls
     assert {e[2:] for e in log if e[1] == "step"} == {(0.25, H)}  # doStep(t_k, h) exactly
     log.clear()
-    strategy.round(0.375, H)  # the same calls again (the fast path is compiled once)
+    strategy.round(0.375, H)  # the same calls again (the program is compiled once)
     assert [f"{e[0]} {e[1]}" for e in log] == calls
 
 

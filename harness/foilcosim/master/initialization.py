@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from .errors import call_failure
+from .fmiround import Round
 from .slave import Slave
 from .values import apply_values
 
@@ -44,10 +45,9 @@ def initialize_slaves(slaves: Sequence[Slave], values: Mapping[str, list[tuple[A
             apply_values(sl.fmu, values[sl.name])
         for sl in slaves:
             sl.fmu.exitInitializationMode()
-        for sl in slaves:
-            sl.read_outputs()
-        for sl in refresh:
-            sl.set_inputs()
-            sl.read_outputs()
     except Exception as e:
         raise call_failure(sl, t0, e) from None
+    exchange = [("get", sl) for sl in slaves]
+    exchange += [op for sl in refresh for op in (("set", sl), ("get", sl))]
+    if exchange:  # the C round of every macro step (foilcosim.master.fmiround), no doStep here
+        Round.compile(exchange, slaves[0].signals).run(t0, 0.0)

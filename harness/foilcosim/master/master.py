@@ -200,6 +200,7 @@ class Master:
                 extracted[sl.source] = fmpy.extract(str(sl.fmu_path), unzipdir=str(target))
             sl.instantiate(extracted[sl.source])
             sl.bind(self._signals)
+        self._ordering.prepare()
 
     def _step_size(self) -> float:
         """h [s]: MasterOptions.step_size, else the SSD's OSP baseStepSize."""

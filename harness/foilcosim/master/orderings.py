@@ -2,7 +2,9 @@
 
 Every ordering has the same interface (:class:`Ordering`): built from the slaves and their
 compiled :class:`~foilcosim.master.schedule.Schedule`, it describes its round (``schedule``,
-one line per FMU operation) and does one round (``round(t_k, h)``), raising
+one line per FMU operation), states it as a ``program`` of set/step/get operations, and does
+one round (``round(t_k, h)``) by running that program in the master's C round
+(:class:`foilcosim.master.fmiround.Round`, the same for every ordering), raising
 :class:`~foilcosim.master.errors.SimulationError` for a failed FMU call.
 
 Gauss-Seidel (default). Components are stepped in :func:`foilcosim.graph.gauss_seidel_order`;
@@ -31,10 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from fmpy.fmi1 import FMICallException
-
-from ..gsround import NativeRound
-from .errors import call_failure
+from .fmiround import Round
 from .schedule import Schedule
 from .slave import Slave
 
@@ -54,6 +53,10 @@ class Ordering:
     ----------
     schedule : list of str
         The round, one ``'step X'`` / ``'refresh X'`` / ... line per operation.
+    program : list of (str, Slave)
+        The round as ``("set" | "step" | "get", slave)`` operations, in call order: what
+        :class:`foilcosim.master.fmiround.Round` executes (compiled at the first round, after every
+        slave is bound).
     refresh_init : list of Slave
         Refreshed, in this order, after the initial exchange (every ordering resolves
         feedthrough at initialization).
@@ -65,10 +68,25 @@ class Ordering:
         self.slaves = list(slaves)
         self.refresh_init = list(plan.refresh_all)
         self.schedule: list[str] = []
+        self.program: list[tuple[str, Slave]] = []
+        self._round: Round | None = None
+
+    def prepare(self) -> None:
+        """Compile the program into the C round (after every slave is bound; else at the first
+        round). ConfigurationError when the round library cannot be built."""
+        if self._round is None:
+            self._round = Round.compile(self.program, self.slaves[0].signals)
 
     def round(self, t: float, h: float) -> None:
         """One macro step from t = t_k [s] with step h [s]."""
-        raise NotImplementedError
+        if self._round is None:
+            self.prepare()
+        self._round.run(t, h)
+
+
+def refresh(sl: Slave) -> list[tuple[str, Slave]]:
+    """A feedthrough refresh: inputs set, outputs re-read, no doStep."""
+    return [("set", sl), ("get", sl)]
 
 
 class GaussSeidel(Ordering):
@@ -78,69 +96,9 @@ class GaussSeidel(Ordering):
 
     def __init__(self, slaves: Sequence[Slave], plan: Schedule):
         super().__init__(slaves, plan)
-        self._gs_ops = plan.gs_ops
-        self._gs_fast = None
-        self._native = None
         self.schedule = [("step " if k else "refresh ") + sl.name for k, sl in plan.gs_ops]
-
-    def round(self, t: float, h: float) -> None:
-        ops = self._gs_fast
-        if ops is None:
-            ops = self._gs_fast = self._compile_gs_fast()
-            self._native = NativeRound.compile(self._gs_ops)  # None: the Python round
-        if self._native is not None:  # the same calls in C (foilcosim.gsround)
-            failed = self._native.run(t, h)
-            if failed is not None:
-                raise call_failure(failed[0], t, failed[1]) from None
-            return
-        self._round_gs_real(ops, t, h)
-
-    # the per-step fast path: compiled once, then one flat loop over ctypes calls -----------
-
-    def _compile_gs_fast(self) -> list:
-        """The Gauss-Seidel schedule as flat tuples of the bound ctypes calls and buffers.
-
-        The same calls as :meth:`Slave.set_inputs` / ``do_step`` / ``read_outputs`` in the same
-        order, without their per-call method and attribute look-ups, for every slave whose
-        inputs are Real without a connection transformation; its non-Real outputs are read by
-        ``read_outputs`` (``general_out``); a slave with non-Real or transformed inputs goes the
-        general per-method path (``general``). Built at the first round (after ``bind``); set
-        ``_gs_fast = None`` to rebuild after rebinding a slave's calls.
-        """
-        ops = []
-        for is_step, sl in self._gs_ops:
-            general = bool(sl.n_in_int or sl.n_in_bool or sl.in_real_scale is not None)
-            general_out = bool(sl.n_out_int or sl.n_out_bool)
-            ops.append((sl, general, general_out, is_step, sl.n_in_real, sl._take,
-                        sl.in_real_src, sl.in_real_buf, sl._setReal, sl._c, sl.in_real_vr,
-                        sl.in_real_ptr, sl._doStep, sl._getReal, sl.out_real_vr,
-                        0 if general_out else sl.n_out_real, sl.out_real_ptr))
-        return ops
-
-    def _round_gs_real(self, ops: list, t: float, h: float) -> None:
-        sl = None
-        try:
-            for (sl, general, general_out, is_step, n_in, take, src, buf, set_real, c, vr_in,  # noqa: B007 - sl names the failing component
-                 p_in, do_step, get_real, vr_out, n_out, p_out) in ops:
-                if general:
-                    sl.set_inputs()
-                elif n_in:
-                    take(src, out=buf)
-                    s = set_real(c, vr_in, n_in, p_in)
-                    if s > 1:
-                        raise FMICallException("fmi2SetReal", s)
-                if is_step:
-                    s = do_step(c, t, h, 1)
-                    if s > 1:
-                        raise FMICallException("fmi2DoStep", s)
-                if general_out:
-                    sl.read_outputs()
-                elif n_out:
-                    s = get_real(c, vr_out, n_out, p_out)
-                    if s > 1:
-                        raise FMICallException("fmi2GetReal", s)
-        except Exception as e:
-            raise call_failure(sl, t, e) from None
+        for is_step, sl in plan.gs_ops:
+            self.program += [("set", sl), ("step", sl), ("get", sl)] if is_step else refresh(sl)
 
 
 class Jacobi(Ordering):
@@ -150,32 +108,21 @@ class Jacobi(Ordering):
 
     def __init__(self, slaves: Sequence[Slave], plan: Schedule):
         super().__init__(slaves, plan)
-        self._refresh_all = self._refresh_after_step(plan)
+        after = self._refresh_after_step(plan)
         self.schedule = (
             ["set inputs " + sl.name for sl in self.slaves]
             + ["step " + sl.name for sl in self.slaves]
             + ["read outputs " + sl.name for sl in self.slaves]
-            + ["refresh " + sl.name for sl in self._refresh_all]
+            + ["refresh " + sl.name for sl in after]
         )
+        self.program = ([("set", sl) for sl in self.slaves]
+                        + [("step", sl) for sl in self.slaves]
+                        + [("get", sl) for sl in self.slaves]
+                        + [op for sl in after for op in refresh(sl)])
 
     @staticmethod
     def _refresh_after_step(plan: Schedule) -> list[Slave]:
         return list(plan.refresh_all)
-
-    def round(self, t: float, h: float) -> None:
-        sl = None
-        try:
-            for sl in self.slaves:
-                sl.set_inputs()
-            for sl in self.slaves:
-                sl.do_step(t, h)
-            for sl in self.slaves:
-                sl.read_outputs()
-            for sl in self._refresh_all:
-                sl.set_inputs()
-                sl.read_outputs()
-        except Exception as e:
-            raise call_failure(sl, t, e) from None
 
 
 class JacobiPlain(Jacobi):

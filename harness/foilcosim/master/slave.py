@@ -1,11 +1,8 @@
 """One FMU instance of a run: its model description, fmpy object, logs and exchange buffers.
 
-Per-step cost: per component one fmi2SetReal (inputs gathered with one ``numpy.take``), one
-fmi2DoStep and one fmi2GetReal writing straight into the recording vector; value references and
-buffers are precomputed ctypes arrays (:mod:`foilcosim.master.exchange` fills them, :meth:`bind`
-points them at the recording vector); no dict look-ups in the loop. The raw ctypes functions
-fmpy loaded are called directly, the status checked here (> warning raises fmpy's
-``FMICallException``, as fmpy's own wrappers do).
+The per-step FMI calls are made by the master's round in C (:mod:`foilcosim.master.fmiround`)
+from the buffers :mod:`foilcosim.master.exchange` fills and the addresses :meth:`Slave.bind`
+resolves: the FMU's own exported fmi2Set*/fmi2Get*/fmi2DoStep, not fmpy's Python wrappers.
 
 Lifetime: instantiate (one callbacks struct and logger per instance), the per-step operations,
 then :meth:`release` (terminate and free, or leave a fatally failed instance allocated).
@@ -21,18 +18,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 
 from ..ssd import Component
 from .errors import STATUS, SimulationError
 
-__all__ = ["Slave", "vr_array", "LEAKED"]
+__all__ = ["Slave", "vr_array", "LEAKED", "FMI_CALLS"]
 
 _log = logging.getLogger("foilcosim.master")
 
 _LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
               logging.INFO)
 LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
+FMI_CALLS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep", "fmi2GetReal",
+             "fmi2GetInteger", "fmi2GetBoolean")
+"""The FMI functions of the master's round (:data:`foilcosim.master.fmiround.FUNCTION`)."""
+
+
+def _value(handle) -> int | None:
+    """The address held by a ctypes ``c_void_p`` (or an int)."""
+    return handle.value if isinstance(handle, ctypes.c_void_p) else handle
 
 
 def vr_array(vrs: Sequence[int]):
@@ -64,80 +68,25 @@ class Slave:
         self.n_in_real = self.n_in_int = self.n_in_bool = 0
         self.n_out_real = self.n_out_int = self.n_out_bool = 0
 
-    # the per-step operations -------------------------------------------------------------
+    # the per-step calls ------------------------------------------------------------------
 
     def bind(self, signals: np.ndarray) -> None:
-        """Precompute the ctypes arguments of the exchange (after instantiate).
+        """Resolve what the master's round (:mod:`foilcosim.master.fmiround`) calls (after
+        instantiate).
 
-        The raw ctypes functions fmpy loaded (``FMU2Slave._functions``) are called directly,
-        checking the status here (> warning raises ``FMICallException`` like fmpy does): this
-        skips fmpy's per-call Python wrapper, about a third of the per-step cost.
+        ``functions``: FMI function name -> the address of the FMU's own exported symbol;
+        ``component_address``: the fmi2Component; ``embeds_python``: True for an FMU with our
+        native layer (components/native), whose every call takes the GIL anyway.
         """
-        f = self.fmu
-        self._c = f.component
-        raw = getattr(f, "_functions", {})
-        required = ("fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2GetInteger",
-                    "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")
-        if all(name in raw for name in required):
-            get = raw.__getitem__
-        else:  # another fmpy version: fall back to the checked wrappers
-            def get(name):
-                return getattr(f, name)
-        self._setReal, self._getReal = get("fmi2SetReal"), get("fmi2GetReal")
-        self._setInteger, self._getInteger = get("fmi2SetInteger"), get("fmi2GetInteger")
-        self._setBoolean, self._getBoolean = get("fmi2SetBoolean"), get("fmi2GetBoolean")
-        self._doStep = get("fmi2DoStep")
+        dll = self.fmu.dll
         self.signals = signals
-        dptr = ctypes.POINTER(ctypes.c_double)
-        base = signals.ctypes.data
-        self.out_real_ptr = ctypes.cast(ctypes.c_void_p(base + 8 * self.out_start), dptr)
-        self.in_real_ptr = self.in_real_buf.ctypes.data_as(dptr)
-        self._take = signals.take
-
-    def set_inputs(self) -> None:
-        if self.n_in_real:
-            self._take(self.in_real_src, out=self.in_real_buf)
-            if self.in_real_scale is not None:
-                np.multiply(self.in_real_buf, self.in_real_scale[0], out=self.in_real_buf)
-                np.add(self.in_real_buf, self.in_real_scale[1], out=self.in_real_buf)
-            s = self._setReal(self._c, self.in_real_vr, self.n_in_real, self.in_real_ptr)
-            if s > 1:
-                raise FMICallException("fmi2SetReal", s)
-        if self.n_in_int:
-            arr = self.in_int_arr
-            for i, v in enumerate(self.signals[self.in_int_src].tolist()):
-                arr[i] = self.in_int_map[i].get(int(v), int(v))
-            s = self._setInteger(self._c, self.in_int_vr, self.n_in_int, arr)
-            if s > 1:
-                raise FMICallException("fmi2SetInteger", s)
-        if self.n_in_bool:
-            arr = self.in_bool_arr
-            for i, v in enumerate(self.signals[self.in_bool_src].tolist()):
-                arr[i] = 1 if self.in_bool_map[i].get(bool(v), bool(v)) else 0
-            s = self._setBoolean(self._c, self.in_bool_vr, self.n_in_bool, arr)
-            if s > 1:
-                raise FMICallException("fmi2SetBoolean", s)
-
-    def read_outputs(self) -> None:
-        if self.n_out_real:
-            s = self._getReal(self._c, self.out_real_vr, self.n_out_real, self.out_real_ptr)
-            if s > 1:
-                raise FMICallException("fmi2GetReal", s)
-        if self.n_out_int:
-            s = self._getInteger(self._c, self.out_int_vr, self.n_out_int, self.out_int_arr)
-            if s > 1:
-                raise FMICallException("fmi2GetInteger", s)
-            self.signals[self.out_int_slice] = self.out_int_view
-        if self.n_out_bool:
-            s = self._getBoolean(self._c, self.out_bool_vr, self.n_out_bool, self.out_bool_arr)
-            if s > 1:
-                raise FMICallException("fmi2GetBoolean", s)
-            self.signals[self.out_bool_slice] = self.out_bool_view
-
-    def do_step(self, t: float, h: float) -> None:
-        s = self._doStep(self._c, t, h, 1)
-        if s > 1:
-            raise FMICallException("fmi2DoStep", s)
+        self.component_address = _value(self.fmu.component)
+        self.functions = {name: ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
+                          for name in FMI_CALLS}
+        try:
+            self.embeds_python = bool(getattr(dll, "foilcosim_native_layer", None))
+        except (AttributeError, OSError):
+            self.embeds_python = False
 
     def get(self, v) -> Any:
         """The current value of ModelVariable `v` (Booleans as bool, Strings as str)."""
