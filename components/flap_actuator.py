@@ -46,7 +46,7 @@ class FlapActuator(FoilSlave):
     )
 
     def build(self):
-        self._live_key = None
+        self._live_key = self._held = None
         self.core = FlapServo(ActuatorParameters(
             limit_fore=self.limit_fore, limit_aft=self.limit_aft,
             rate_limit=self.rate_limit, time_constant=self.time_constant,
@@ -63,30 +63,31 @@ class FlapActuator(FoilSlave):
             cmd, n_sub * self.internal_step_size)
         self.saturated_fore, self.saturated_aft = core.saturated
         # ideal servo: step(cmd) gives evaluate(cmd) (foilsim.actuator), so the published
-        # outputs are those of the held command: no re-evaluation at the next read
-        self._live_key = struct.pack("<2d", *cmd) if self.core.feedthrough else None
+        # outputs are those of the held command (its key is made at the next refresh)
+        self._held, self._live_key = cmd, None
 
     def _publish(self, out):
         self.flap_fore, self.flap_aft = (float(v) for v in out.flap)
         self.excess_fore, self.excess_aft = (float(v) for v in out.excess)
         self.saturated_fore, self.saturated_aft = out.saturated
 
-    def live_output(self, name):
+    def refresh_outputs(self):
         # Ideal servo: outputs follow the current command, re-evaluated only when it changed
         # (key: the exact bits, since -0.0 == 0.0). Before initialization, or with a non-finite
-        # command (rejected at the next doStep), the last published value is returned: a getter
+        # command (rejected at the next doStep), the last published values stay: a getter
         # must never raise (pythonfmu would turn it into fmi2Fatal).
         if self._core_built and self.core.feedthrough:
             cmd = self._cmd()
             key = struct.pack("<2d", *cmd)
+            if self._live_key is None and self._held is not None:
+                self._live_key = struct.pack("<2d", *self._held)
             if key != self._live_key and all(map(math.isfinite, cmd)):
                 self._publish(self.core.evaluate(cmd))
                 self._live_key = key
-        return getattr(self, name)
 
     def core_state(self):
         return self.core.get_state()
 
     def restore_core_state(self, state):
         self.core.set_state(state)
-        self._live_key = None
+        self._live_key = self._held = None

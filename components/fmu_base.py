@@ -201,8 +201,11 @@ class FoilSlave(Fmi2Slave):
     - ``advance(time, n_sub)``: one communication step = ``n_sub`` internal steps of
       ``self.internal_step_size`` starting at ``time``; set the outputs at its end.
     - ``core_state()`` / ``restore_core_state(state)``: the core's evolving state (JSON).
-    - ``live_output(name)``: value of a direct-feedthrough output (declared with ``depends``)
-      computed from the current inputs; the default returns the stored attribute.
+    - ``refresh_outputs()``: recompute the direct-feedthrough outputs (declared with
+      ``depends``) from the current inputs and store them as attributes; the default does
+      nothing (the stored attributes are the outputs). ``advance`` publishes every output for
+      the inputs held over the step, so after a doStep the outputs are current until an input
+      changes.
 
     ``INTERNAL_STEP`` names the parameter holding the internal step [s]; a value of 0 (or no such
     parameter) means "the first communication step", fixed from then on.
@@ -263,7 +266,12 @@ class FoilSlave(Fmi2Slave):
         return cls(var.name, **kwargs)
 
     def live_output(self, name: str):
+        """The current value of output `name` (pythonfmu's getter of a live output)."""
+        self.refresh_outputs()
         return getattr(self, name)
+
+    def refresh_outputs(self) -> None:
+        """Hook: recompute the live outputs from the current inputs (default: nothing)."""
 
     # -- value access (the same semantics as pythonfmu's Fmi2Slave, without its per-variable
     # -- isinstance checks on ABCs and lambda calls) ------------------------------------------
@@ -294,30 +302,41 @@ class FoilSlave(Fmi2Slave):
             self._access_tables = tables
         return tables
 
-    def native_tables(self) -> tuple[dict, dict, tuple]:
+    def native_tables(self) -> tuple[dict, dict, tuple | None, tuple | None]:
         """What our native FMI layer (components/native/) may access without calling Python.
 
-        Returns ``(get_real, set_real, input_bounds)``: vr -> attribute name of the plain Real
-        variables whose fmi2GetReal is ``float(self.__dict__[name])``, or the getter of a live
-        output (read as ``float(getter())``: what ``get_real`` does for it), vr -> attribute
-        name of those whose fmi2SetReal is ``self.__dict__[name] = value``, and
-        the (name, low, high) input checks of ``do_step`` (open bounds = the largest finite
-        floats). The C layer reads and writes exactly those dict entries (the same operations
-        as ``get_real``/``set_real``, falling back to them for any other value or reference), and
-        when every input passes ``low <= value <= high`` it calls ``do_step(t, h, True)`` so
-        that the check is not repeated. Queried after instantiation and fmi2Reset; pythonfmu's
-        stock binary never calls it. A subclass that overrides ``get_real``, ``set_real`` or
-        ``do_step`` gets no direct access for it (empty table, or None for the bounds: then
-        ``do_step`` is called with two arguments)."""
+        Returns ``(get_real, set_real, input_bounds, live)``: vr -> attribute name of the
+        Real variables whose fmi2GetReal is ``float(self.__dict__[name])`` (for a live output:
+        after ``refresh_outputs()``), vr -> attribute name of those whose fmi2SetReal is
+        ``self.__dict__[name] = value``, the (name, low, high) input checks of ``do_step``
+        (open bounds = the largest finite floats), and ``(refresh_outputs, live vrs)`` (None
+        without live Real outputs). The C layer reads and writes exactly those dict entries
+        (the same operations as ``get_real``/``set_real``, falling back to them for any other
+        value or reference), calls ``refresh_outputs`` before reading a live output when an
+        input or the state changed since the last doStep or refresh, and when every input
+        passes ``low <= value <= high`` it calls ``do_step(t, h, True)`` so that the check is
+        not repeated. Queried after instantiation and fmi2Reset; pythonfmu's stock binary never
+        calls it. A subclass that overrides ``get_real``, ``set_real``, ``live_output`` or
+        ``do_step`` gets no direct access for it (empty table or no live outputs, or None for
+        the bounds: then ``do_step`` is called with two arguments)."""
         cls, tables = type(self), self._access()
-        get_real = dict(tables[("get", Real)])
+        get_real = {vr: key for vr, key in tables[("get", Real)].items() if key.__class__ is str}
         set_real = dict(tables[("set", Real)])
+        live_vrs = []
+        if cls.live_output is FoilSlave.live_output:
+            for vr, var in self.vars.items():
+                decl = self._by_name.get(var.name)
+                if (isinstance(var, Real) and decl is not None and decl.causality == "output"
+                        and decl.depends and "." not in var.name and not hasattr(cls, var.name)):
+                    get_real[vr] = var.name
+                    live_vrs.append(vr)
         if cls.get_real is not FoilSlave.get_real:
-            get_real = {}
+            get_real, live_vrs = {}, []
         if cls.set_real is not FoilSlave.set_real:
             set_real = {}
         bounds = self._input_bounds if cls.do_step is FoilSlave.do_step else None
-        return get_real, set_real, bounds
+        live = (self.refresh_outputs, tuple(live_vrs)) if live_vrs else None
+        return get_real, set_real, bounds, live
 
     def _bad_reference(self, function: str, kind, vr) -> ValueError:
         """The error of a get/set on an unknown value reference or a variable of another type.

@@ -59,10 +59,8 @@ class HeightReference(FoilSlave):
         self._publish(self.time_after(n_sub))
 
     def _publish(self, t):
-        ref, ref_dot, ref_ddot = self.core.evaluate_values(t)  # pairs of Python floats
-        values = (ref[0], ref_dot[0], ref_ddot[0], ref[1], ref_dot[1], ref_ddot[1])
-        for (name, _), value in zip(OUTPUTS, values, strict=True):
-            setattr(self, name, value)
+        (self.z_ref, self.theta_ref), (self.z_ref_dot, self.theta_ref_dot), (
+            self.z_ref_ddot, self.theta_ref_ddot) = self.core.evaluate_values(t)  # floats
 
     def core_state(self):
         return self.core.get_state()

@@ -101,6 +101,11 @@ void drain_log(Inst *in)
     if (!in->slave) return;
     static PyObject *name_log_queue = NULL;
     if (!name_log_queue) name_log_queue = PyUnicode_InternFromString("log_queue");
+    if (in->dict && name_log_queue) { /* the usual case, an empty list in the slave's dict */
+        PyObject *q = PyDict_GetItemWithError(in->dict, name_log_queue); /* borrowed */
+        if (q && PyList_CheckExact(q) && PyList_GET_SIZE(q) == 0) return;
+        PyErr_Clear();
+    }
     PyObject *queue = name_log_queue ? PyObject_GetAttr(in->slave, name_log_queue) : NULL;
     if (!queue || !PyList_Check(queue)) {
         PyErr_Clear();
@@ -430,6 +435,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     ENTER(c, "fmi2SetupExperiment", M(PH_INSTANTIATED));
+    in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : Py_NewRef(Py_None);
     PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : Py_NewRef(Py_None);
@@ -469,6 +475,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     ENTER(c, "fmi2EnterInitializationMode", M(PH_INSTANTIATED));
+    in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status s = call_method(in, "fmi2EnterInitializationMode", NULL,
                                "enter_initialization_mode", "()");
@@ -480,6 +487,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     ENTER(c, "fmi2ExitInitializationMode", M(PH_INIT));
+    in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status s = call_method(in, "fmi2ExitInitializationMode", NULL,
                                "exit_initialization_mode", "()");
@@ -505,6 +513,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 {
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
     ENTER(c, "fmi2DoStep", M(PH_STEP));
+    in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     /* do_step(t, h), or do_step(t, h, True) when this layer has checked the inputs' ranges
      * (FoilSlave.native_tables); one vectorcall with an interned method name */
@@ -524,7 +533,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (s == fmi2OK) {
         int truth = PyObject_IsTrue(ok);
         if (truth < 0) s = py_fail(in, "fmi2DoStep");
-        else if (truth) in->time = currentCommunicationPoint + communicationStepSize;
+        else if (truth) {
+            in->time = currentCommunicationPoint + communicationStepSize;
+            in->live_fresh = 1; /* advance published every output for the held inputs */
+        }
         else {
             s = fmi2Discard; /* the slave logged why */
             in->terminated = 1;
@@ -548,6 +560,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
 fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER(c, "fmi2Reset", ANY_BUT_FATAL);
+    in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *fresh = new_slave(in);
     fmi2Status s = fmi2OK;

@@ -55,6 +55,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     ENTER(c, "fmi2SetFMUstate", ANY_BUT_FATAL);
+    in->live_fresh = 0;
     StateBox *box = as_box(FMUstate);
     if (!box || !box->state)
         return fail(in, "%s: fmi2SetFMUstate: not a state of this FMU", in->model);

@@ -10,10 +10,13 @@
  * Direct access: a slave with a method native_tables() (fmu_base.FoilSlave) names the plain
  * Real variables whose get_real is float(slave.__dict__[name]) and whose set_real is
  * slave.__dict__[name] = value. A get or set whose every reference is such a variable does
- * exactly that here, through the dict, with no Python call; a live output (a getter computing
- * it from the current inputs) is read as float(getter()), without get_real around it (a
- * missing attribute falls back to get_real, which raises its error); every other call goes to
- * get_x/set_x as before. The tables are rebuilt with the value-reference table (instantiate, fmi2Reset).
+ * exactly that here, through the dict, with no Python call (a missing attribute falls back to
+ * get_real, which raises its error); every other call goes to get_x/set_x as before. A live
+ * (direct-feedthrough) output is such a variable too, after the slave's refresh_outputs() has
+ * recomputed the live outputs from the current inputs: called once per fmi2GetReal that reads
+ * one, and only when an input or the state changed since the last doStep or refresh (the
+ * slave's advance publishes every output for the inputs held over the step). The tables are
+ * rebuilt with the value-reference table (instantiate, fmi2Reset).
  */
 #define _GNU_SOURCE
 #include "instance.h"
@@ -47,16 +50,20 @@ void clear_fast_access(Inst *in)
     free(in->bound_key);
     free(in->bound_lo);
     free(in->bound_hi);
+    free(in->is_live);
     Py_CLEAR(in->dict);
+    Py_CLEAR(in->refresh);
     in->get_key = in->set_key = in->bound_key = NULL;
     in->bound_lo = in->bound_hi = NULL;
+    in->is_live = NULL;
     in->n_bounds = 0;
     in->step_checks = 0;
+    in->live_fresh = 0;
 }
 
-/* mapping vr -> attribute name (str; or, with getters, a callable) into keys[vr] (interned
- * names, new references) for the Real variables of the vr table; 0, or -1 with an exception. */
-static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys, int getters)
+/* mapping vr -> attribute name (str) into keys[vr] (interned names, new references) for the
+ * Real variables of the vr table; 0, or -1 with an exception. */
+static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys)
 {
     if (!PyDict_Check(mapping)) {
         PyErr_SetString(PyExc_TypeError, "native_tables(): expected dicts vr -> name");
@@ -72,21 +79,48 @@ static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys, int getters)
     while (PyDict_Next(mapping, &pos, &vr, &name)) {
         size_t r = PyLong_AsSize_t(vr);
         if (r == (size_t)-1 && PyErr_Occurred()) return -1;
-        if (!PyUnicode_CheckExact(name) && !(getters && PyCallable_Check(name))) {
-            PyErr_SetString(PyExc_TypeError, "native_tables(): attribute names must be str "
-                            "(or getters, for get_real)");
+        if (!PyUnicode_CheckExact(name)) {
+            PyErr_SetString(PyExc_TypeError, "native_tables(): attribute names must be str");
             return -1;
         }
         if (r >= in->n_vr || in->vr_type[r] != T_REAL) continue; /* not a Real: Python path */
         Py_INCREF(name);
-        if (PyUnicode_CheckExact(name)) PyUnicode_InternInPlace(&name);
+        PyUnicode_InternInPlace(&name);
         Py_XSETREF((*keys)[r], name);
     }
     return 0;
 }
 
-/* slave.native_tables() -> (get_real, set_real, input_bounds or None) into the fast tables.
- * A slave without the method keeps the Python path for everything. 0 or -1 (exception). */
+/* live = (refresh callable, sequence of vrs) or None into in->refresh and in->is_live. */
+static int fill_live(Inst *in, PyObject *live)
+{
+    if (live == Py_None) return 0;
+    PyObject *refresh = NULL, *vrs = NULL;
+    if (!PyTuple_Check(live) || !PyArg_ParseTuple(live, "OO", &refresh, &vrs) ||
+        !PyCallable_Check(refresh)) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "native_tables(): live outputs must be None or "
+                        "(refresh callable, value references)");
+        return -1;
+    }
+    PyObject *seq = PySequence_Fast(vrs, "native_tables(): live value references");
+    if (!seq) return -1;
+    in->is_live = calloc(in->n_vr ? in->n_vr : 1, 1);
+    int rc = in->is_live ? 0 : -1;
+    if (rc < 0) PyErr_NoMemory();
+    for (Py_ssize_t i = 0; rc == 0 && i < PySequence_Fast_GET_SIZE(seq); i++) {
+        size_t r = PyLong_AsSize_t(PySequence_Fast_GET_ITEM(seq, i));
+        if (r == (size_t)-1 && PyErr_Occurred()) rc = -1;
+        else if (r < in->n_vr) in->is_live[r] = 1;
+    }
+    Py_DECREF(seq);
+    if (rc == 0) in->refresh = Py_NewRef(refresh);
+    return rc;
+}
+
+/* slave.native_tables() -> (get_real, set_real, input_bounds or None, live or None) into the
+ * fast tables. A slave without the method keeps the Python path for everything. 0 or -1
+ * (exception). */
 static int build_fast_access(Inst *in)
 {
     clear_fast_access(in);
@@ -94,8 +128,8 @@ static int build_fast_access(Inst *in)
     PyObject *tables = PyObject_CallMethod(in->slave, "native_tables", NULL);
     if (!tables) return -1;
     int rc = -1;
-    if (!PyTuple_Check(tables) || PyTuple_GET_SIZE(tables) != 3) {
-        PyErr_SetString(PyExc_TypeError, "native_tables() must return a 3-tuple");
+    if (!PyTuple_Check(tables) || PyTuple_GET_SIZE(tables) != 4) {
+        PyErr_SetString(PyExc_TypeError, "native_tables() must return a 4-tuple");
         goto done;
     }
     in->dict = PyObject_GetAttrString(in->slave, "__dict__");
@@ -103,8 +137,9 @@ static int build_fast_access(Inst *in)
         if (in->dict) PyErr_SetString(PyExc_TypeError, "the slave's __dict__ is not a dict");
         goto done;
     }
-    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key, 1) < 0 ||
-        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key, 0) < 0)
+    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key) < 0 ||
+        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key) < 0 ||
+        fill_live(in, PyTuple_GET_ITEM(tables, 3)) < 0)
         goto done;
     PyObject *bounds = PyTuple_GET_ITEM(tables, 2);
     if (bounds != Py_None) {
@@ -269,6 +304,7 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
 {
     ENTER(c, fn, SETTABLE);
     if (nvr == 0) return fmi2OK;
+    in->live_fresh = 0;
     if (check_refs(in, fn, type, vr, nvr, values) != fmi2OK) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
@@ -351,37 +387,41 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
     if (type == T_REAL && all_direct(in->get_key, vr, nvr)) {
-        /* get_real's float(dict[name]), or float(getter()) for a live output */
+        /* get_real's float(dict[name]), after refresh_outputs() for a stale live output */
+        if (in->refresh && !in->live_fresh) {
+            size_t j = 0;
+            while (j < nvr && !in->is_live[vr[j]]) j++;
+            if (j < nvr) {
+                PyObject *r = PyObject_CallNoArgs(in->refresh);
+                if (!r) {
+                    status = py_fail(in, fn);
+                    PyGILState_Release(gil);
+                    return status;
+                }
+                Py_DECREF(r);
+                in->live_fresh = 1;
+                drain_log(in);
+            }
+        }
         fmi2Real *v = values;
-        int called = 0;
         size_t i = 0;
         for (; i < nvr; i++) {
-            PyObject *key = in->get_key[vr[i]], *f;
-            if (PyUnicode_CheckExact(key)) {
-                f = PyDict_GetItemWithError(in->dict, key); /* borrowed */
-                if (!f) break; /* a missing attribute: get_real raises its error */
-                Py_INCREF(f);
-            } else {
-                called = 1;
-                f = PyObject_CallNoArgs(key);
-                if (!f) break;
-            }
+            PyObject *f = PyDict_GetItemWithError(in->dict, in->get_key[vr[i]]); /* borrowed */
+            if (!f) break; /* a missing attribute: get_real raises its error */
             if (PyFloat_CheckExact(f)) {
                 v[i] = PyFloat_AS_DOUBLE(f);
             } else {
                 PyObject *g = PyNumber_Float(f);
-                if (g) v[i] = PyFloat_AS_DOUBLE(g);
-                Py_XDECREF(g);
-                if (!g) { Py_DECREF(f); break; }
+                if (!g) break;
+                v[i] = PyFloat_AS_DOUBLE(g);
+                Py_DECREF(g);
             }
-            Py_DECREF(f);
         }
         if (i == nvr) {
-            if (called) drain_log(in);
             PyGILState_Release(gil);
             return status;
         }
-        if (PyErr_Occurred()) { /* a getter or float() raised: as get_real would have */
+        if (PyErr_Occurred()) { /* float() raised: as get_real would have */
             status = py_fail(in, fn);
             PyGILState_Release(gil);
             return status;

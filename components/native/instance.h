@@ -28,13 +28,19 @@ typedef struct {
     /* direct value access (fmi2values.c), from slave.native_tables() when the slave has it:
      * the slave's __dict__, per vr the attribute name (new reference) of a plain Real read as
      * float(dict[name]) (get_key) or written as dict[name] = value (set_key), else NULL; the
-     * inputs' range checks of do_step (bound_*); step_checks: do_step takes inputs_checked */
+     * inputs' range checks of do_step (bound_*); step_checks: do_step takes inputs_checked;
+     * refresh: the slave's refresh_outputs (NULL: none), called before reading a live output
+     * (is_live[vr]) unless live_fresh: no input or state changed since the last doStep or
+     * refresh (every setter, state and mode call clears it) */
     PyObject *dict;
     PyObject **get_key, **set_key;
     size_t n_bounds;
     PyObject **bound_key;
     double *bound_lo, *bound_hi;
     int step_checks;
+    PyObject *refresh;
+    unsigned char *is_live;
+    int live_fresh;
 } Inst;
 
 /* Phase check at the start of every FMI call: NULL -> fmi2Error (nothing to log to). */
