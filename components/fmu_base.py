@@ -246,7 +246,7 @@ class FoilSlave(Fmi2Slave):
         self._params = tuple(v for v in self.VARIABLES if v.causality == "parameter")
         self._run = self._fresh_run(0.0)
         self._core_built = False
-        self._last_step = (None, None, 0)  # do_step's cache of the fixed-step check
+        self._next = None  # do_step's next step (time, step, n_sub), checked already
 
     # -- variable declaration --------------------------------------------------------------------
     def _make_variable(self, var: Var):
@@ -463,10 +463,12 @@ class FoilSlave(Fmi2Slave):
 
     def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
         error = self._run["error"]  # a failure survives setupExperiment; only fmi2Reset clears
+        self._next = None
         self._run = self._fresh_run(float(start_time))
         self._run["error"] = error
 
     def exit_initialization_mode(self):
+        self._next = None
         try:
             for var in self._params:
                 var.check(getattr(self, var.name), self.modelName)
@@ -491,40 +493,51 @@ class FoilSlave(Fmi2Slave):
         """One communication step; False (fmi2Discard) with the reason logged on any failure.
 
         ``inputs_checked``: the caller (our native layer, see :meth:`native_tables`) has already
-        verified ``low <= value <= high`` for every input; pythonfmu passes two arguments."""
-        run = self._run
-        if run["error"] is not None:
-            self.log(f"{self.modelName}: refused, instance failed earlier: {run['error']}",
-                     Fmi2Status.error)
-            return False
-        if not run["built"]:  # before exitInitializationMode (or after it failed): no core yet
-            self.log(f"{self.modelName}: doStep refused: called before exitInitializationMode "
-                     "(FMI 2.0 call sequence: setupExperiment, enterInitializationMode, "
-                     "exitInitializationMode, then doStep)", Fmi2Status.error)
-            return False
+        verified ``low <= value <= high`` for every input; pythonfmu passes two arguments.
+
+        The fixed-step check is a pure function of (step, h_int) once a step starts exactly
+        where the last one ended: after a step, ``_next`` holds (t0 + n h_int, step, n_sub) of
+        the same step again, and a doStep matching it skips the check. Everything that changes
+        the bookkeeping (setupExperiment, exitInitializationMode, a failure, setFMUstate)
+        clears ``_next``."""
+        nxt = self._next
+        if nxt is None or current_time != nxt[0] or step_size != nxt[1]:
+            nxt = self._plan_step(current_time, step_size)
+            if nxt is None:
+                return False
         try:
-            # the fixed-step check is a pure function of (step, h_int) once the step starts
-            # where the last one ended (exactly): the last accepted (step, h_int, n_sub) is reused
-            h_int, last = run["h_int"], self._last_step
-            time = run["t0"] + run["n"] * h_int if h_int is not None else None
-            if step_size == last[0] and h_int == last[1] and current_time == time:
-                n_sub = last[2]
-            else:
-                n_sub = self._check_step(current_time, step_size)
-                h_int = run["h_int"]
-                self._last_step = (step_size, h_int, n_sub)
-                time = run["t0"] + run["n"] * h_int
             if not inputs_checked:
                 values = self.__dict__
                 for name, low, high in self._input_bounds:
                     if not low <= values[name] <= high:
                         self._by_name[name].check(values[name], self.modelName)
-            self.advance(time, n_sub)
-            run["n"] += n_sub
-            return True
+            self.advance(nxt[0], nxt[2])
         except Exception as exc:  # noqa: BLE001 - never let an exception reach the host
             self._fail(exc, f"doStep(t = {current_time!r}, h = {step_size!r})")
             return False
+        run = self._run
+        run["n"] += nxt[2]
+        self._next = (run["t0"] + run["n"] * run["h_int"], step_size, nxt[2])
+        return True
+
+    def _plan_step(self, current_time: float, step_size: float) -> tuple | None:
+        """(t0 + n h_int, step, n_sub) of an acceptable doStep, else None (reason logged)."""
+        run = self._run
+        if run["error"] is not None:
+            self.log(f"{self.modelName}: refused, instance failed earlier: {run['error']}",
+                     Fmi2Status.error)
+            return None
+        if not run["built"]:  # before exitInitializationMode (or after it failed): no core yet
+            self.log(f"{self.modelName}: doStep refused: called before exitInitializationMode "
+                     "(FMI 2.0 call sequence: setupExperiment, enterInitializationMode, "
+                     "exitInitializationMode, then doStep)", Fmi2Status.error)
+            return None
+        try:
+            n_sub = self._check_step(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach the host
+            self._fail(exc, f"doStep(t = {current_time!r}, h = {step_size!r})")
+            return None
+        return run["t0"] + run["n"] * run["h_int"], step_size, n_sub
 
     def _check_step(self, current_time: float, step_size: float) -> int:
         run = self._run
@@ -567,6 +580,7 @@ class FoilSlave(Fmi2Slave):
                 f"{self.modelName} [{where}]: internal error {type(exc).__name__}: {exc}\n{tb}"
             )
         self._run["error"] = message
+        self._next = None
         self.log(message, Fmi2Status.error)
 
     @property
@@ -647,6 +661,7 @@ class FoilSlave(Fmi2Slave):
         for name, value in state["vars"].items():
             setattr(self, name, value)
         self._run = state["run"]
+        self._next = None
         if self._run["built"]:
             if not self._core_built or changed:  # a core built from other parameter values
                 self.build()

@@ -72,7 +72,6 @@ class MotionSensor(SampledSlave):
         return Sensor(self.config, step)
 
     def sample(self):
-        z, theta, z_dot, theta_dot = self.core.step((self.z, self.theta, self.z_dot,
-                                                     self.theta_dot))
-        self.z_meas, self.theta_meas = float(z), float(theta)
-        self.z_dot_meas, self.theta_dot_meas = float(z_dot), float(theta_dot)
+        v = self.__dict__  # Python floats in, Python floats out (foilsim.sensor)
+        self.z_meas, self.theta_meas, self.z_dot_meas, self.theta_dot_meas = self.core.step(
+            (v["z"], v["theta"], v["z_dot"], v["theta_dot"]))
