@@ -10,7 +10,7 @@ runs are repeated ``--repeat`` times, interleaved, a new cluster each round, and
 each is kept (the machine may be shared).
 Printed: wall time, cases/s, the scaling efficiency t1 / (2 t2) and the Dask overhead per case,
 (t_dask - t_local2) / n_cases with the running cluster, also as a % of the mean case time
-(t1 / n_cases). The tables must be identical (checked). Targets (issue 12): efficiency
+(t1 / n_cases). The tables must be identical (checked). Targets: efficiency
 >= 85 %, overhead <= 5 %.
 
     .venv/bin/python bench/campaign_throughput.py [--cases 12] [--stop 20] [--repeat 2]

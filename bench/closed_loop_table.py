@@ -1,4 +1,4 @@
-"""Controller comparison tables from the in-process closed loop (issue 5, "must show").
+"""Controller comparison tables from the in-process closed loop.
 
 Run:  .venv/bin/python bench/closed_loop_table.py            (about 2 minutes on one core)
       .venv/bin/python bench/closed_loop_table.py --stop-time 30 --t-start 10   (quick look)

@@ -88,7 +88,7 @@ def main(argv=None) -> int:
             gs, jp, lc, bare = (min(t[k]) for k in ("gs", "jp", "lc", "bare"))
             print(f"{archive.name:<34} {gs:>8.2f} {jp:>8.2f} {lc:>9.2f} {bare:>7.2f} "
                   f"{lc / gs:>6.2f} {lc / jp:>6.2f} {bare / gs:>8.2f}")
-    print("target: ratio >= 2 (issue 12); 'bare' = libcosim without sampling any signal")
+    print("target: ratio >= 2; 'bare' = libcosim without sampling any signal")
     return 0
 
 

@@ -25,7 +25,7 @@ actuator has direct feedthrough cmd -> flap and cmd -> excess) the rule gives re
 observer, controller, actuator: the plant integrates with the flap angles of the previous
 communication point, everything downstream sees the new state in the same macro step.
 
-No units or equations of the paper (Niu et al. 2025) are involved; this is issue 6 plumbing.
+No units or equations of the paper (Niu et al. 2025) are involved: this is plumbing.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ holds:
   worker; the resource tracker of multiprocessing then exits as its pipe closes.
 
 Compared to ``concurrent.futures.ProcessPoolExecutor`` (the previous implementation): one dead
-worker there breaks the whole pool (``BrokenProcessPool`` for every unfinished task, issue 11),
+worker there breaks the whole pool (``BrokenProcessPool`` for every unfinished task),
 and a SIGTERM of the parent left its workers and resource tracker running.
 """
 

@@ -1,4 +1,4 @@
-"""The built HydrofoilPlant FMU driven through fmpy (issue 3, item 5)."""
+"""The built HydrofoilPlant FMU driven through fmpy."""
 
 import math
 

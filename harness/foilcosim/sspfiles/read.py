@@ -307,7 +307,7 @@ def _safe_member(source: str, what: str, file: str) -> str:
 
 MAX_XML_MEMBER = 16 * 2**20
 """[bytes] largest uncompressed SSD/SSV archive member read (ours are < 100 KiB). A 1.9 MB
-.ssp holding a 500 MB SSD reached 1.06 GB RSS before libxml2 refused it (issue 11)."""
+.ssp holding a 500 MB SSD reached 1.06 GB RSS before libxml2 refused it."""
 
 
 def read_limited_member(zf: zipfile.ZipFile, member: str, file: str,
