@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --upgrade pip
 	$(VPY) -m pip install --quiet -e .
+	$(VPY) -m foilcosim.nativebuild
 	touch $(STAMP)
 
 $(DEV): $(STAMP)

@@ -18,10 +18,11 @@ dM [rad/s^2] are the wave forcing terms (see ``foilsim.waves``). Kinematics (pap
     z_dot = w cos(theta) - U sin(theta),   theta_dot = q.
 
 State x = [z, theta, w, q]; fixed-step RK4 on an internal grid t = t0 + k h_int (integer k), the
-flaps held constant over each call of :meth:`PlantModel.advance` (zero-order hold). The RK4 runs
-in the C kernel ``foilsim._rk4`` (``_rk4.c``, built by ``make fmus``), bit-identical to the
-Python loop of :meth:`PlantModel.advance`, which stays as the fallback (no compiled kernel, or
-FOILSIM_NATIVE_PLANT=0; tests/unit/test_plant_native.py runs both).
+flaps held constant over each call of :meth:`PlantModel.advance` (zero-order hold). These
+equations, the RK4, the lumped disturbance and the nominal model are computed by the C kernel
+``foilsim._kernel`` (``_kernel.c``, :mod:`foilsim.kernel`), their one implementation: IEEE double
+arithmetic in its source's order and the C library's sin/cos (tests/unit/test_plant_native.py
+checks it against a plain Python RK4 of the same equations).
 
 State-space form of the paper (eq 10), x1 = [z, theta], x2 = [z_dot, theta_dot]:
 
@@ -40,14 +41,13 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from foilsim import exact2
+from foilsim.kernel import KERNEL
 from foilsim.pairs import fast_pair
 
 __all__ = [
@@ -107,6 +107,13 @@ class Coefficients:
         det = 1.0 - self.a3 * self.b1
         return np.array([[1.0, -self.a3], [-self.b1, 1.0]]) / det
 
+    @functools.cached_property
+    def packed(self) -> bytes:
+        """The coefficients as the kernel reads them: doubles in the order of
+        ``KERNEL.COEFFICIENTS`` (their names; computed once per object, which is frozen)."""
+        return struct.pack(f"={len(KERNEL.COEFFICIENTS)}d",
+                           *(float(getattr(self, name)) for name in KERNEL.COEFFICIENTS))
+
 
 NOMINAL = Coefficients()
 
@@ -134,49 +141,6 @@ def perturbed_coefficients(
         for name, ri in zip(PERTURBED_FIELDS, r, strict=True)
     }
     return replace(nominal, **values)
-
-
-def _load_kernel():
-    """The module ``foilsim._rk4`` (the C kernel), or None: FOILSIM_NATIVE_PLANT=0 or not built."""
-    if os.environ.get("FOILSIM_NATIVE_PLANT", "1").strip() == "0":
-        return None
-    try:
-        from foilsim import _rk4
-    except ImportError:
-        return None
-    return _rk4 if getattr(_rk4, "PACKED_COUNT", None) == 19 else None
-
-
-KERNEL = _load_kernel()
-"""The C kernel ``foilsim._rk4`` (``advance``: the RK4 of :meth:`PlantModel.advance`;
-``outputs``: the arithmetic of :meth:`PlantModel.output_values`) when it is built and enabled,
-else None (the plants then compute in Python); :attr:`PlantModel.native` chooses per plant."""
-
-
-def _packed_kernel_args(c: Coefficients, lim: PlantLimits, h: float) -> bytes:
-    """The 19 doubles the C kernel reads, in its order (``_rk4.c``, enum P_*): the same values
-    (negations exact) that :meth:`PlantModel.advance` binds before its loop."""
-    return struct.pack(
-        "=19d", h, c.speed, c.a3, c.b1, -c.a1, c.a2, c.a4, c.a5, -c.b2, c.b3, c.b4, c.b5,
-        c.a6, c.a7, c.b6, c.b7, -lim.foil_depth, lim.max_heave, lim.max_pitch,
-    )
-
-
-def _packed_nominal(c: Coefficients, flap_acc) -> bytes:
-    """The 23 doubles of the nominal model the C kernel's ``outputs`` reads: the coefficients in
-    the order of :func:`_packed_kernel_args` (step and limits unused, 0) and the flap matrix
-    ``flap_acc`` = :func:`_flap_accelerations` (B00, B01, B10, B11)."""
-    (b00, b01), (b10, b11) = flap_acc
-    return _packed_kernel_args(c, PlantLimits(0.0, 0.0, 0.0), 0.0) + struct.pack(
-        "=4d", b00, b01, b10, b11)
-
-
-def _body_accelerations(c: Coefficients, z, theta, w, q, d_f, d_a, dz, dm):
-    """(w_dot, q_dot) from the normalized eqs (8)-(9) solved with the 2x2 mass matrix."""
-    rz = -c.a1 * w - c.a2 * z - c.a4 * q - c.a5 * theta - c.a6 * d_f - c.a7 * d_a + dz
-    rm = -c.b2 * w - c.b3 * z - c.b4 * q - c.b5 * theta - c.b6 * d_f - c.b7 * d_a + dm
-    det = 1.0 - c.a3 * c.b1
-    return (rz - c.a3 * rm) / det, (rm - c.b1 * rz) / det
 
 
 def nominal_model(x1, x2, coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
@@ -218,40 +182,32 @@ def _nominal_terms(coeffs: Coefficients, flap_acc, z: float, theta: float, z_dot
                    q: float) -> tuple[float, float, float, float, float, float]:
     """:func:`nominal_model` on Python floats: (f0, f1, B00, B01, B10, B11).
 
-    The one implementation of f_bar and B (``nominal_model`` wraps it in arrays); ``flap_acc`` is
-    ``_flap_accelerations(coeffs)``, which per-step callers look up once (hashing the
-    coefficients at every call costs more than the model itself).
+    The one implementation of f_bar and B (the kernel's ``nominal_terms``; ``nominal_model``
+    wraps it in arrays); ``flap_acc`` is ``_flap_accelerations(coeffs)``, which per-step callers
+    look up once (hashing the coefficients at every call costs more than the model itself).
 
-    The last result is kept with its arguments: a call with the SAME objects (identity, so the
-    same bits) returns it. In the loop the plant's lumped-disturbance output, the observer and
-    the controller evaluate the model at one state (the measurement objects are the plant's
-    own with an ideal sensor), so the second and third calls cost a comparison.
+    Raises
+    ------
+    ValueError
+        If ``theta`` is infinite.
     """
-    m = _NOMINAL_MEMO[0]  # one read of one tuple: consistent even with threads
-    if (m is not None and z is m[2] and theta is m[3] and z_dot is m[4] and q is m[5]
-            and coeffs is m[0] and flap_acc is m[1]):
-        return m[6]
-    c, s = math.cos(theta), math.sin(theta)
-    w = (z_dot + coeffs.speed * s) / c
-    wd0, qd0 = _body_accelerations(coeffs, z, theta, w, q, 0.0, 0.0, 0.0, 0.0)
     (b00, b01), (b10, b11) = flap_acc
-    out = wd0 * c - q * (w * s + coeffs.speed * c), qd0, b00 * c, b01 * c, b10, b11
-    _NOMINAL_MEMO[0] = (coeffs, flap_acc, z, theta, z_dot, q, out)  # one atomic store
-    return out
+    return _KERNEL_NOMINAL(coeffs.packed, b00, b01, b10, b11, z, theta, z_dot, q)
 
 
-_NOMINAL_MEMO: list = [None]
-"""[(coeffs, flap_acc, z, theta, z_dot, q, result)] of the last :func:`_nominal_terms` call
-(a cache of a pure function, not state)."""
+_KERNEL_NOMINAL = KERNEL.nominal_terms
+_KERNEL_ADVANCE = KERNEL.advance
+_KERNEL_OUTPUTS = KERNEL.outputs
 
 
 @functools.lru_cache(maxsize=64)
 def _flap_accelerations(coeffs: Coefficients) -> tuple[tuple[float, float], tuple[float, float]]:
-    """M^-1 [[-a6, -a7], [-b6, -b7]]: body accelerations (w_dot, q_dot) per rad of flap."""
-    bf = coeffs.mass_matrix_inverse() @ np.array(
-        [[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]]
-    )
-    return (float(bf[0, 0]), float(bf[0, 1])), (float(bf[1, 0]), float(bf[1, 1]))
+    """M^-1 [[-a6, -a7], [-b6, -b7]]: body accelerations (w_dot, q_dot) per rad of flap,
+    M^-1 = [[1, -a3], [-b1, 1]] / (1 - a3 b1) written out on floats."""
+    c = coeffs
+    det = 1.0 - c.a3 * c.b1
+    return (((-c.a6 + c.a3 * c.b6) / det, (-c.a7 + c.a3 * c.b7) / det),
+            ((c.b1 * c.a6 - c.b6) / det, (c.b1 * c.a7 - c.b7) / det))
 
 
 def linearize(coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
@@ -314,6 +270,30 @@ class PlantLimits:
     foil_depth: float = 2.5
     max_pitch: float = math.radians(30.0)
     max_heave: float = 10.0
+
+
+def _check_kernel_layout() -> None:
+    """The kernel's parameter names are the fields it is packed from (by name): the
+    :class:`Coefficients` fields, and ``step`` with the :class:`PlantLimits` fields."""
+    for what, names, want in (
+        ("COEFFICIENTS", KERNEL.COEFFICIENTS, [f.name for f in fields(Coefficients)]),
+        ("SETTINGS", KERNEL.SETTINGS, ["step"] + [f.name for f in fields(PlantLimits)]),
+    ):
+        if sorted(names) != sorted(want):
+            raise ImportError(
+                f"foilsim.plant: the kernel's {what} {names} are not the fields {tuple(want)}: "
+                "rebuild it (`make venv`)"
+            )
+
+
+_check_kernel_layout()
+
+
+def _packed_settings(limits: PlantLimits, step: float) -> bytes:
+    """The RK4 step [s] and the envelope as the kernel reads them (``KERNEL.SETTINGS``)."""
+    values = {"step": step, **{f.name: getattr(limits, f.name) for f in fields(limits)}}
+    return struct.pack(f"={len(KERNEL.SETTINGS)}d",
+                       *(float(values[name]) for name in KERNEL.SETTINGS))
 
 
 class PlantDiverged(RuntimeError):
@@ -385,9 +365,6 @@ class PlantModel:
         Envelope checked after every internal step.
     nominal : Coefficients
         Nominal model used to define the lumped disturbance output.
-
-    Attribute ``native`` (not state): True (default where :data:`KERNEL` exists) integrates in
-    the C kernel, False in Python; the results are the same bits.
     """
 
     def __init__(
@@ -417,17 +394,14 @@ class PlantModel:
         self.limits = limits
         self.x0 = tuple(x0)
         # Caches of pure functions of time on the internal grid (never part of the state):
-        # forcing block (first half-step index, forcing, dZ list, dM list) and elevation block
-        # (first step index, stride, elevation, values); see _forcing_span / _elevation_at.
+        # forcing block (first half-step index, forcing, dZ array, dM array) and elevation block
+        # (first step index, stride, elevation, values); see _forcing_arrays / _elevation_at.
         self._fblock = None
         self._eblock = None
-        self._zeros: list[float] = []
         self._n_sub_last = 0
-        self._flap_key = self._flap_acc = None  # nominal coefficients -> their flap matrix
-        self._zeros_array = np.zeros(0)
-        self._packed = (None, None, None, b"")  # (coeffs, limits, h, kernel arguments)
-        self._npacked = (None, None, b"")  # (nominal, flap matrix, kernel arguments)
-        self.native = KERNEL is not None
+        self._flap_key = self._flap = None  # nominal coefficients -> their flap matrix, flat
+        self._zeros = np.zeros(0)
+        self._settings = (None, None, b"")  # (limits, h, kernel settings)
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -447,64 +421,39 @@ class PlantModel:
 
     def set_state(self, state: dict) -> None:
         x = [float(v) for v in state["x"]]
-        if len(x) != 4:
-            raise ValueError(f"PlantModel.set_state: x needs 4 values, got {len(x)}")
+        if len(x) != 4 or not all(math.isfinite(v) for v in x):
+            raise ValueError(f"PlantModel.set_state: x = {x!r}; allowed: 4 finite values")
         self.x = x
         self.k = int(state["k"])
 
     # -- dynamics --------------------------------------------------------------------------------
-    def _rhs(self, x, d_f, d_a, dz, dm):
-        """x_dot = [z_dot, theta_dot, w_dot, q_dot] (module docstring); :meth:`advance` inlines
-        exactly these operations."""
-        c = self.coeffs
-        z, theta, w, q = x
-        w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
-        return (w * math.cos(theta) - c.speed * math.sin(theta), q, w_dot, q_dot)
-
-    def _forcing_span(self, m: int, count: int) -> tuple[list, list, int]:
+    def _forcing_arrays(self, m: int, count: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Forcing at the half-step times t0 + (m + j) h/2, j = 0 .. count - 1.
 
-        Returns (dZ list, dM list, offset): the values for j are at index offset + j. They come
-        from a block of :data:`FORCING_BLOCK` half steps evaluated in one call and cached, keyed
-        by half-step index: of ``forcing_grid`` when given, else of ``forcing`` at the times
-        t0 + (integer index) * (h/2). Both are pure functions of time (of the grid index) whose
-        values do not depend on the batch, so any block gives the same bits.
+        Returns (dZ array, dM array, offset): the values for j are at index offset + j. They
+        come from a block of :data:`FORCING_BLOCK` half steps evaluated in one call and cached,
+        keyed by half-step index: of ``forcing_grid`` when given, else of ``forcing`` at the
+        times t0 + (integer index) * (h/2). Both are pure functions of time (of the grid index)
+        whose values do not depend on the batch, so any block gives the same bits.
         """
         grid = self.forcing_grid
         forcing = self.forcing if grid is None else grid
         if forcing is None:
             zeros = self._zeros
             if len(zeros) < count:
-                zeros = self._zeros = [0.0] * count
-            return zeros, zeros, 0
-        blk = self._fblock
-        if blk is not None and blk[1] is forcing:
-            start, values_z = blk[0], blk[2]
-            if start <= m and m + count <= start + len(values_z):
-                return values_z, blk[3], m - start
-        blk = self._new_block(forcing, grid, m, count)
-        return blk[2], blk[3], 0
-
-    def _forcing_arrays(self, m: int, count: int) -> tuple[np.ndarray, np.ndarray, int]:
-        """:meth:`_forcing_span` as the block's float64 arrays (for the C kernel)."""
-        grid = self.forcing_grid
-        forcing = self.forcing if grid is None else grid
-        if forcing is None:
-            zeros = self._zeros_array
-            if len(zeros) < count:
-                zeros = self._zeros_array = np.zeros(count)
+                zeros = self._zeros = np.zeros(count)
             return zeros, zeros, 0
         blk = self._fblock
         if blk is not None and blk[1] is forcing:
             start = blk[0]
             if start <= m and m + count <= start + len(blk[2]):
-                return blk[4], blk[5], m - start
+                return blk[2], blk[3], m - start
         blk = self._new_block(forcing, grid, m, count)
-        return blk[4], blk[5], 0
+        return blk[2], blk[3], 0
 
     def _new_block(self, forcing, grid, m: int, count: int) -> tuple:
-        """Evaluate and cache the forcing block from half step m: (m, forcing, dZ list, dM list,
-        dZ array, dM array) (lists for Python, contiguous float64 arrays for the C kernel)."""
+        """Evaluate and cache the forcing block from half step m: (m, forcing, dZ array, dM
+        array), contiguous float64 (as the kernel reads them)."""
         n = max(count, FORCING_BLOCK)
         if grid is not None:
             dz, dm = grid(self.t0, 0.5 * self.h, m, n)
@@ -512,7 +461,7 @@ class PlantModel:
             dz, dm = forcing(self.t0 + (m + np.arange(n)) * (0.5 * self.h))
         dz = np.ascontiguousarray(dz, dtype=np.float64)
         dm = np.ascontiguousarray(dm, dtype=np.float64)
-        blk = self._fblock = (m, forcing, dz.tolist(), dm.tolist(), dz, dm)
+        blk = self._fblock = (m, forcing, dz, dm)
         return blk
 
     def _elevation_at(self, k: int) -> float:
@@ -520,7 +469,7 @@ class PlantModel:
 
         Evaluated in blocks of :data:`ELEVATION_BLOCK` communication points ahead (stride = the
         n_sub of the last :meth:`advance`), cached; the same pure-function argument as
-        :meth:`_forcing_span`. Before any advance, a single point.
+        :meth:`_forcing_arrays`. Before any advance, a single point.
         """
         elevation = self.elevation
         if elevation is None:
@@ -541,6 +490,9 @@ class PlantModel:
     def advance(self, u, n_sub: int) -> None:
         """Integrate n_sub internal RK4 steps with flaps u = [fore, aft] (rad) held.
 
+        The kernel's ``advance``: x_{k+1} = x_k + h/6 (k1 + 2 k2 + 2 k3 + k4), the stages at
+        t_k, t_k + h/2 (twice) and t_k + h with the forcing of :meth:`_forcing_arrays`.
+
         Raises
         ------
         PlantDiverged
@@ -548,107 +500,40 @@ class PlantModel:
         """
         pair = fast_pair(u)
         d_f, d_a = (float(u[0]), float(u[1])) if pair is None else pair
-        h = self.h
         k = self.k
-        x = self.x
-        if self.native and KERNEL is not None and type(n_sub) is int and type(x) is list:
-            dz, dm, off = self._forcing_arrays(2 * k, 2 * n_sub + 1)
-            x = KERNEL.advance(x, d_f, d_a, n_sub, self._kernel_args(), dz, dm, off)
-            if x is not None:
-                self.x = x
-                self.k = k + n_sub
-                self._n_sub_last = n_sub
-                return
-            # None: the envelope was left (or sin/cos of inf): the Python loop below redoes the
-            # call from the same state and raises the same error at the same step.
-        # Forcing at all RK stage times t0 + (k + j/2) h, j = 0 .. 2 n_sub, of this call: from
-        # the block cache (half-step index 2k + j at position off + j).
-        dz_all, dm_all, off = self._forcing_span(2 * k, 2 * n_sub + 1)
-        # RK4 of _rhs, written out on Python floats (same operations in the same order as
-        # _rhs / _body_accelerations; the flap products are the same for every stage).
-        c = self.coeffs
-        speed, a3, b1 = c.speed, c.a3, c.b1
-        na1, a2, a4, a5 = -c.a1, c.a2, c.a4, c.a5
-        nb2, b3, b4, b5 = -c.b2, c.b3, c.b4, c.b5
-        flap_z, flap_m = c.a6 * d_f, c.a7 * d_a
-        flap_mz, flap_mm = c.b6 * d_f, c.b7 * d_a
-        det = 1.0 - a3 * b1
-        cos, sin = math.cos, math.sin
-        hh, h6 = 0.5 * h, h / 6.0
-        lim = self.limits
-        z_low, z_max, th_max = -lim.foil_depth, lim.max_heave, lim.max_pitch
-        z, th, w, q = self.x
-        for i in range(n_sub):
-            j = off + 2 * i
-            dz1, dm1 = dz_all[j + 1], dm_all[j + 1]
-            # k1 at x (k1 of theta is q itself)
-            rz = na1 * w - a2 * z - a4 * q - a5 * th - flap_z - flap_m + dz_all[j]
-            rm = nb2 * w - b3 * z - b4 * q - b5 * th - flap_mz - flap_mm + dm_all[j]
-            k1z = w * cos(th) - speed * sin(th)
-            k1w = (rz - a3 * rm) / det
-            k1q = (rm - b1 * rz) / det
-            # k2 at x + h/2 k1
-            za, ta, wa, qa = z + hh * k1z, th + hh * q, w + hh * k1w, q + hh * k1q
-            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1
-            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1
-            k2z = wa * cos(ta) - speed * sin(ta)
-            k2t = qa
-            k2w = (rz - a3 * rm) / det
-            k2q = (rm - b1 * rz) / det
-            # k3 at x + h/2 k2
-            za, ta, wa, qa = z + hh * k2z, th + hh * k2t, w + hh * k2w, q + hh * k2q
-            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz1
-            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm1
-            k3z = wa * cos(ta) - speed * sin(ta)
-            k3t = qa
-            k3w = (rz - a3 * rm) / det
-            k3q = (rm - b1 * rz) / det
-            # k4 at x + h k3
-            za, ta, wa, qa = z + h * k3z, th + h * k3t, w + h * k3w, q + h * k3q
-            rz = na1 * wa - a2 * za - a4 * qa - a5 * ta - flap_z - flap_m + dz_all[j + 2]
-            rm = nb2 * wa - b3 * za - b4 * qa - b5 * ta - flap_mz - flap_mm + dm_all[j + 2]
-            zn = z + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + (wa * cos(ta) - speed * sin(ta)))
-            tn = th + h6 * (q + 2.0 * k2t + 2.0 * k3t + qa)
-            wn = w + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + (rz - a3 * rm) / det)
-            qn = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + (rm - b1 * rz) / det)
-            # envelope (fast path; NaN fails every comparison): the full check builds the message
-            if not (z_low <= zn and abs(zn) <= z_max and abs(tn) <= th_max
-                    and wn - wn == 0.0 and qn - qn == 0.0):  # x - x == 0: x finite
-                self.x, self.k = [z, th, w, q], k + i
-                self._check([zn, tn, wn, qn], self.t0 + (k + i + 1) * h)
-            z, th, w, q = zn, tn, wn, qn
-        self.x = [z, th, w, q]
+        dz, dm, off = self._forcing_arrays(2 * k, 2 * n_sub + 1)
+        limits, h, settings = self._settings
+        if limits is not self.limits or h is not self.h:
+            settings = _packed_settings(self.limits, self.h)
+            self._settings = (self.limits, self.h, settings)
+        x = _KERNEL_ADVANCE(self.x, d_f, d_a, n_sub, self.coeffs.packed, settings, dz, dm, off)
+        if type(x) is not list:  # (steps done, last valid state, the state that left)
+            done, valid, bad = x
+            self.x, self.k = valid, k + done
+            raise self._diverged(bad, self.t0 + (k + done + 1) * self.h)
+        self.x = x
         self.k = k + n_sub
         self._n_sub_last = n_sub
 
-    def _kernel_args(self) -> bytes:
-        """:func:`_packed_kernel_args` of the current coefficients, limits and step (cached by
-        identity: the attributes may be replaced, the frozen objects not changed)."""
-        c, lim, h, packed = self._packed
-        if c is not self.coeffs or lim is not self.limits or h is not self.h:
-            packed = _packed_kernel_args(self.coeffs, self.limits, self.h)
-            self._packed = (self.coeffs, self.limits, self.h, packed)
-        return packed
-
-    def _check(self, x, t) -> None:
+    def _diverged(self, x, t) -> PlantDiverged:
+        """The error for the state x at time t outside :class:`PlantLimits`."""
         z, theta = x[0], x[1]
         lim = self.limits
         if not all(math.isfinite(v) for v in x):
-            raise PlantDiverged(f"state became non-finite at t = {t:.6g} s: {x}")
+            return PlantDiverged(f"state became non-finite at t = {t:.6g} s: {x}")
         if z < -lim.foil_depth:
-            raise PlantDiverged(
+            return PlantDiverged(
                 f"foils left the water at t = {t:.6g} s: z = {z:.4g} m < -foil_depth = "
                 f"{-lim.foil_depth:.4g} m"
             )
         if abs(z) > lim.max_heave:
-            raise PlantDiverged(
+            return PlantDiverged(
                 f"heave z = {z:.4g} m beyond +-{lim.max_heave:.4g} m at t = {t:.6g} s"
             )
-        if abs(theta) > lim.max_pitch:
-            raise PlantDiverged(
-                f"pitch theta = {math.degrees(theta):.4g} deg beyond +-"
-                f"{math.degrees(lim.max_pitch):.4g} deg at t = {t:.6g} s"
-            )
+        return PlantDiverged(
+            f"pitch theta = {math.degrees(theta):.4g} deg beyond +-"
+            f"{math.degrees(lim.max_pitch):.4g} deg at t = {t:.6g} s"
+        )
 
     def outputs(self, u) -> PlantOutputs:
         """Outputs at the current time with flaps u applied (for the lumped disturbance).
@@ -661,42 +546,26 @@ class PlantModel:
 
     def output_values(self, u) -> tuple:
         """:meth:`outputs` as Python floats (z, theta, z_dot, theta_dot, w, dist_z, dist_theta,
-        wave_elevation) (theta_dot = q)."""
+        wave_elevation) (theta_dot = q).
+
+        The kernel's ``outputs``: z_dot = w cos(theta) - U sin(theta), and d_w = (z_ddot, q_dot)
+        with the true coefficients and the forcing at t0 + k h (half-step index 2k), minus
+        f_bar and B u of the nominal model (:func:`_nominal_terms`), B u = B [d_f, d_a].
+        """
         x = self.x
-        z, theta, w, q = x
         k = self.k
         pair = fast_pair(u)
         d_f, d_a = (float(u[0]), float(u[1])) if pair is None else pair
         nominal = self.nominal
         if nominal is not self._flap_key:
-            self._flap_key, self._flap_acc = nominal, _flap_accelerations(nominal)
-        if self.native and KERNEL is not None and type(x) is list and exact2.EXACT:
-            # the C kernel: the same operations as below (exact2.matvec as C's fma)
-            npk = self._npacked
-            if npk[0] is not nominal or npk[1] is not self._flap_acc:
-                npk = self._npacked = (nominal, self._flap_acc,
-                                       _packed_nominal(nominal, self._flap_acc))
-            dz, dm, off = self._forcing_arrays(2 * k, 1)
-            r = KERNEL.outputs(x, d_f, d_a, self._kernel_args(), dz, dm, off, npk[2])
-            if r is not None:
-                z_dot, dist_z, dist_theta, f0, f1, b00, b01 = r
-                (_, _), (b10, b11) = fa = self._flap_acc
-                # the memo of _nominal_terms, as its call below would leave it
-                _NOMINAL_MEMO[0] = (nominal, fa, z, theta, z_dot, q, (f0, f1, b00, b01, b10, b11))
-                return z, theta, z_dot, q, w, dist_z, dist_theta, self._elevation_at(k)
-        # the forcing at t0 + k h = half-step index 2k (the last stage of the previous advance)
-        dz_all, dm_all, off = self._forcing_span(2 * k, 1)
-        dz, dm = dz_all[off], dm_all[off]
-        c = self.coeffs
-        w_dot, q_dot = _body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm)
-        ct, st = math.cos(theta), math.sin(theta)
-        z_dot = w * ct - c.speed * st
-        z_ddot = w_dot * ct - q * (w * st + c.speed * ct)
-        f0, f1, b00, b01, b10, b11 = _nominal_terms(nominal, self._flap_acc, z, theta, z_dot, q)
-        # B u as numpy's 2x2 product rounds it (a fused multiply-add, foilsim.exact2)
-        bu0, bu1 = exact2.matvec(b00, b01, b10, b11, d_f, d_a)
-        eta = self._elevation_at(k)
-        return z, theta, z_dot, q, w, (z_ddot - f0) - bu0, (q_dot - f1) - bu1, eta
+            (b00, b01), (b10, b11) = _flap_accelerations(nominal)
+            self._flap_key, self._flap = nominal, (b00, b01, b10, b11)
+        b00, b01, b10, b11 = self._flap
+        dz, dm, off = self._forcing_arrays(2 * k, 1)
+        z_dot, dist_z, dist_theta = _KERNEL_OUTPUTS(
+            x, d_f, d_a, self.coeffs.packed, nominal.packed, b00, b01, b10, b11, dz, dm, off)
+        z, theta, w, q = x
+        return z, theta, z_dot, q, w, dist_z, dist_theta, self._elevation_at(k)
 
 
 def craft_in_sea(

@@ -60,6 +60,11 @@ velocity: the optional refinements of docs/model.md section 4 are not implemente
 The wave field has NO evolving state: every output is a pure function of the time argument, the
 :class:`SeaState` (seed included) and the lever coefficients, all fixed at construction. The FMU
 state of a plant using it therefore needs nothing from this module beyond its parameters.
+
+Arithmetic: the per-component setup uses ``math`` per element and numpy elementwise + - * / sqrt
+only; every sum over the components is the C kernel's (``foilsim.kernel``: ``phase_sums`` and
+``wave_grid``, j = 0 .. N-1 in order, sin/cos from the C library). So the values do not depend
+on the CPU features numpy or its BLAS choose (tests/unit/test_plant_reproducible.py).
 """
 
 from __future__ import annotations
@@ -70,15 +75,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.kernel import KERNEL
+
 __all__ = ["GRAVITY", "GRID_TABLE", "SeaState", "WaveField", "ittc_spectrum",
            "ittc_peak_frequency"]
 
 GRAVITY = 9.81
 """Gravity g [m/s^2] (ITTC spectrum and deep-water dispersion; docs/model.md section 4)."""
 
-GRID_TABLE = 16
+GRID_TABLE = 32
 """Rows K of the short phasor table of :meth:`WaveField.disturbance_grid` [-] (grid index m =
-a K + b): K = 16 needs one table row per 16 grid points and a 16-row table per grid spacing."""
+a K + b): one row of N sines and cosines per K grid points, and a K-row table per grid spacing
+(at most ``KERNEL.GRID_MAX_TABLE``)."""
 
 _ITTC_A = 8.1e-3 * GRAVITY**2  # [m^2 rad^4 / s^5]: 8.1e-3 g^2, ITTC / Pierson-Moskowitz
 _ITTC_B = 3.11  # [m^2 rad^4 / s^4]: B = 3.11 / Hs^2 in exp(-B / omega^4)
@@ -118,14 +126,21 @@ def ittc_spectrum(omega, hs):
     if not np.all(np.isfinite(w)) or np.any(w < 0.0):
         bad = float(w[~(np.isfinite(w) & (w >= 0.0))].ravel()[0])
         raise ValueError(f"ittc_spectrum: omega = {bad!r} rad/s; allowed range [0, inf)")
-    if hs == 0.0:
-        s = np.zeros_like(w)
-    else:
-        with np.errstate(divide="ignore", over="ignore", under="ignore"):
-            inv = 1.0 / w
-            x = (_ITTC_B / hs**2) * inv**4
-            s = np.where(x > _EXP_UNDERFLOW, 0.0, _ITTC_A * inv**5 * np.exp(-np.minimum(x, 745.0)))
+    b = _ITTC_B / (hs * hs) if hs > 0.0 else 0.0
+    s = np.array([_spectrum_value(v, b) for v in w.ravel().tolist()]).reshape(w.shape)
     return float(s) if s.ndim == 0 else s
+
+
+def _spectrum_value(w: float, b: float) -> float:
+    """A / w^5 exp(-b / w^4) on floats (0 for calm water, b = 0, and where exp underflows)."""
+    if b == 0.0 or w == 0.0:
+        return 0.0
+    inv = 1.0 / w
+    inv4 = (inv * inv) * (inv * inv)
+    if math.isinf(inv4):
+        return 0.0  # exp(-b/w^4) underflows long before
+    x = b * inv4
+    return 0.0 if x > _EXP_UNDERFLOW else _ITTC_A * (inv4 * inv) * math.exp(-x)
 
 
 def ittc_peak_frequency(hs: float) -> float:
@@ -245,20 +260,9 @@ class SeaState:
             )
 
 
-def _row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """sum_j a[..., j] b[j], computed row by row (a batched 1 x N product) so that each result
-    does not depend on how many rows are evaluated together (a 2-D matrix-vector product may use
-    another summation order than a single row)."""
-    return (a[..., None, :] @ b)[..., 0]
-
-
-def _unit_phasors(arg: np.ndarray) -> np.ndarray:
-    """exp(i arg) as cos(arg) + i sin(arg), elementwise (complex128, the shape of arg)."""
-    out = np.empty(arg.shape, dtype=np.complex128)
-    parts = out.view(np.float64).reshape(arg.shape + (2,))
-    np.cos(arg, out=parts[..., 0])
-    np.sin(arg, out=parts[..., 1])
-    return out
+def _exp_each(values: np.ndarray) -> np.ndarray:
+    """exp of every element with ``math.exp`` (the C library's, not numpy's dispatched one)."""
+    return np.array([math.exp(v) for v in values.tolist()])
 
 
 class WaveField:
@@ -313,7 +317,7 @@ class WaveField:
         self.phase = rng.uniform(0.0, 2.0 * np.pi, n)
         hs = float(sea.significant_wave_height)
         self.amplitude = np.sqrt(2.0 * ittc_spectrum(self.omega, hs) * self.d_omega)
-        self.wave_number = self.omega**2 / GRAVITY
+        self.wave_number = self.omega * self.omega / GRAVITY
         cos_chi = math.cos(sea.encounter_angle)
         self.omega_e = self.omega - self.wave_number * sea.speed * cos_chi
         for arr in (self.omega, self.phase, self.amplitude, self.wave_number, self.omega_e):
@@ -325,7 +329,7 @@ class WaveField:
         self._psi = np.array(
             [self.phase - self.wave_number * (float(x) * cos_chi) for x in (sea.x_fore, sea.x_aft)]
         )
-        self._vel_amp = self.amplitude * self.omega * np.exp(-self.wave_number * sea.foil_depth)
+        self._vel_amp = self.amplitude * self.omega * _exp_each(-self.wave_number * sea.foil_depth)
         # [dZ, dM] = G @ [w_f, w_a]
         pf, pa = float(sea.phi_fore), float(sea.phi_aft)
         self._gain = np.array(
@@ -360,16 +364,25 @@ class WaveField:
         _real("WaveField", name, value, unit="m")
         return float(value)
 
-    def _phase_args(self, tt: np.ndarray, x: float) -> np.ndarray:
-        """phi_j(t, x) = omega_e,j t - k_j x cos(chi) + eps_j, shape tt.shape + (N,)."""
-        offset = self.phase if x == 0.0 else self.phase - self.wave_number * (x * self._cos_chi)
-        return np.multiply.outer(tt, self.omega_e) + offset
+    def _offset(self, x: float) -> np.ndarray:
+        """The phase offsets eps_j - k_j x cos(chi) of phi_j(t, x) = omega_e,j t + offset_j."""
+        return self.phase if x == 0.0 else self.phase - self.wave_number * (x * self._cos_chi)
+
+    def _phase_sum(self, tt: np.ndarray, offset: np.ndarray, amp: np.ndarray,
+                   sine: bool) -> np.ndarray:
+        """sum_j amp_j trig(omega_e,j t + offset_j) for every t of tt (trig = sin or cos), in
+        the kernel (``phase_sums``: j in order); an array of the shape of tt."""
+        flat = np.ascontiguousarray(tt, dtype=np.float64).reshape(-1)
+        out = np.empty(flat.size)
+        KERNEL.phase_sums(flat, self.omega_e, np.ascontiguousarray(offset, dtype=np.float64),
+                          np.ascontiguousarray(amp, dtype=np.float64), sine, out)
+        return out.reshape(tt.shape)
 
     # -- outputs ---------------------------------------------------------------------------------
     @property
     def m0(self) -> float:
         """Zeroth moment of the sampled sea, sum_j A_j^2 / 2 [m^2]; 4 sqrt(m0) ~ Hs."""
-        return float(np.sum(self.amplitude**2) / 2.0)
+        return math.fsum(a * a for a in self.amplitude.tolist()) / 2.0
 
     def elevation(self, t, x: float = 0.0):
         """Wave elevation eta(t, x) = sum_j A_j cos(omega_e,j t - k_j x cos(chi) + eps_j) [m], UP.
@@ -392,7 +405,7 @@ class WaveField:
         if self.calm:
             eta = np.zeros(tt.shape)
         else:
-            eta = _row_dot(np.cos(self._phase_args(tt, x)), self.amplitude)
+            eta = self._phase_sum(tt, self._offset(x), self.amplitude, sine=False)
         return float(eta[0]) if scalar else eta
 
     def orbital_velocity(self, t, x: float, depth: float | None = None):
@@ -423,8 +436,8 @@ class WaveField:
         if self.calm:
             w = np.zeros(tt.shape)
         else:
-            amp = self.amplitude * self.omega * np.exp(-self.wave_number * float(depth))
-            w = -_row_dot(np.sin(self._phase_args(tt, x)), amp)
+            amp = self.amplitude * self.omega * _exp_each(-self.wave_number * float(depth))
+            w = -self._phase_sum(tt, self._offset(x), amp, sine=True)
         return float(w[0]) if scalar else w
 
     def foil_velocities(self, t) -> np.ndarray:
@@ -453,9 +466,11 @@ class WaveField:
         and alike dM (gains g_mf, g_ma, then times ``moment_scale`` if the sea has one), with
         c_j = A_j omega_j exp(-k_j h) and psi_ij the foil phase offsets. With m = a K + b
         (K = :data:`GRID_TABLE`), exp(i omega_e t_m) = T1[a] T2[b], T1[a] = exp(i omega_e (t0 + a K
-        dt)), T2[b] = exp(i omega_e b dt): about (count/K + K) cosines and sines per component
-        instead of 2 count sines. Each value is a function of (t0, dt, m) only (elementwise
-        products, then the row-by-row sum of ``_row_dot``): any batch gives the same bits.
+        dt)), T2[b] = exp(i omega_e b dt): about count/K cosines and sines per component (and
+        the K-row table once per dt) instead of 2 count sines. The kernel (``wave_grid``) forms
+        H_j = G_j T1[a]_j per row a and sums Im(H_j T2[b]_j) = Re H_j Im T2 + Im H_j Re T2 over
+        j = 0 .. N-1 in order: each value is a function of (t0, dt, m) only, any batch gives the
+        same bits.
 
         It differs from :meth:`disturbance` at t_m by rounding only (both carry the phase
         rounding |omega_e t| eps of their arguments): measured max |difference| / RMS <= 2e-13
@@ -487,47 +502,38 @@ class WaveField:
         grid = self.__dict__.get("_grid")
         if grid is None or grid[0] != dt:
             grid = self._grid = self._grid_tables(dt)
-        _, table, gains = grid
-        k = GRID_TABLE
-        a_lo, a_hi = start // k, (start + count - 1) // k + 1
-        rows = _unit_phasors(
-            np.multiply.outer(t0 + (np.arange(a_lo, a_hi) * k) * dt, self.omega_e)
-        )
-        # exp(i omega_e t_m) = T1[a] T2[b] for m = a K + b (an elementwise complex product),
-        # then Im(P G) = sum_j (Re P_j Im G_j + Im P_j Re G_j) as one real row sum over the
-        # interleaved [Re, Im] pairs of P
-        first = start - a_lo * k
-        shape = (a_hi - a_lo, k, self.omega.size)
-        work = self.__dict__.get("_grid_work")
-        if work is None or work.shape != shape:
-            # reused between calls of the same size: a fresh array of this size (about 330 KB
-            # for the plant's blocks) is mapped and page-faulted anew at every call
-            work = self._grid_work = np.empty(shape, dtype=np.complex128)
-        np.multiply(rows[:, None, :], table, out=work)
-        p = work.reshape(-1, self.omega.size)[first : first + count].view(np.float64)
-        dz = _row_dot(p, gains[0])
-        dm = _row_dot(p, gains[1])
+        _, table_re, table_im, gains = grid
+        dz, dm = np.empty(count), np.empty(count)
+        KERNEL.wave_grid(t0, dt, start, count, self.omega_e, table_re, table_im, gains, dz, dm)
         scale = getattr(self, "moment_scale", 1.0)
         return dz, (dm if scale == 1.0 else scale * dm)
 
     def _grid_tables(self, dt: float):
-        """(dt, T2, gains): the table T2[b] = exp(i omega_e b dt) of :meth:`disturbance_grid`
-        and, for dZ and dM, the gains [Im G_0, Re G_0, Im G_1, ...] that turn the interleaved
-        [Re P, Im P] into Im(P G)."""
-        table = _unit_phasors(np.multiply.outer(np.arange(GRID_TABLE) * dt, self.omega_e))
-        q = np.exp(1j * self._psi) * self._vel_amp  # (2, N): w_i = -Im(P q_i)
+        """(dt, Re T2, Im T2, gains) of :meth:`disturbance_grid`: the table T2[b]_j =
+        exp(i omega_e,j b dt) stored [j][b] (b fastest) and the gains [Re Gz, Im Gz, Re Gm,
+        Im Gm] (each N), all with ``math.cos``/``math.sin`` and real products."""
+        k, n = GRID_TABLE, self.omega.size
+        args = [(b * dt) * w for w in self.omega_e.tolist() for b in range(k)]
+        table_re = np.array([math.cos(a) for a in args]).reshape(n, k)
+        table_im = np.array([math.sin(a) for a in args]).reshape(n, k)
+        # q_ij = c_j exp(i psi_ij), c_j = A_j omega_j exp(-k_j h): w_i = -Im(P q_i)
+        psi = self._psi.tolist()
+        c = self._vel_amp
+        q_re = [c * np.array([math.cos(v) for v in row]) for row in psi]
+        q_im = [c * np.array([math.sin(v) for v in row]) for row in psi]
         (gzf, gza), (gmf, gma) = self._gain_floats
         gains = []
         for g_f, g_a in ((gzf, gza), (gmf, gma)):
-            g = -(g_f * q[0] + g_a * q[1])
-            gains.append(np.stack([g.imag, g.real], axis=-1).reshape(-1))
-        return dt, table, gains
+            gains += [-(g_f * q_re[0] + g_a * q_re[1]), -(g_f * q_im[0] + g_a * q_im[1])]
+        return dt, table_re, table_im, np.concatenate(gains)
 
     def _foil_velocities(self, tt: np.ndarray) -> np.ndarray:
         if self.calm:
             return np.zeros(tt.shape + (2,))
-        arg = np.multiply.outer(tt, self.omega_e)[..., None, :] + self._psi
-        return -_row_dot(np.sin(arg), self._vel_amp)
+        w = np.empty(tt.shape + (2,))
+        for i in range(2):
+            w[..., i] = -self._phase_sum(tt, self._psi[i], self._vel_amp, sine=True)
+        return w
 
     def disturbance(self, t):
         """Wave forcing (dZ [m/s^2], dM [rad/s^2]) of the normalized equations (docs/model.md
@@ -568,7 +574,12 @@ class WaveField:
         components with nearly equal omega_e (following seas, where omega_e(omega) folds) still
         beat, so a finite-window RMS scatters around this value.
         """
-        phasors = np.exp(1j * self._psi) * self._vel_amp  # shape (2, N): fore, aft
-        per_comp = self._gain @ phasors  # shape (2, N): dZ and dM phasors
-        ms = np.sum(np.abs(per_comp) ** 2, axis=1) / 2.0
-        return float(np.sqrt(ms[0])), self.moment_scale * float(np.sqrt(ms[1]))
+        c = self._vel_amp
+        psi = self._psi.tolist()
+        q_re = [c * np.array([math.cos(v) for v in row]) for row in psi]  # fore, aft
+        q_im = [c * np.array([math.sin(v) for v in row]) for row in psi]
+        rms = []
+        for g_f, g_a in self._gain_floats:  # dZ, then dM
+            p_re, p_im = g_f * q_re[0] + g_a * q_re[1], g_f * q_im[0] + g_a * q_im[1]
+            rms.append(math.sqrt(math.fsum((p_re * p_re + p_im * p_im).tolist()) / 2.0))
+        return rms[0], self.moment_scale * rms[1]

@@ -13,10 +13,10 @@ interpreter for C hosts (docs/model.md section 11): the Python prefix (default P
 its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
 ``$VIRTUAL_ENV``'s site-packages).
 
-``make fmus`` also compiles the plant's RK4 (``components/foilsim/_rk4.c``, the CPython
-extension ``foilsim._rk4``, :func:`build_plant_kernel`) into the core package, so that the
-in-process loop and the FMUs (which bundle ``foilsim/``) use it; foilsim.plant falls back to
-its Python RK4 without it.
+``make venv`` (``python -m foilcosim.nativebuild``) and ``make fmus`` compile the core's C
+kernel (``components/foilsim/_kernel.c``, the CPython extension ``foilsim._kernel``: the plant's
+RK4 and the wave sums, :func:`build_plant_kernel`) into the core package, so that the in-process
+loop and the FMUs (which bundle ``foilsim/``) use it; foilsim cannot be imported without it.
 
 It also builds, on first use, the master's C Gauss-Seidel round
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
@@ -193,37 +193,33 @@ def build_round_library(build_dir: Path = BUILD_DIR) -> tuple[Path | None, str]:
     return library, ""
 
 
-PLANT_KERNEL_SOURCE = ROOT / "components" / "foilsim" / "_rk4.c"
-PLANT_KERNEL_SWITCH = "FOILSIM_NATIVE_PLANT"
-"""Environment variable: "0" builds no plant kernel (and foilsim.plant does not load one)."""
+PLANT_KERNEL_SOURCE = ROOT / "components" / "foilsim" / "_kernel.c"
 PLANT_KERNEL_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden",
                        "-ffp-contract=off", "-fno-fast-math", "-fno-builtin-sin",
                        "-fno-builtin-cos")
-"""No fused multiply-add, no reassociation, sin/cos from the C library as Python's math calls
-them: the kernel is bit-identical to the Python RK4 (tests/unit/test_plant_native.py)."""
+"""IEEE double arithmetic in the source's order: no fused multiply-add (-ffp-contract=off), no
+reassociation (no -ffast-math), sin/cos from the C library as Python's math calls them."""
 
 
 def plant_kernel_path() -> Path:
-    """Where the plant's C RK4 goes: ``components/foilsim/_rk4<EXT_SUFFIX>``, inside the core
-    package, so that the FMUs (which bundle ``foilsim/``) carry it."""
-    return PLANT_KERNEL_SOURCE.with_name("_rk4" + sysconfig.get_config_var("EXT_SUFFIX"))
+    """Where the core's C kernel goes: ``components/foilsim/_kernel<EXT_SUFFIX>``, inside the
+    core package, so that the FMUs (which bundle ``foilsim/``) carry it."""
+    return PLANT_KERNEL_SOURCE.with_name("_kernel" + sysconfig.get_config_var("EXT_SUFFIX"))
 
 
 def build_plant_kernel() -> tuple[Path | None, str]:
-    """Compile the plant's RK4 (``components/foilsim/_rk4.c``, a CPython extension module
-    ``foilsim._rk4``) for this interpreter, only when its source or command changed;
-    (module, reason) or (None, reason). Without a compiler or the Python headers, or with
-    FOILSIM_NATIVE_PLANT=0, nothing is built and the plant keeps its Python RK4."""
-    if os.environ.get(PLANT_KERNEL_SWITCH, "1").strip() == "0":
-        return None, f"{PLANT_KERNEL_SWITCH}=0"
+    """Compile the core's C kernel (``components/foilsim/_kernel.c``, the CPython extension
+    module ``foilsim._kernel``: the plant's RK4 and the wave sums) for this interpreter, only
+    when its source or command changed; (module, reason) or (None, reason). The module records
+    the sha256 of its source (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
     cc, include = _compiler()
     if cc is None:
         return None, include
     module = plant_kernel_path()
-    cmd = [cc, *PLANT_KERNEL_CFLAGS, "-shared", f"-I{include}", str(PLANT_KERNEL_SOURCE),
-           "-o", str(module), "-lm"]
-    digest = hashlib.sha256(
-        "\0".join(cmd).encode() + PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    cmd = [cc, *PLANT_KERNEL_CFLAGS, f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared",
+           f"-I{include}", str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
+    digest = hashlib.sha256("\0".join(cmd).encode()).hexdigest()
     stamp = BUILD_DIR / (module.name + ".sha256")
     try:
         if module.exists() and stamp.exists() and stamp.read_text() == digest:
@@ -239,9 +235,20 @@ def build_plant_kernel() -> tuple[Path | None, str]:
                 return None, (proc.stderr.strip().splitlines() or ["compiler failed"])[0]
             os.replace(partial, module)  # atomic: a running process keeps the old inode
         stamp.write_text(digest)
-    except OSError as exc:  # a read-only checkout: the plant keeps its Python RK4
+    except OSError as exc:
         return None, f"cannot build {module}: {exc}"
     return module, f"compiled with {Path(cc).name}"
+
+
+def main_kernel(argv=None) -> int:
+    """``python -m foilcosim.nativebuild``: build the core's C kernel (``make venv`` runs it);
+    exit 1 with the reason when it cannot be built (foilsim needs it)."""
+    module, reason = build_plant_kernel()
+    if module is None:
+        print(f"foilsim._kernel NOT built: {reason}", file=sys.stderr)
+        return 1
+    print(f"foilsim._kernel: {module} ({reason})")
+    return 0
 
 
 @functools.lru_cache(maxsize=1)
@@ -281,3 +288,7 @@ def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
         info.external_attr = 0o755 << 16  # executable, as extracted by hosts that honour modes
         dst.writestr(info, layer.library.read_bytes())
     os.replace(partial, fmu)
+
+
+if __name__ == "__main__":
+    sys.exit(main_kernel())

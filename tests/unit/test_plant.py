@@ -147,29 +147,6 @@ def test_bad_plant_arguments():
         perturbed_coefficients(NOMINAL, 1.5, 0)
 
 
-def test_unrolled_rk4_equals_textbook_rk4_of_the_rhs():
-    # advance() writes RK4 out on floats for speed; PlantModel._rhs is the readable definition.
-    # Same operations up to the grouping of the flap terms: equal to rounding (1e-14 relative).
-    from foilsim.waves import SeaState, WaveField
-
-    waves = WaveField(SeaState(seed=3), NOMINAL)
-    coeffs = perturbed_coefficients(NOMINAL, 0.1, seed=3)
-    plant = PlantModel(coeffs=coeffs, forcing=waves.disturbance, x0=(0.01, 0.002, 0.1, -0.01))
-    h, u = plant.h, (0.02, -0.01)
-    x = list(plant.x)
-    for k in range(40):
-        t = np.array([k * h, (k + 0.5) * h, (k + 1) * h])
-        dz, dm = waves.disturbance(t)
-        k1 = plant._rhs(x, *u, dz[0], dm[0])
-        k2 = plant._rhs(np.add(x, 0.5 * h * np.array(k1)), *u, dz[1], dm[1])
-        k3 = plant._rhs(np.add(x, 0.5 * h * np.array(k2)), *u, dz[1], dm[1])
-        k4 = plant._rhs(np.add(x, h * np.array(k3)), *u, dz[2], dm[2])
-        x = list(np.add(x, (h / 6.0) * (np.array(k1) + 2.0 * np.array(k2) + 2.0 * np.array(k3)
-                                          + np.array(k4))))
-    plant.advance(u, 40)
-    np.testing.assert_allclose(plant.x, x, rtol=1e-14, atol=1e-16)
-
-
 def _sea_plant(monkeypatch=None, block=None, elevation_block=None, grid=True):
     from foilsim.plant import craft_in_sea
     from foilsim.waves import SeaState
