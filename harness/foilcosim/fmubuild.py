@@ -6,7 +6,7 @@ pythonfmu FMUs in one process share one interpreter and one ``sys.modules``): ``
 and the core package ``foilsim/``. Each FMU is built in its own subprocess
 (``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``), and only
 when the FMU is older than its script, a support file or any file of the core package (its
-sources and the plant's C kernel ``foilsim/_rk4*.so``, compiled first), or when its native
+sources and the core's C kernel ``foilsim/_kernel*.so``, compiled first), or when its native
 binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer compiled from
 ``components/native/`` where a C compiler and the Python headers exist, else pythonfmu's stock
 binary). ``--no-variable-step``: communication steps must be integer multiples
@@ -114,7 +114,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     print(selected_layer().describe())
     kernel, reason = build_plant_kernel()
-    print(f"plant kernel: {'foilsim._rk4' if kernel else 'Python RK4'} ({reason})")
+    print(f"core kernel: {'foilsim._kernel' if kernel else 'NOT BUILT'} ({reason})")
     built = build_all(args.dest, force=args.force, jobs=args.jobs)
     for fmu in built:
         print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}")

@@ -1,5 +1,6 @@
-"""The HydrofoilPlant FMU carries the plant's C RK4 (foilsim._rk4) and uses it: under fmpy and
-in the C host (tests/hosts/c_host.c), each from the FMU's own resources/foilsim/ folder."""
+"""The HydrofoilPlant FMU carries the core's C kernel (foilsim._kernel: the plant's RK4 and the
+wave sums) and uses it: under fmpy and in the C host (tests/hosts/c_host.c), each from the FMU's
+own resources/foilsim/ folder."""
 
 from __future__ import annotations
 
@@ -21,10 +22,8 @@ MEMBER = f"resources/foilsim/{plant_kernel_path().name}"
 
 @pytest.fixture(scope="module")
 def plant_fmu(fmu_dir) -> Path:
-    fmu = fmu_dir / "HydrofoilPlant.fmu"
-    if not plant_kernel_path().exists():
-        pytest.skip("no plant kernel built here (no compiler or FOILSIM_NATIVE_PLANT=0)")
-    return fmu
+    assert plant_kernel_path().exists(), "make venv builds the kernel"
+    return fmu_dir / "HydrofoilPlant.fmu"
 
 
 def test_fmu_bundles_the_kernel_byte_for_byte(plant_fmu):
@@ -36,17 +35,16 @@ _PROBE = """
 import sys
 from fmpy import simulate_fmu
 simulate_fmu(sys.argv[1], stop_time=0.05)
-plant, rk4 = sys.modules["foilsim.plant"], sys.modules["foilsim._rk4"]
-print(plant.KERNEL is rk4, "resources/foilsim" in rk4.__file__, rk4.__file__)
+plant, kernel = sys.modules["foilsim.plant"], sys.modules["foilsim._kernel"]
+print(plant.KERNEL is kernel, "resources/foilsim" in kernel.__file__, kernel.__file__)
 """
 
 
 def test_fmpy_runs_the_fmus_own_kernel(plant_fmu):
     """A fresh process that never imported foilsim: fmpy loads the FMU's copy and the plant
     integrates with its kernel."""
-    env = {k: v for k, v in os.environ.items() if k != "FOILSIM_NATIVE_PLANT"}
     proc = subprocess.run([sys.executable, "-c", _PROBE, str(plant_fmu)], capture_output=True,
-                          text=True, timeout=120, cwd=HERE, env=env)
+                          text=True, timeout=120, cwd=HERE)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("True True"), proc.stdout
 
@@ -66,8 +64,7 @@ def test_c_host_loads_the_fmus_own_kernel(plant_fmu, tmp_path):
     with zipfile.ZipFile(plant_fmu) as archive:
         archive.extractall(folder)
     env = {k: v for k, v in os.environ.items()
-           if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME",
-                        "FOILSIM_NATIVE_PLANT")}
+           if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")}
     env["LD_DEBUG"] = "files"
     proc = subprocess.run([str(exe), str(folder), "HydrofoilPlant", "run", "0.005"],
                           capture_output=True, text=True, env=env, timeout=120)
