@@ -325,7 +325,7 @@ class WaveField:
         self.calm = hs == 0.0
         self._cos_chi = cos_chi
         # Foil phase offsets psi[i, j] = eps_j - k_j x_i cos(chi), rows [fore, aft].
-        # Same operations as _phase_args, so foil_velocities == orbital_velocity bit for bit.
+        # Same operations as _offset, so foil_velocities == orbital_velocity bit for bit.
         self._psi = np.array(
             [self.phase - self.wave_number * (float(x) * cos_chi) for x in (sea.x_fore, sea.x_aft)]
         )
