@@ -317,9 +317,9 @@ class PlantOutputs:
 
 FORCING_BLOCK = 801
 """Half steps of wave forcing evaluated per call of the forcing [-] (80 macro steps of 5 RK4
-steps). Grid forcing cost per 5 ms macro step: 5.6 us at 51, 3.8 us at 201, 2.9 us at 801
-(``bench/hot_path.py --forcing``, 2026-12-16); larger blocks gain little and waste work past
-the end of a run (at most one block, about 0.25 ms of CPU)."""
+steps): large enough that the per-call overhead of the grid sums is small against their work
+(``bench/hot_path.py --forcing`` prints the cost per block size), small enough that the work
+past the end of a run (at most one block) does not matter."""
 
 ELEVATION_BLOCK = 20
 """Communication points of wave elevation evaluated per call of the elevation [-]."""

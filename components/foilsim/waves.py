@@ -88,7 +88,7 @@ GRID_TABLE = 32
 a K + b): one row of N sines and cosines per K grid points, and a K-row table per grid spacing
 (at most ``KERNEL.GRID_MAX_TABLE``)."""
 
-_ITTC_A = 8.1e-3 * GRAVITY**2  # [m^2 rad^4 / s^5]: 8.1e-3 g^2, ITTC / Pierson-Moskowitz
+_ITTC_A = 8.1e-3 * (GRAVITY * GRAVITY)  # [m^2 rad^4 / s^5]: 8.1e-3 g^2, ITTC / Pierson-Moskowitz
 _ITTC_B = 3.11  # [m^2 rad^4 / s^4]: B = 3.11 / Hs^2 in exp(-B / omega^4)
 _EXP_UNDERFLOW = 745.0  # exp(-x) == 0.0 in float64 for x > 745: avoids inf * 0 at omega -> 0
 
