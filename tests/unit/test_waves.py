@@ -543,3 +543,29 @@ def test_disturbance_grid_calm_and_bad_arguments():
         wf.disturbance_grid(0.0, 1e-3, -1, 5)
     with pytest.raises(ValueError, match="count"):
         wf.disturbance_grid(0.0, 1e-3, 0, 0)
+
+
+def test_kernel_wave_sums_check_their_buffers():
+    # the kernel's sums read raw buffers: wrong sizes or dtypes are refused, never read past
+    from foilsim.kernel import KERNEL
+
+    wf = field()
+    _, t_re, t_im, gains = wf._grid_tables(5e-4)
+    out = np.empty(10)
+    with pytest.raises(ValueError, match="wave_grid: inconsistent sizes"):
+        KERNEL.wave_grid(0.0, 5e-4, 0, 11, wf.omega_e, t_re, t_im, gains, out, out)
+    with pytest.raises(ValueError, match="wave_grid: inconsistent sizes"):
+        KERNEL.wave_grid(0.0, 5e-4, 0, 10, wf.omega_e, t_re, t_im, gains[:-1], out, out)
+    with pytest.raises(TypeError, match="float64"):
+        KERNEL.phase_sums(np.zeros(3, np.float32), wf.omega_e, wf.phase, wf.amplitude, True,
+                          np.empty(3))
+    with pytest.raises(ValueError, match="phase_sums: inconsistent sizes"):
+        KERNEL.phase_sums(np.zeros(3), wf.omega_e, wf.phase[:-1], wf.amplitude, True,
+                          np.empty(3))
+
+
+def test_spectrum_of_an_array_is_the_spectrum_of_each_element():
+    w = np.linspace(0.0, 4.0, 41).reshape(41, 1)
+    s = ittc_spectrum(w, 2.0)
+    assert s.shape == (41, 1)
+    assert [float(v) for v in s.ravel()] == [ittc_spectrum(float(v), 2.0) for v in w.ravel()]
