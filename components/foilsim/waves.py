@@ -330,12 +330,10 @@ class WaveField:
             [self.phase - self.wave_number * (float(x) * cos_chi) for x in (sea.x_fore, sea.x_aft)]
         )
         self._vel_amp = self.amplitude * self.omega * _exp_each(-self.wave_number * sea.foil_depth)
-        # [dZ, dM] = G @ [w_f, w_a]
+        # [dZ, dM] = G [w_f, w_a], G = ((gzf, gza), (gmf, gma))
         pf, pa = float(sea.phi_fore), float(sea.phi_aft)
-        self._gain = np.array(
-            [[-a1 * pf, -a1 * pa], [a1 * pf * self.rho_fore, -a1 * pa * self.rho_aft]]
-        )
-        self._gain_floats = tuple(tuple(float(v) for v in row) for row in self._gain)
+        self._gain_floats = ((-a1 * pf, -a1 * pa),
+                             (a1 * pf * self.rho_fore, -a1 * pa * self.rho_aft))
         self.moment_scale = float(sea.moment_scale)  # applied to dM after the sum: scale 1 exact
 
     # -- helpers ---------------------------------------------------------------------------------
