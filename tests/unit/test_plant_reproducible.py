@@ -11,22 +11,8 @@ are hashed in subprocesses under each setting and compared with the default run.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-
-SETTINGS = {
-    "default": {},
-    "openblas-prescott": {"OPENBLAS_CORETYPE": "Prescott"},
-    "openblas-haswell": {"OPENBLAS_CORETYPE": "Haswell"},
-    "numpy-no-avx512": {"NPY_DISABLE_CPU_FEATURES": "X86_V4,AVX512_ICL,AVX512_SPR"},
-    "numpy-no-avx2": {"NPY_DISABLE_CPU_FEATURES": "X86_V3,X86_V4,AVX512_ICL,AVX512_SPR"},
-}
+from cpu_kernels import environments, run_under
 
 _PROBE = """
 import hashlib
@@ -55,27 +41,15 @@ print(digest.hexdigest())
 """
 
 
-def _digest(extra: dict) -> str:
-    env = {**os.environ, **extra,
-           "PYTHONPATH": os.pathsep.join([str(ROOT / "components"), str(ROOT / "harness")])}
-    for name in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES"):  # only the one under test
-        if name not in extra:
-            env.pop(name, None)
-    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                          env=env, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return proc.stdout.strip().splitlines()[-1]
-
-
 @pytest.fixture(scope="module")
 def default_digest() -> str:
-    return _digest(SETTINGS["default"])
+    return run_under(_PROBE, {})
 
 
-@pytest.mark.parametrize("name", [n for n in SETTINGS if n != "default"])
-def test_same_sha256_under_other_cpu_dispatch(default_digest, name):
-    assert _digest(SETTINGS[name]) == default_digest, name
+@pytest.mark.parametrize("label", [k for k in environments() if k != "default"])
+def test_same_sha256_under_other_cpu_dispatch(default_digest, label):
+    assert run_under(_PROBE, environments()[label]) == default_digest, label
 
 
 def test_same_sha256_twice(default_digest):
-    assert _digest({}) == default_digest
+    assert run_under(_PROBE, {}) == default_digest
