@@ -10,13 +10,13 @@ the in-process cost of each part of a macro step (plant advance and outputs, ref
 observer, controller, actuator; an instrumented copy of the loop, so the parts add up to a bit
 more than the plain loop).
 
-``--baseline DIR`` measures a second source tree too (a checkout of another commit, e.g.
-``git worktree add /tmp/base main``): the same measurements run in a subprocess with
+``--baseline DIR`` measures a second source tree too (a checkout of another commit, e.g. ``git
+worktree add /tmp/base main``): the same measurements run with
 ``PYTHONPATH=DIR/components:DIR/harness`` (its FMUs are built into ``DIR/fmus``), alternating
-round by round with this tree, and the table shows both and their ratio. Times are CPU time of the
-process (``time.process_time``: everything, FMUs included, runs in it), less sensitive than
-wall time to other processes on a shared machine, still noisy: every figure is the fastest
-of ``--repeat`` rounds.
+round by round with this tree (every round of either tree in a fresh subprocess), and the table
+shows both and their ratio. Times are CPU time of the process (``time.process_time``:
+everything, FMUs included, runs in it), less sensitive than wall time to other processes on a
+shared machine, still noisy: every figure is the fastest of ``--repeat`` rounds.
 
     .venv/bin/python bench/hot_path.py [--stop 5] [--repeat 3] [--parts] [--baseline DIR]
     .venv/bin/python bench/hot_path.py --forcing     # the wave forcing alone, per block size
@@ -184,12 +184,13 @@ def measure(stop: float, parts: bool) -> dict:
 
 
 def _round_in(tree: Path | None, stop: float, parts: bool) -> dict:
-    if tree is None:
-        return measure(stop, parts)
+    """One round in a fresh interpreter (this tree for None): every tree starts alike, not
+    behind the heap of the rounds before it."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(tree / "components"), str(tree / "harness"), env.get("PYTHONPATH", "")]
-    )
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join(
+            [str(tree / "components"), str(tree / "harness"), env.get("PYTHONPATH", "")]
+        )
     cmd = [sys.executable, __file__, "--worker", "--stop", str(stop)] + (["--parts"] * parts)
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
