@@ -4,10 +4,10 @@ The recording vector holds every connected output and every variable named in
 ``MasterOptions.record``, per component in system order, grouped Real, Integer (and
 Enumeration), Boolean (one float64 each; Integers and Booleans are recorded as floats). Each
 component's outputs are one contiguous slice of it: fmi2GetReal writes straight into the vector.
-Each input is gathered from the vector by index (one ``numpy.take`` for the Reals), with the
-connection's unit conversion or SSP transformation (``foilcosim.sspfiles.conversion``): Reals
-``factor x + offset`` (skipped when every one is the identity), Integers and Booleans a mapping
-table.
+Each input is gathered from the vector by index, with the connection's unit conversion or SSP
+transformation (``foilcosim.sspfiles.conversion``): Reals ``factor x + offset`` (skipped when
+every one is the identity), Integers and Booleans a mapping table. The master's C round
+(:mod:`foilcosim.master.fmiround`) does the gathering and the FMI calls from these buffers.
 """
 
 from __future__ import annotations
