@@ -33,13 +33,13 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from .errors import ConfigurationError, call_failure
+from .slave import FMI_CALLS
 
 __all__ = ["Round", "OPERATIONS"]
 
 OPERATIONS = ("set", "step", "get")
 SET_REAL, SET_INTEGER, SET_BOOLEAN, DO_STEP, GET_REAL, GET_INTEGER, GET_BOOLEAN = range(7)
-FUNCTION = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep", "fmi2GetReal",
-            "fmi2GetInteger", "fmi2GetBoolean")
+FUNCTION = FMI_CALLS
 """The FMI function of each op kind (the names ``Slave.functions`` maps to addresses)."""
 
 _P = ctypes.c_void_p
@@ -146,10 +146,12 @@ class Round:
                 setattr(op, name, _address(obj))
         if "maps" in spec:
             op.map_start, op.map_from, op.map_to = _tables(spec["maps"], self._keep)
-        if "out" in spec:
-            op.out = self._signals.ctypes.data + 8 * spec["out"]
-        if kind == GET_REAL:
-            op.real_buf = self._signals.ctypes.data + 8 * spec["out"]
+        if "out" in spec:  # the slave's slice of the signal vector
+            address = self._signals.ctypes.data + 8 * spec["out"]
+            if kind == GET_REAL:
+                op.real_buf = address
+            else:
+                op.out = address
 
     def run(self, t: float, h: float) -> None:
         """One round from t = t_k [s] with step h [s]; SimulationError for a failed call."""

@@ -50,4 +50,4 @@ def initialize_slaves(slaves: Sequence[Slave], values: Mapping[str, list[tuple[A
     exchange = [("get", sl) for sl in slaves]
     exchange += [op for sl in refresh for op in (("set", sl), ("get", sl))]
     if exchange:  # the C round of every macro step (foilcosim.master.fmiround), no doStep here
-        Round.compile(exchange, slaves[0].signals).run(t0, 0.0)
+        Round.compile(exchange, exchange[0][1].signals).run(t0, 0.0)

@@ -74,14 +74,15 @@ class Ordering:
     def prepare(self) -> None:
         """Compile the program into the C round (after every slave is bound; else at the first
         round). ConfigurationError when the round library cannot be built."""
-        if self._round is None:
-            self._round = Round.compile(self.program, self.slaves[0].signals)
+        if self._round is None and self.program:
+            self._round = Round.compile(self.program, self.program[0][1].signals)
 
     def round(self, t: float, h: float) -> None:
         """One macro step from t = t_k [s] with step h [s]."""
         if self._round is None:
             self.prepare()
-        self._round.run(t, h)
+        if self._round is not None:  # None: no component, nothing to call
+            self._round.run(t, h)
 
 
 def refresh(sl: Slave) -> list[tuple[str, Slave]]:

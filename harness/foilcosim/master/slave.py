@@ -31,7 +31,8 @@ _LOG_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, lo
 LEAKED: list = []  # FMU objects deliberately never freed (after fmi2Fatal), kept referenced
 FMI_CALLS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep", "fmi2GetReal",
              "fmi2GetInteger", "fmi2GetBoolean")
-"""The FMI functions of the master's round (:data:`foilcosim.master.fmiround.FUNCTION`)."""
+"""The FMI functions the master's round calls, in the order of its op kinds
+(:mod:`foilcosim.master.fmiround`)."""
 
 
 def _value(handle) -> int | None:
@@ -81,8 +82,12 @@ class Slave:
         dll = self.fmu.dll
         self.signals = signals
         self.component_address = _value(self.fmu.component)
-        self.functions = {name: ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
-                          for name in FMI_CALLS}
+        try:
+            self.functions = {name: ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
+                              for name in FMI_CALLS}
+        except AttributeError as e:
+            raise SimulationError(self.name, None, "load library", "exception", [],
+                                  f"the FMU exports no FMI 2.0 function: {e}") from None
         try:
             self.embeds_python = bool(getattr(dll, "foilcosim_native_layer", None))
         except (AttributeError, OSError):
