@@ -311,6 +311,14 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
     if (type == T_REAL && all_direct(in->set_key, vr, nvr)) { /* set_real's dict[name] = v */
         const fmi2Real *v = values;
         for (size_t i = 0; i < nvr; i++) {
+            /* a float that only the dict references (refcount 1) takes the new value in
+             * place: nothing else can see it change, and no float is allocated per input */
+            PyObject *old = PyDict_GetItemWithError(in->dict, in->set_key[vr[i]]); /* borrowed */
+            if (old && PyFloat_CheckExact(old) && Py_REFCNT(old) == 1) {
+                ((PyFloatObject *)old)->ob_fval = v[i];
+                continue;
+            }
+            PyErr_Clear();
             PyObject *f = PyFloat_FromDouble(v[i]);
             int bad = !f || PyDict_SetItem(in->dict, in->set_key[vr[i]], f) < 0;
             Py_XDECREF(f);
