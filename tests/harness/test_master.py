@@ -386,3 +386,21 @@ def test_ordering_round_names_the_failing_component(name):
                                                                     0.5)
     assert err.messages == ["mock message"]
     assert strategy.slaves[1].failed_status == 3  # terminate() will only free it
+
+
+def test_without_the_round_library_setup_says_why(mock_sources, monkeypatch):
+    """The master has one round, in C: no compiler is a ConfigurationError at setup, naming it
+    (and the FMUs already instantiated are released)."""
+    from foilcosim import nativebuild
+    from foilcosim.master import fmiround
+
+    monkeypatch.setattr(nativebuild, "build_round_library", lambda: (None, "no C compiler"))
+    fmiround._functions.cache_clear()
+    try:
+        system = mock_system([("counter", "MockCounter")], [])
+        master = Master(system, mock_sources, MasterOptions(record=["counter.y"]))
+        with pytest.raises(ConfigurationError, match=r"round.*no C compiler.*C compiler"):
+            master.setup()
+        assert all(sl.fmu is None for sl in master._slaves)
+    finally:
+        fmiround._functions.cache_clear()
