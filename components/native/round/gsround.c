@@ -96,11 +96,14 @@ static int run_op(const Op *op, const double *signals, double t, double h)
     }
 }
 
-/* The compiled round: the ops, the signal vector, and where a failure happened. */
+/* The compiled round: the ops, the signal vector, this round's t and h (set by the caller:
+ * one pointer argument is the cheapest ctypes call), and where a failure happened. */
 typedef struct {
     const Op *ops;
     size_t n_ops;
     const double *signals;
+    double t;        /* t_k [s] */
+    double h;        /* the macro step [s] */
     int64_t at;      /* the op being run (for a failure the caller reads after an exception) */
     int64_t status;  /* the failing op's status */
 } Round;
@@ -108,11 +111,11 @@ typedef struct {
 /* -1 when every call returned fmi2OK or fmi2Warning; else the index of the failing op, its
  * status in r->status. */
 __attribute__((visibility("default")))
-int64_t foil_round(Round *r, double t, double h)
+int64_t foil_round(Round *r)
 {
     for (size_t k = 0; k < r->n_ops; k++) {
         r->at = (int64_t)k;
-        int s = run_op(&r->ops[k], r->signals, t, h);
+        int s = run_op(&r->ops[k], r->signals, r->t, r->h);
         if (s > 1) {
             r->status = s;
             return (int64_t)k;

@@ -54,6 +54,7 @@ class _Op(ctypes.Structure):
 
 class _Round(ctypes.Structure):
     _fields_ = [("ops", _P), ("n_ops", ctypes.c_size_t), ("signals", _P),
+                ("t", ctypes.c_double), ("h", ctypes.c_double),
                 ("at", ctypes.c_int64), ("status", ctypes.c_int64)]
 
 
@@ -71,8 +72,7 @@ def _functions():
     out = []
     for loader in (ctypes.CDLL, ctypes.PyDLL):
         fn = loader(str(library)).foil_round
-        fn.restype = ctypes.c_int64
-        fn.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
+        fn.restype = ctypes.c_int64  # one argument, a prepared c_void_p: no argtypes to convert
         out.append(fn)
     return tuple(out)
 
@@ -112,10 +112,10 @@ class Round:
         self.calls = calls  # (kind, slave) per op: the failing one is named from it
         self._keep: list = []
         self._ops = (_Op * max(len(calls), 1))()
-        self._struct = _Round(ctypes.addressof(self._ops), len(calls), signals.ctypes.data, 0, 0)
+        self._struct = _Round(ctypes.addressof(self._ops), len(calls), signals.ctypes.data)
         self._signals = signals
         self._fn = _functions()[1 if gil_held else 0]
-        self._arg = ctypes.addressof(self._struct)
+        self._arg = ctypes.c_void_p(ctypes.addressof(self._struct))
 
     @classmethod
     def compile(cls, program: Sequence[tuple[str, object]], signals: np.ndarray) -> Round:
@@ -155,8 +155,10 @@ class Round:
 
     def run(self, t: float, h: float) -> None:
         """One round from t = t_k [s] with step h [s]; SimulationError for a failed call."""
+        s = self._struct
+        s.t, s.h = t, h
         try:
-            k = self._fn(self._arg, t, h)
+            k = self._fn(self._arg)
         except Exception as exc:  # noqa: BLE001 - a Python error left set inside an FMU call
             raise call_failure(self.calls[self._struct.at][1], t, exc) from None
         if k >= 0:
