@@ -2,9 +2,10 @@
 
 Thin adapter over ``foilsim.actuator``. With the defaults (no lag, no rate limit) the servo is
 ideal: applied = sat(commanded) at the same instant, so the outputs have direct feedthrough from
-the commands (declared in ModelStructure and computed on every read). With a lag or a rate limit
-the outputs are the servo state, advanced in doStep with the command held over the step.
-``excess`` = applied - commanded is the delta_u of the anti-windup compensator (paper eq 18).
+the commands (declared in ModelStructure; ``refresh_outputs`` recomputes them when a read follows a
+new command). With a lag or a rate limit the outputs are the servo state, advanced in doStep with
+the command held over the step. ``excess`` = applied - commanded is the delta_u of the anti-windup
+compensator (paper eq 18).
 """
 
 import math
