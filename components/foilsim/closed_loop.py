@@ -25,10 +25,10 @@ The plant is built by :func:`foilsim.plant.craft_in_sea`, the construction the H
 FMU uses too: true coefficients perturbed from one seed, waves from the same seed with the
 nominal lever factors, x0 = [z0, theta0, U tan(theta0), 0] so that z_dot(0) = 0.
 
-Metrics (:func:`metrics`): paper eq (38), E_RMSE = sqrt(mean(e^2)) and E_avg = mean(|e|) over
-t >= t_start (e = x - x_d; pitch in deg), and the RMS flap rate sqrt(mean(((delta_{k+1} -
-delta_k)/h)^2)) [deg/s] as the chattering measure. :func:`convergence_time`: the time after the
-step centre from which |y - y_final| <= band * |step height| holds to the end of the window.
+Metrics (:func:`metrics`): those of :mod:`foilsim.metrics` (the one definition shared with the
+FMI runs: paper eq (38) on e = x - x_d, the RMS flap rate as the chattering measure, ...) over
+t >= t_start; :func:`convergence_time` (re-exported from there): the time after the step centre
+from which |y - y_final| <= band * |step height| holds to the end of the record.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ from foilsim.controllers import (
     TsmcGains,
     make_controller,
 )
+from foilsim.metrics import IN_PROCESS, TIME_TOL, MetricSettings, batch_metrics, convergence_time
 from foilsim.observer import DisturbanceObserver, ObserverParameters
 from foilsim.plant import NOMINAL, PlantDiverged, craft_in_sea
 from foilsim.reference import HeightReference, ReferenceParameters
@@ -264,100 +265,28 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
 
 
 def metrics(result: dict, t_start: float = 20.0) -> dict:
-    """Tracking metrics of paper eq (38) and the chattering measure over t >= t_start.
+    """The metrics of :mod:`foilsim.metrics` (paper eq 38, flap rates, ...) over t >= t_start.
 
     Parameters
     ----------
     result : dict
-        Output of :func:`run_closed_loop`.
+        Output of :func:`run_closed_loop` (the columns of :data:`foilsim.metrics.IN_PROCESS`).
     t_start : float
         Start of the window [s] (docs/model.md section 8: 20 s, excludes the start-up transient).
 
     Returns
     -------
     dict of float
-        heave_rmse, heave_mean_abs [m]; pitch_rmse, pitch_mean_abs [deg] (eq 38 on e = x - x_d);
-        flap_rate_rms_fore, flap_rate_rms_aft, flap_rate_rms [deg/s] (RMS of the applied flap
-        rate (delta_{k+1} - delta_k)/h, the last one over both flaps); flap_rms_fore,
-        flap_rms_aft, flap_max [deg]; limited_fraction (share of samples where the applied angle
-        differs from the command on either flap: with the ideal servo, the position limit is
-        active); n_samples.
+        :func:`foilsim.metrics.metric_names` (regulation, no zone fractions), names and units
+        of :data:`foilsim.metrics.METRICS`.
     """
     t = np.asarray(result["time"])
-    sel = t >= t_start - 1e-9
-    if np.count_nonzero(sel) < 2:
+    if np.count_nonzero(t >= t_start - TIME_TOL) < 2:
         raise ValueError(
             f"metrics: t_start = {t_start!r} s leaves fewer than 2 samples (run ends at "
             f"{t[-1]!r} s)"
         )
-    ez = (np.asarray(result["z"]) - np.asarray(result["z_ref"]))[sel]
-    et = np.degrees(np.asarray(result["theta"]) - np.asarray(result["theta_ref"]))[sel]
-    h = float(t[1] - t[0])
-    out = {
-        "heave_rmse": float(np.sqrt(np.mean(ez**2))),
-        "heave_mean_abs": float(np.mean(np.abs(ez))),
-        "pitch_rmse": float(np.sqrt(np.mean(et**2))),
-        "pitch_mean_abs": float(np.mean(np.abs(et))),
-        "n_samples": int(np.count_nonzero(sel)),
-    }
-    rates = []
-    for name in ("fore", "aft"):
-        flap = np.degrees(np.asarray(result[f"flap_{name}"])[sel])
-        rate = np.diff(flap) / h
-        rates.append(rate)
-        out[f"flap_rate_rms_{name}"] = float(np.sqrt(np.mean(rate**2)))
-        out[f"flap_rms_{name}"] = float(np.sqrt(np.mean(flap**2)))
-    out["flap_rate_rms"] = float(np.sqrt(np.mean(np.concatenate(rates) ** 2)))
-    sat = np.zeros(np.count_nonzero(sel), dtype=bool)
-    for name in ("fore", "aft"):
-        cmd = np.asarray(result[f"cmd_{name}"])[sel]
-        flap = np.asarray(result[f"flap_{name}"])[sel]
-        sat |= np.abs(cmd - flap) > 1e-12
-    out["limited_fraction"] = float(np.mean(sat))
-    out["flap_max"] = float(
-        np.degrees(max(np.max(np.abs(result["flap_fore"][sel])),
-                       np.max(np.abs(result["flap_aft"][sel]))))
-    )
-    return out
-
-
-def convergence_time(time, y, y_final: float, t_step: float, step_height: float,
-                     band: float = 0.05) -> float:
-    """Settling time of a step response: from t_step to the last entry into the band.
-
-    The band is |y - y_final| <= band * |step_height| (default 5 % of the step height, e.g.
-    0.01 m for the paper's 0.2 m tanh step from -0.1 to +0.1 m). Returns t_c - t_step, where t_c
-    is the earliest sample time >= t_step after which y stays in the band up to the end of the
-    record; inf if y is outside the band at the last sample.
-
-    Parameters
-    ----------
-    time, y : array_like
-        Sampled response.
-    y_final : float
-        Value after the step (the reference's final value).
-    t_step : float
-        Step time (centre of the tanh step) [s].
-    step_height : float
-        Height of the step (2 A for A tanh(.)), nonzero.
-    band : float
-        Relative band, in (0, 1).
-    """
-    if not (math.isfinite(step_height) and step_height != 0.0):
-        raise ValueError(f"convergence_time: step_height = {step_height!r}: must be nonzero")
-    if not 0.0 < band < 1.0:
-        raise ValueError(f"convergence_time: band = {band!r}: allowed range is (0, 1)")
-    t = np.asarray(time, dtype=float)
-    y = np.asarray(y, dtype=float)
-    sel = t >= t_step - 1e-9
-    t, y = t[sel], y[sel]
-    outside = np.abs(y - y_final) > band * abs(step_height)
-    if outside.size == 0 or outside[-1]:
-        return math.inf
-    idx = np.flatnonzero(outside)
-    if idx.size == 0:
-        return 0.0
-    return float(t[idx[-1] + 1] - t_step)
+    return batch_metrics(result, MetricSettings(window_start=t_start), IN_PROCESS)
 
 
 def compare(variants: dict, t_start: float = 20.0) -> dict:

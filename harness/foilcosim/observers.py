@@ -13,9 +13,10 @@ The master (:class:`foilcosim.master.Master`) calls, in this order::
 of arrays), :class:`CsvRecorder` streams to disk (header ``time,comp.var,...``; numbers written
 with ``repr`` so that :func:`read_csv` gives back the exact floats; flushed every N samples and
 at the end, so a failed run keeps what it recorded), :class:`ProgressBar` draws on stderr when it
-is a terminal. Times are in s; values in the units reported by ``on_start``.
+is a terminal, :class:`RunningMetrics` accumulates the metrics of :mod:`foilsim.metrics` without a
+record. Times are in s; values in the units reported by ``on_start``.
 
-Output files (issue 11): a CsvRecorder writes a temporary file next to its path
+Output files: a CsvRecorder writes a temporary file next to its path
 (``.<name>.<pid>.part``) and renames it over the path when the run ends, whatever the status
 (``os.replace``: readers see the old file or the new one, never a mix), and holds an exclusive
 lock (``fcntl.flock`` on ``.<name>.lock``, released by the kernel if the process dies) from
@@ -38,9 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
+from foilsim.metrics import BLOCK, MetricAccumulator, MetricSettings, Signals
+
 __all__ = [
-    "Observer", "MemoryRecorder", "CsvRecorder", "ProgressBar", "read_csv", "OutputError",
-    "check_output_file", "check_output_dir",
+    "Observer", "MemoryRecorder", "CsvRecorder", "ProgressBar", "RunningMetrics",
+    "SYSTEM_SIGNALS", "read_csv", "OutputError", "check_output_file", "check_output_dir",
 ]
 
 
@@ -443,195 +446,72 @@ class ProgressBar(Observer):
         self.stream.flush()
 
 
-class _Settling:
-    """Settling time at one band, sample by sample: the last entry into |e| <= band after t_s
-    that lasts to the end (as foilsim.closed_loop.convergence_time on the whole record)."""
-
-    def __init__(self, band: float):
-        self.band = band
-        self.outside_seen = False
-        self.last_outside = False
-        self.t_enter = None
-
-    def sample(self, t: float, ez: float) -> None:
-        outside = abs(ez) > self.band
-        if outside:
-            self.outside_seen = True
-            self.t_enter = None
-        elif self.last_outside or (self.outside_seen and self.t_enter is None):
-            self.t_enter = t
-        self.last_outside = outside
-
-    def value(self, step_time: float, any_sample: bool) -> float:
-        if not any_sample or self.last_outside:
-            return float("nan")
-        return 0.0 if not self.outside_seen else self.t_enter - step_time
+SYSTEM_SIGNALS = Signals(
+    z="plant.z", z_ref="reference.z_ref", theta="plant.theta", theta_ref="reference.theta_ref",
+    flap_fore="actuator.flap_fore", flap_aft="actuator.flap_aft",
+    cmd_fore="controller.cmd_fore", cmd_aft="controller.cmd_aft",
+    saturated_fore="actuator.saturated_fore", saturated_aft="actuator.saturated_aft",
+    dist_z="plant.dist_z", dist_theta="plant.dist_theta",
+    observers=(("obs", "observer.dhat_z", "observer.dhat_theta"),),
+    s_z="controller.s_z", s_theta="controller.s_theta",
+)
+"""The columns of the closed-loop system (:mod:`foilcosim.system`) the metrics read."""
 
 
 class RunningMetrics(Observer):
-    """The metrics of a closed-loop run (paper eq 38), accumulated sample by sample.
+    """The metrics of :mod:`foilsim.metrics`, accumulated while the master runs.
 
-    The same quantities as :func:`foilcosim.studies.case_metrics` computes from the whole record
-    (same definitions and windows), in memory independent of the run length: used with a
-    streaming :class:`CsvRecorder` (``foilcosim run --output``) so that a 1e6-step run needs no
-    in-memory copy of its signals. Sums are sequential where numpy's means are pairwise: the
-    results agree to about n * 1e-16 relative.
+    Buffers :data:`foilsim.metrics.BLOCK` samples of the columns ``signals`` names and feeds
+    each full buffer (and the last one, at the end) to the one
+    :class:`~foilsim.metrics.MetricAccumulator`, the way the batch form cuts a whole record, so
+    the results are bit for bit those of :func:`foilsim.metrics.batch_metrics` on the record
+    (e.g. ``foilcosim.studies.case_metrics``), with memory independent of the run length: used
+    with a streaming :class:`CsvRecorder` (``foilcosim run --output``).
 
     Parameters
     ----------
-    window_start : float
-        Metrics over t >= window_start [s].
-    step_time : float, optional
-        Tracking runs: time t_s of the tanh step [s] (settling and reaching times, tracking RMSE
-        over t >= t_s + 5 s, peak error over t >= t_s).
-    band : float
-        Tracking band on |z - z_ref| [m] of ``settle_time`` and of the reaching time.
-    bands : mapping, optional
-        More settling times: metric name -> band [m] (e.g. ``{'settle_time_2pct': 0.004}``).
-    reach_delay : float
-        The reaching time counts from t_s + reach_delay [s] (studies.reaching_time).
+    settings : foilsim.metrics.MetricSettings
+        Window, tracking step and bands.
+    signals : foilsim.metrics.Signals
+        The recorded column of each role (default: the closed-loop system's names); roles whose
+        column is not recorded give NaN metrics, the required ones an error at the start.
     """
 
-    _RAD2DEG = 180.0 / np.pi
-
-    def __init__(self, window_start: float, step_time: float | None = None, band: float = 0.01,
-                 reach_delay: float = 0.3, bands=None):
-        self.window_start = float(window_start)
-        self.step_time = step_time
-        self.band = float(band)
-        self.bands = {"settle_time": self.band, **{k: float(v) for k, v in (bands or {}).items()}}
-        self.reach_delay = float(reach_delay)
+    def __init__(self, settings: MetricSettings, signals: Signals = SYSTEM_SIGNALS):
+        self.settings = settings
+        self.signals = signals
         self.status: str | None = None
+        self._acc = None
 
     def on_start(self, names, units):
         index = {n: i for i, n in enumerate(names)}
-
-        def col(name):
-            return index.get(name)
-
-        self._z, self._zr = col("plant.z"), col("reference.z_ref")
-        self._th, self._thr = col("plant.theta"), col("reference.theta_ref")
-        self._flap = (col("actuator.flap_fore"), col("actuator.flap_aft"))
-        self._sat = (col("actuator.saturated_fore"), col("actuator.saturated_aft"))
-        missing = [n for n, i in (("plant.z", self._z), ("reference.z_ref", self._zr),
-                                  ("plant.theta", self._th), ("reference.theta_ref", self._thr),
-                                  ("actuator.flap_fore", self._flap[0]),
-                                  ("actuator.flap_aft", self._flap[1])) if i is None]
-        if missing:
-            raise ValueError(f"RunningMetrics: variables {missing} are not recorded")
-        self._obs = [(name[: -len(".dhat_z")], (col("plant.dist_z"), index[name]),
-                      (col("plant.dist_theta"), index.get(name[:-1] + "theta")))
-                     for name in names if name.endswith(".dhat_z")]
+        roles = {r: c for r, c in self.signals.columns().items()
+                 if r != "time" and c is not None and c in index}
+        self._roles = ("time", *roles)
+        self._cols = np.array([index[c] for c in roles.values()], dtype=np.intp)
+        self._acc = MetricAccumulator(self.settings, self._roles,
+                                      [p for p, _, _ in self.signals.observers])
+        self._buf = np.zeros((BLOCK, len(self._roles)))
         self._n = 0
-        self._sums = dict.fromkeys(("ez2", "ez1", "et2", "et1"), 0.0)
-        self._flap2 = [0.0, 0.0]
-        self._flapmax = [0.0, 0.0]
-        self._rate2 = [0.0, 0.0]
-        self._nrate = 0
-        self._prev = None
-        self._nsat = [0, 0]
-        self._obs_sums = {o[0]: [0.0, 0.0, 0.0, 0.0] for o in self._obs}
-        self._t_first = None
-        self._h = None
-        # tracking
-        self._settling = {name: _Settling(band) for name, band in self.bands.items()}
-        self._during_ok = True
-        self._during_any = False
-        self._reach = None
-        self._track = [0.0, 0]
-        self._peak = 0.0
-        self._last_t = None
 
     def on_sample(self, k, t, values):
-        if self._t_first is None:
-            self._t_first = t
-        elif self._h is None:
-            self._h = t - self._t_first  # as numpy: t[1] - t[0]
-        v = values
-        ez = v[self._z] - v[self._zr]
-        self._last_t = t
-        if self.step_time is not None:
-            self._track_sample(t, float(ez))
-        if t < self.window_start - 1e-12:
-            return
-        d = self._RAD2DEG
-        et = (v[self._th] - v[self._thr]) * d
-        s = self._sums
-        s["ez2"] += ez * ez
-        s["ez1"] += abs(ez)
-        s["et2"] += et * et
-        s["et1"] += abs(et)
-        flap = (v[self._flap[0]] * d, v[self._flap[1]] * d)
-        for j in (0, 1):
-            self._flap2[j] += flap[j] * flap[j]
-            self._flapmax[j] = max(self._flapmax[j], abs(v[self._flap[j]]))
-            if self._sat[j] is not None and v[self._sat[j]] != 0.0:
-                self._nsat[j] += 1
-        if self._prev is not None:
-            h = self._h
-            for j in (0, 1):
-                r = (flap[j] - self._prev[j]) / h
-                self._rate2[j] += r * r
-            self._nrate += 1
-        self._prev = flap
-        for name, (dz, hz), (dt, ht) in self._obs:
-            acc = self._obs_sums[name]
-            ef = v[dz] - v[hz]
-            em = v[dt] - v[ht]
-            acc[0] += ef * ef
-            acc[1] += abs(ef)
-            acc[2] += em * em
-            acc[3] += abs(em)
+        row = self._buf[self._n]
+        row[0] = t
+        np.take(values, self._cols, out=row[1:])
         self._n += 1
+        if self._n == BLOCK:
+            self._flush()
 
-    def _track_sample(self, t: float, ez: float) -> None:
-        ts, band = self.step_time, self.band
-        if t >= ts - 1e-9:  # settling: the last entry into the band (closed_loop.convergence_time)
-            for settling in self._settling.values():
-                settling.sample(t, ez)
-        if ts - 1e-12 <= t <= ts + self.reach_delay + 1e-12:
-            self._during_any = True
-            self._during_ok = self._during_ok and abs(ez) <= band
-        if self._reach is None and t >= ts + self.reach_delay - 1e-12 and abs(ez) <= band:
-            self._reach = t - ts
-        if t >= ts + 5.0 - 1e-12:
-            self._track[0] += ez * ez
-            self._track[1] += 1
-        if t >= ts - 1e-12:
-            self._peak = max(self._peak, abs(ez))
+    def _flush(self) -> None:
+        buf = self._buf[: self._n]
+        self._acc.add({r: buf[:, j] for j, r in enumerate(self._roles)})
+        self._n = 0
 
     def on_end(self, status):
         self.status = status
+        if self._acc is not None and self._n:
+            self._flush()
 
     def result(self) -> dict[str, float]:
-        """The metrics (names and units of studies.case_metrics); NaN where undefined."""
-        nan = float("nan")
-        n = self._n
-
-        def mean(x, m):
-            return x / m if m else nan
-
-        s = self._sums
-        m = {"heave_rmse": mean(s["ez2"], n) ** 0.5, "heave_mean_abs": mean(s["ez1"], n),
-             "pitch_rmse": mean(s["et2"], n) ** 0.5, "pitch_mean_abs": mean(s["et1"], n)}
-        for j, side in enumerate(("fore", "aft")):
-            m[f"flap_{side}_rms"] = mean(self._flap2[j], n) ** 0.5
-            m[f"flap_{side}_max"] = self._flapmax[j] * self._RAD2DEG if n else nan
-            m[f"flap_{side}_rate_rms"] = mean(self._rate2[j], self._nrate) ** 0.5
-            m[f"sat_{side}"] = mean(self._nsat[j], n) if self._sat[j] is not None else nan
-        for name, acc in self._obs_sums.items():
-            prefix = "obs" if name == "observer" else name
-            m[f"{prefix}_force_rmse"] = mean(acc[0], n) ** 0.5
-            m[f"{prefix}_force_mean_abs"] = mean(acc[1], n)
-            m[f"{prefix}_moment_rmse"] = mean(acc[2], n) ** 0.5
-            m[f"{prefix}_moment_mean_abs"] = mean(acc[3], n)
-        if self.step_time is not None:
-            for name, settling in self._settling.items():
-                m[name] = settling.value(self.step_time, self._last_t is not None)
-            if self._during_any and self._during_ok:
-                m["reach_time"] = 0.0
-            else:
-                m["reach_time"] = nan if self._reach is None else self._reach
-            m["track_rmse"] = mean(self._track[0], self._track[1]) ** 0.5
-            m["peak_error"] = self._peak
-        return m
+        """The metrics of the samples seen (names and units of foilsim.metrics.METRICS)."""
+        return self._acc.result()

@@ -48,6 +48,29 @@ def test_reaching_time_counts_from_the_step_and_ignores_the_first_three_widths()
     assert math.isnan(studies.reaching_time(t, np.where(t >= ts, 0.1, 0.0), ts, 0.01))
 
 
+@pytest.mark.parametrize("step_time", [None, 20.0])
+def test_running_metrics_of_a_long_record_are_the_bits_of_case_metrics(step_time):
+    # 6001 samples: more than one accumulator block, so the block boundaries are exercised;
+    # the observer feeds the same accumulator the same blocks as the batch form
+    from foilcosim.observers import SYSTEM_SIGNALS, RunningMetrics
+    from foilcosim.studies.metrics import case_settings
+
+    case = Case(stop=30.0, window_start=10.0, step_time=step_time)
+    rng = np.random.default_rng(2)
+    t = np.arange(6001) * H
+    names = [c for c in SYSTEM_SIGNALS.columns().values() if c not in (None, "time")]
+    names.append("plant.unused")
+    data = {"time": t, **{n: 0.01 * rng.standard_normal(t.size) for n in names}}
+    running = RunningMetrics(case_settings(case))
+    running.on_start(names, [None] * len(names))
+    table = np.column_stack([data[n] for n in names])
+    for k in range(t.size):
+        running.on_sample(k, float(t[k]), table[k])
+    running.on_end("ok")
+    whole = studies.case_metrics(case, data)
+    assert repr(running.result()) == repr(whole)
+
+
 def test_rms_and_summarize_against_hand_values():
     assert studies.rms(np.array([3.0, -4.0])) == pytest.approx(math.sqrt(12.5), rel=1e-15)
     s = summarize([1.0, 2.0, 4.0, math.nan])  # NaN = a failed seed: not counted
@@ -233,3 +256,20 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
         assert heading in text, heading
     assert "not measured" not in text  # every claim measured on these results
     assert "paper/observer/fig3_disturbance_force.png" in text
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("kind", ["tsmc", "afontsmc"])
+def test_fmi_metrics_equal_the_in_process_loop_metrics(fmu_dir, kind):
+    # The same definition on the two runners' records. The FMI run reproduces the in-process
+    # trajectories (tests/system/test_fmi_matches_in_process.py); 1e-9 relative bounds what a
+    # trajectory difference at that test's tolerance can do to a mean over the window.
+    from foilsim.closed_loop import LoopOptions, metrics, run_closed_loop
+
+    case = Case(controller=kind, stop=2.0, window_start=0.5)
+    fmi = studies.case_metrics(case, studies.simulate_case(case, fmu_dir))
+    loop = metrics(run_closed_loop(LoopOptions(controller=kind, stop_time=2.0)), 0.5)
+    shared = [k for k in loop if not math.isnan(loop[k])]
+    assert {"heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "obs_force_rmse"} <= set(shared)
+    for k in shared:
+        assert fmi[k] == pytest.approx(loop[k], rel=1e-9, abs=1e-300), k

@@ -15,24 +15,15 @@ from lxml import etree
 from foilcosim.master import ConfigurationError, check_fmu_archive, simulate
 from foilcosim.observers import MemoryRecorder, RunningMetrics
 from foilcosim.ssd import MAX_XML_MEMBER, SspError, read_ssp, validate_ssd
-from foilcosim.studies import (
-    TRACKING_AMPLITUDE,
-    TRACKING_BAND_FRACTION,
-    TRACKING_BANDS,
-    Case,
-    case_metrics,
-    case_system,
-)
+from foilcosim.studies import Case, case_metrics, case_system
+from foilcosim.studies.metrics import case_settings
 
 
 def _run(case, fmu_dir, memory):
     from pathlib import PurePosixPath
 
     system, options = case_system(case, fmu_dir)
-    running = RunningMetrics(case.window_start, case.step_time,
-                             band=TRACKING_BAND_FRACTION * 2 * TRACKING_AMPLITUDE,
-                             bands={k: f * 2 * TRACKING_AMPLITUDE
-                                    for k, f in TRACKING_BANDS.items()})
+    running = RunningMetrics(case_settings(case))
     data = simulate(system, lambda s: fmu_dir / PurePosixPath(s).name, options,
                     start_time=case.start, stop_time=case.stop, observers=[running],
                     memory=memory)
@@ -47,11 +38,8 @@ def test_running_metrics_equal_the_metrics_of_the_whole_record(fmu_dir, step_tim
     data, running = _run(case, fmu_dir, memory=True)
     whole = case_metrics(case, data)
     assert set(running) == set(whole)
-    for name, value in whole.items():
-        if math.isnan(value):
-            assert math.isnan(running[name]), name
-        else:  # sequential vs numpy's pairwise sums over 600 samples: ~1e-13 relative
-            assert running[name] == pytest.approx(value, rel=1e-9, abs=1e-15), name
+    for name, value in whole.items():  # one accumulator, the same blocks: the same bits
+        assert repr(running[name]) == repr(value), name
 
 
 @pytest.mark.fmu

@@ -38,7 +38,7 @@ from foilcosim.campaigns.figures import write_figures
 from foilcosim.campaigns.spec import CampaignCase, CampaignSpec
 from foilcosim.campaigns.table import CASES_FILE, case_row, read_rows, write_tables
 from foilcosim.studies.cases import CaseResult
-from foilcosim.studies.metrics import _nan_metrics
+from foilcosim.studies.metrics import nan_metrics
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR
 from foilcosim.studies.runner import run_case
 
@@ -128,7 +128,7 @@ def _local(todo: list[CampaignCase], fmu_dir: str, workers: int,
     def done(i: int, _n: int, outcome) -> None:
         cc = todo[i]
         res = outcome.value if outcome.ok else CaseResult(
-            cc.case, "error", _nan_metrics(cc.case), f"worker failed: {outcome.error}")
+            cc.case, "error", nan_metrics(cc.case), f"worker failed: {outcome.error}")
         on_result(cc, res)
 
     def retry(i: int, reason: str) -> None:
@@ -179,7 +179,7 @@ def _dask(todo: list[CampaignCase], fmu_dir: str, scheduler: str,
                 try:
                     res = fut.result()
                 except Exception as e:  # noqa: BLE001 - a lost task is its case's error row
-                    res = CaseResult(cc.case, "error", _nan_metrics(cc.case),
+                    res = CaseResult(cc.case, "error", nan_metrics(cc.case),
                                      f"dask task failed: {type(e).__name__}: {e}")
                 fut.release()
                 pending.discard(fut.key)

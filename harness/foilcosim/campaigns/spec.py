@@ -67,7 +67,7 @@ else:  # pragma: no cover - Python 3.10
 
 from foilcosim.scenarios import PHYSICAL, SCENARIOS, scenario_parameters
 from foilcosim.studies.cases import Case
-from foilcosim.studies.metrics import _nan_metrics
+from foilcosim.studies.metrics import lost_metrics
 from foilcosim.studies.parameters import DEG, HS, STEP, STOP, VARIANTS, WINDOW_START
 
 __all__ = [
@@ -243,7 +243,7 @@ def _variants(raw: Mapping) -> dict[str, tuple]:
 
 
 def _metrics(raw, probe: Case) -> tuple[str, ...]:
-    known = list(_nan_metrics(probe)) + ["lost_control_time"]
+    known = list(lost_metrics(probe, 0.0))  # lost_control_time too
     if raw is None:
         return DEFAULT_METRICS
     for m in _list("campaign.metrics", raw):

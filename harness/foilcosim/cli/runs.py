@@ -191,14 +191,8 @@ def cmd_simulate(args) -> int:
 def cmd_run(args) -> int:
     from foilcosim.master import ConfigurationError, Interrupted, SimulationError
     from foilcosim.observers import CsvRecorder, OutputError, ProgressBar, RunningMetrics
-    from foilcosim.studies import (
-        TRACKING_AMPLITUDE,
-        TRACKING_BAND_FRACTION,
-        TRACKING_BANDS,
-        Case,
-        case_metrics,
-        simulate_case,
-    )
+    from foilcosim.studies import Case, case_metrics, simulate_case
+    from foilcosim.studies.metrics import case_settings
 
     window = args.window if args.window < args.stop else 0.0
     try:
@@ -217,10 +211,7 @@ def cmd_run(args) -> int:
             recorder.claim()
         except OutputError as e:
             raise UsageError(f"--output: {e}") from None
-        running = RunningMetrics(window, args.step_time,
-                                 band=TRACKING_BAND_FRACTION * 2 * TRACKING_AMPLITUDE,
-                                 bands={k: f * 2 * TRACKING_AMPLITUDE
-                                        for k, f in TRACKING_BANDS.items()})
+        running = RunningMetrics(case_settings(case))
         observers += [recorder, running]
     try:
         if not args.no_build:

@@ -43,7 +43,7 @@ section 8, paper Sec. 4; choices in docs/decisions.md):
 Metrics (eq 38) over the window t >= ``window_start`` (default 10 s; the tracking and step
 cases: t >= t_s): E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; angles in deg. RMS
 flap rate = RMS of the backward difference of the applied flap divided by h [deg/s]
-(:func:`foilsim.closed_loop.metrics`, the in-process loop's functions, on the recorded signals).
+(:mod:`foilsim.metrics`, the one definition the in-process loop uses too, on the recorded signals).
 Default horizons (30 s runs, 10 s exclusion, tracking 5 s + 15 s) are shorter than docs/model.md
 section 8's (100 s, 20 s, 30 s) so that ``foilcosim compare`` with 3 seeds per cell and both
 scenarios finishes in about 5 minutes on 2 cores; ``--stop``/``--window`` restore the longer

@@ -16,7 +16,7 @@ from foilcosim.studies.cases import (
     controller_view,
     simulate_system,
 )
-from foilcosim.studies.metrics import _nan_metrics, case_metrics
+from foilcosim.studies.metrics import case_metrics, lost_metrics, nan_metrics
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR, SERIES_VARIABLES
 
 
@@ -41,13 +41,11 @@ def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseRe
         metrics = case_metrics(case, data, controller_view(system, options))
     except SimulationError as e:
         status = "lost_control" if lost_control(e) else "error"
-        metrics = _nan_metrics(case)
-        if status == "lost_control":
-            metrics["lost_control_time"] = float(e.time)
+        metrics = lost_metrics(case, e.time) if status == "lost_control" else nan_metrics(case)
         return CaseResult(case, status, metrics, f"{type(e).__name__}: {e}",
                           _time.perf_counter() - wall0)
     except Exception as e:  # noqa: BLE001 - a failed case is reported with its case
-        return CaseResult(case, "error", _nan_metrics(case), f"{type(e).__name__}: {e}",
+        return CaseResult(case, "error", nan_metrics(case), f"{type(e).__name__}: {e}",
                           _time.perf_counter() - wall0)
     series = None
     if case.keep_series:
@@ -124,7 +122,7 @@ def run_cases(
     from foilcosim.pool import run_tasks  # a dead worker fails (after one retry) only its case
 
     def result(i: int, o) -> CaseResult:
-        return o.value if o.ok else CaseResult(cases[i], "error", _nan_metrics(cases[i]),
+        return o.value if o.ok else CaseResult(cases[i], "error", nan_metrics(cases[i]),
                                                f"worker failed: {o.error}")
 
     def retry(i: int, reason: str) -> None:
