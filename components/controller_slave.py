@@ -8,16 +8,17 @@ only the component's source (docs/model.md section 1):
     outputs cmd_fore, cmd_aft [rad] (unsaturated commands), s_z, s_theta (sliding variables),
             gain_hat (tanh gain: K_hat of AFONTSMC, fixed K of FOTSMC, 0 for TSMC)
 
-A controller ignores the inputs it does not use. Parameters are generated from the core gain
-dataclasses of ``foilsim.controllers`` (defaults and documentation declared once, there): a
-scalar field keeps its name, a (heave, pitch) pair becomes ``<name>_z`` and ``<name>_theta``;
-units and ranges are added here. The common gains have the same names in all three FMUs.
+A controller ignores the inputs it does not use. Parameters are generated from the field
+declarations of the core gain dataclasses of ``foilsim.controllers`` (default, unit, range,
+description and source declared once, there, with :func:`foilsim.parameters.parameter`): a
+scalar field keeps its name (or its declared ``name``), a (heave, pitch) pair becomes
+``<name>_z`` and ``<name>_theta``, a str field with ``choices`` an Integer index. The ranges
+are generous envelopes around the paper's gains (at least 100 times beyond them) that keep
+the commands finite; the core's own open bounds (e.g. n > 1) are checked after them. The
+common gains have the same names in all three FMUs.
 """
 
 from __future__ import annotations
-
-import dataclasses
-import re
 
 from fmu_base import SampledSlave, Var
 
@@ -29,6 +30,7 @@ from foilsim.controllers import (
     FractionalGains,
     TsmcGains,
 )
+from foilsim.parameters import declared_parameters
 
 INPUTS = (
     ("z", "m"), ("theta", "rad"), ("z_dot", "m/s"), ("theta_dot", "rad/s"),
@@ -59,75 +61,33 @@ FRACTIONAL_OUTPUTS = COMMANDS + (
 OUTPUTS = FRACTIONAL_OUTPUTS  # the port names are the same for the three controllers
 BIG = 1e6  # inputs beyond this are not physical for the craft
 
-# Units of the gain fields (FMU metadata; the dimensionless ones are omitted).
-UNITS = {
-    "chi": "1/s", "disturbance_bound": ("m/s2", "rad/s2"), "lam": "s", "k3": "1/s", "rho": "1/s",
-    "observer_gain_norm": "1/s", "tau": "rad", "eps_phi": "rad",
-    "rate_bound": ("m/s3", "rad/s3"),
-}
-# Ranges checked by the FMU base before the core validates (the core checks everything): every
-# field has one (issue 11: k1_z = 1e300 gave cmd_fore = 9e293 without an error). A (heave, pitch)
-# pair field gives both channels the same range. The bounds are generous envelopes around the
-# paper's gains (chi 2, k1 1.5, k_max 3, rho 10, ...), at least 100 times beyond them, that keep
-# the commands finite; the core's own open bounds (e.g. n > 1) are checked after these.
-RANGES = {
-    "alpha": (0.01, 0.99), "m": (0.0, 1.0), "eps": (1e-9, 1e3), "k3": (1.0, 1e3),
-    "chi": (1e-3, 1e3), "beta": (0.0, 1e3), "p": (1, 99), "q": (1, 99), "k1": (1e-6, 1e3),
-    "k2": (0.0, 1e3), "n": (1.0, 10.0), "terminal_eps": (1e-9, 1.0),
-    "disturbance_bound": (1e-6, 1e3), "switching_margin": (1.0, 100.0), "k_tanh": (1e-6, 1e3),
-    "lam": (0.0, 1.0), "gamma": (1e-6, 1e4), "sigma": (1e-9, 1e3), "k_max": (1e-6, 1e3),
-    "eps_s": (1e-9, 1e3), "observer_gain_norm": (0.0, 1e4), "rho": (1e-6, 1e4),
-    "p_diag": (1e-9, 1e3), "tau": (0.0, 1.0), "eps_phi": (1e-9, 1.0),
-    "rate_bound": (1e-6, 1e4), "variant": (0, 1),  # fields of main's TsmcGains (merge-ready)
-}
-# FMU names of fields whose core name is too generic or not a number.
-RENAMED = {"enabled": "antiwindup"}
-CHOICES = {"unsaturated": ("decay", "hold")}  # str field -> Integer index
-
-
-def _field_docs(cls) -> dict[str, str]:
-    """First sentence of each attribute of a numpydoc 'Attributes' section."""
-    doc = cls.__doc__ or ""
-    docs, current = {}, []
-    for line in doc.splitlines():
-        head = re.match(r"^    ([a-z_0-9, ]+) : ", line)
-        if head:
-            current = [n.strip() for n in head.group(1).split(",")]
-            continue
-        text = line.strip()
-        if current and text:
-            for name in current:
-                docs.setdefault(name, text.split(". ")[0].rstrip("."))
-            current = []
-    return docs
+def _source(cls, info) -> str:
+    where = f"foilsim.controllers.{cls.__name__}"
+    return f"{info.source} ({where})" if info.source else where
 
 
 def gain_variables(cls) -> tuple[Var, ...]:
-    """FMU parameters of one gain dataclass (defaults from the dataclass itself)."""
-    docs = _field_docs(cls)
-    source = f"foilsim.controllers.{cls.__name__}"
+    """FMU parameters of one gain dataclass, from its field declarations
+    (:func:`foilsim.parameters.parameter`: default, unit, range, description, source)."""
     out = []
-    for f in dataclasses.fields(cls):
-        default = f.default
-        name = RENAMED.get(f.name, f.name)
-        desc = docs.get(f.name, "")
-        if f.name in CHOICES:
-            choices = CHOICES[f.name]
+    for f, info in declared_parameters(cls):
+        name, default, source = info.name or f.name, f.default, _source(cls, info)
+        low, high = info.range if info.range is not None else (None, None)
+        if info.choices is not None:
+            choices = info.choices
             out.append(Var(name, "parameter", choices.index(default), "1",
-                           f"{desc} ({', '.join(f'{i} = {c}' for i, c in enumerate(choices))})",
+                           f"{info.description} "
+                           f"({', '.join(f'{i} = {c}' for i, c in enumerate(choices))})",
                            low=0, high=len(choices) - 1, source=source))
         elif isinstance(default, tuple):
-            units = UNITS.get(f.name, "1")
-            units = units if isinstance(units, tuple) else (units, units)
-            low, high = RANGES.get(f.name, (None, None))
-            for suffix, value, unit in zip(("z", "theta"), default, units, strict=True):
+            for suffix, value, unit in zip(("z", "theta"), default, info.channel_units(),
+                                           strict=True):
                 out.append(Var(f"{name}_{suffix}", "parameter", float(value), unit,
-                               f"{desc} ({suffix} channel)", low=low, high=high,
+                               f"{info.description} ({suffix} channel)", low=low, high=high,
                                source=source))
         else:
             value = default if isinstance(default, bool | int) else float(default)
-            low, high = RANGES.get(f.name, (None, None))
-            out.append(Var(name, "parameter", value, UNITS.get(f.name, "1"), desc, low=low,
+            out.append(Var(name, "parameter", value, info.unit, info.description, low=low,
                            high=high, source=source))
     return tuple(out)
 
@@ -135,10 +95,10 @@ def gain_variables(cls) -> tuple[Var, ...]:
 def gains_from(slave, cls):
     """Build the gain dataclass from the slave's parameter attributes."""
     values = {}
-    for f in dataclasses.fields(cls):
-        name = RENAMED.get(f.name, f.name)
-        if f.name in CHOICES:
-            values[f.name] = CHOICES[f.name][getattr(slave, name)]
+    for f, info in declared_parameters(cls):
+        name = info.name or f.name
+        if info.choices is not None:
+            values[f.name] = info.choices[getattr(slave, name)]
         elif isinstance(f.default, tuple):
             values[f.name] = (getattr(slave, f"{name}_z"), getattr(slave, f"{name}_theta"))
         else:

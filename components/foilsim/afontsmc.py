@@ -27,6 +27,7 @@ import numpy as np
 
 from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
+from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,
@@ -56,8 +57,11 @@ class FractionalGains:
         (about 0.2 m/s^2 RMS, paper Table 2), docs/decisions. Allowed (0, inf).
     """
 
-    alpha: float = 0.6
-    k_tanh: float = 0.5
+    alpha: float = parameter(0.6, "1", (0.01, 0.99), "fractional order of the surface, "
+                             "0 < alpha < 1", "paper Sec. 4.2")
+    k_tanh: float = parameter(0.5, "1", (1e-6, 1e3), "fixed tanh reaching gain K of FOTSMC, "
+                              "lower bound and initial value K_min of AFONTSMC's K_hat [units "
+                              "of S per s]", "docs/decisions.md")
 
     def __post_init__(self):
         a = _real("FractionalGains", "alpha", self.alpha, lo=0.0, hi=1.0, lo_open=True)
@@ -99,13 +103,20 @@ class AdaptiveGains:
         Allowed [0, inf).
     """
 
-    lam: float = 0.002
-    gamma: float = 10.0
-    sigma: float = 0.02
-    k_max: float = 3.0
-    robust_term: bool = True
-    eps_s: float = 0.2
-    observer_gain_norm: float = 12.0
+    lam: float = parameter(0.002, "s", (0.0, 1.0), "lambda, weight of d_hat in S", "eq 19; "
+                           "docs/decisions.md")
+    gamma: float = parameter(10.0, "1", (1e-6, 1e4), "adaptation rate of K_hat [1/s per unit "
+                             "of S]", "docs/decisions.md")
+    sigma: float = parameter(0.02, "1", (1e-9, 1e3), "leakage (sigma-modification) of K_hat "
+                             "[units of S]", "docs/decisions.md")
+    k_max: float = parameter(3.0, "1", (1e-6, 1e3), "upper projection bound of K_hat",
+                             "docs/decisions.md")
+    robust_term: bool = parameter(True, "1", None, "include eq 24's S^+ K_hat Gamma term "
+                                  "(regularised)", "eq 24")
+    eps_s: float = parameter(0.2, "1", (1e-9, 1e3), "regularisation of S^+ = S/(S^T S + "
+                             "eps_s^2) [units of S]", "docs/decisions.md")
+    observer_gain_norm: float = parameter(12.0, "1/s", (0.0, 1e4), "|g| of the observer gain "
+                                          "in eq 24", "paper Table 2 (|diag(10, 12)|)")
 
     def __post_init__(self):
         o = "AdaptiveGains"
@@ -151,14 +162,23 @@ class AntiWindupGains:
         Regularisation of 1/|phi|^2 -> 1/(|phi|^2 + eps_phi^2) [rad]. Default 1e-3.
     """
 
-    enabled: bool = True
-    k3: float = 3.0
-    rho: float = 10.0
-    p_diag: tuple = (1.0 / 36.0, 1.0 / 18.0)
-    tau: float = 1e-3
-    unsaturated: str = "decay"
-    normalisation: bool = False
-    eps_phi: float = 1e-3
+    enabled: bool = parameter(True, "1", None, "false removes the compensator (phi = 0, the "
+                              "k3/rho path)", "eq 18", name="antiwindup")
+    k3: float = parameter(3.0, "1/s", (1.0, 1e3), "decay rate of phi, k3 > 1 (also eq 24's "
+                          "k3 eps)", "paper Sec. 4.2")
+    rho: float = parameter(10.0, "1/s", (1e-6, 1e4), "gain of delta_u", "paper Sec. 4.2")
+    p_diag: tuple = parameter((1.0 / 36.0, 1.0 / 18.0), "1", (1e-9, 1e3), "P = diag(p1, p2) "
+                              "of the Lyapunov function (27), |P| in eq 24", "paper Sec. 4.2")
+    tau: float = parameter(1e-3, "rad", (0.0, 1.0), "activation threshold on |delta_u| (the "
+                           "excess applied - commanded)", "docs/decisions.md")
+    unsaturated: str = parameter("decay", "1", None, "phi when inactive: decay (phi_dot = -k3 "
+                                 "phi) or hold (phi_dot = 0, literal eq 18)", "eq 18",
+                                 choices=("decay", "hold"))
+    normalisation: bool = parameter(False, "1", None, "include eq 18's term -(|S^T "
+                                    "D^(alpha-1)(B du)| + rho^2/2 du^T du)/|phi|^2 phi",
+                                    "docs/decisions.md")
+    eps_phi: float = parameter(1e-3, "rad", (1e-9, 1.0), "regularisation of 1/|phi|^2 -> "
+                               "1/(|phi|^2 + eps_phi^2)", "docs/decisions.md")
 
     def __post_init__(self):
         o = "AntiWindupGains"

@@ -37,6 +37,7 @@ from foilsim.afontsmc import (
     FractionalGains,
     _FractionalBase,
 )
+from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import DEFAULT_COMMON, ControllerGains
 
@@ -61,7 +62,9 @@ class FotsmcGains:
         compensator (everything else identical). Allowed {0, 1}.
     """
 
-    variant: int = 0
+    variant: int = parameter(0, "1", (0, 1), "0 = fixed-gain fractional TSMC, 1 = AFONTSMC "
+                             "without its anti-windup compensator (everything else identical)",
+                             "paper Sec. 4.2; docs/decisions.md")
 
     def __post_init__(self):
         v = self.variant

@@ -24,6 +24,7 @@ import numpy as np
 
 from foilsim import exact2
 from foilsim.pairs import checked_pair, float_pairs, sign
+from foilsim.parameters import parameter
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
@@ -213,18 +214,35 @@ class ControllerGains:
         {True, False}.
     """
 
-    chi: tuple = (2.0, 2.0)
-    beta: float = 0.5
-    p: int = 3
-    q: int = 5
-    k1: tuple = (1.5, 1.5)
-    k2: tuple = (0.01, 0.01)
-    m: float = 0.5
-    n: float = 1.2
-    eps: float = 0.05
-    terminal_eps: float = 1e-3
-    disturbance_bound: tuple = (6.0, 0.3)
-    feedforward: bool = True
+    chi: tuple = parameter((2.0, 2.0), "1/s", (1e-3, 1e3), "linear surface gain diag(chi_z, "
+                           "chi_theta) [1/s (TSMC), s^-alpha (fractional surfaces)]",
+                           "docs/decisions.md")
+    beta: float = parameter(0.5, "1", (0.0, 1e3), "terminal-term gain [m^(1-p/q)/s (heave)]",
+                            "docs/decisions.md")
+    p: int = parameter(3, "1", (1, 99), "numerator of the terminal exponent p/q, odd, "
+                       "0 < p < q < 2p", "paper Sec. 3.3")
+    q: int = parameter(5, "1", (1, 99), "denominator of the terminal exponent p/q, odd, "
+                       "0 < p < q < 2p", "paper Sec. 3.3")
+    k1: tuple = parameter((1.5, 1.5), "1", (1e-6, 1e3), "power reaching gains diag(k_a1, "
+                          "k_b1) [S^(1-m)/s]", "docs/decisions.md")
+    k2: tuple = parameter((0.01, 0.01), "1", (0.0, 1e3), "second power reaching gains "
+                          "diag(k_a2, k_b2)", "paper Sec. 4.2")
+    m: float = parameter(0.5, "1", (0.0, 1.0), "exponent m of the reaching law, 0 < m < 1",
+                         "paper Sec. 4.2")
+    n: float = parameter(1.2, "1", (1.0, 10.0), "exponent n of the reaching law, n > 1",
+                         "paper Sec. 4.2")
+    eps: float = parameter(0.05, "1", (1e-9, 1e3), "boundary layer of the reaching law "
+                           "[units of S]: tanh(S/eps), and the zone |S| < eps where sig^m(S) "
+                           "is a C^1 cubic", "docs/decisions.md")
+    terminal_eps: float = parameter(1e-3, "1", (1e-9, 1.0), "e_c [m or rad], half-width of "
+                                    "the zone |e1| < e_c where sig^(p/q)(e1) is a C^1 cubic",
+                                    "docs/decisions.md")
+    disturbance_bound: tuple = parameter((6.0, 0.3), ("m/s2", "rad/s2"), (1e-6, 1e3),
+                                         "W, bound of the lumped disturbance",
+                                         "paper eqs 24, 34; docs/model.md section 4")
+    feedforward: bool = parameter(True, "1", None, "observer feed-forward: u = B^-1 (a + "
+                                  "x_d_ddot - f - c d_hat) with c = 1 (true) or c = 0 (false)",
+                                  "paper eqs 23-25")
 
     def __post_init__(self):
         o = "ControllerGains"

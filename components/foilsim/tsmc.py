@@ -74,6 +74,7 @@ import numpy as np
 
 from foilsim import exact2
 from foilsim.pairs import sign
+from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,
@@ -111,9 +112,15 @@ class TsmcGains:
         (0, inf).
     """
 
-    variant: int = 0
-    switching_margin: float = 1.0
-    rate_bound: tuple = (25.0, 1.5)
+    variant: int = parameter(0, "1", (0, 1), "0 = full-order surface with continuous control "
+                             "(Feng, Han, Yu 2014), 1 = first-order surface with a sign "
+                             "reaching law", "docs/model.md section 7")
+    switching_margin: float = parameter(1.0, "1", (1.0, 100.0), "multiplies the bound of the "
+                                        "switched term: K_v = margin rate_bound (variant 0), "
+                                        "K_sw = margin W (variant 1)", "docs/decisions.md")
+    rate_bound: tuple = parameter((25.0, 1.5), ("m/s3", "rad/s3"), (1e-6, 1e4),
+                                  "bound of the disturbance rate |d_w_dot| (variant 0; Feng's "
+                                  "k_d, the paper's W_bar of Assumption 2)", "docs/decisions.md")
 
     def __post_init__(self):
         v = self.variant
