@@ -40,7 +40,9 @@ has a key: the first 16 hex digits of the SHA-256 of its JSON (:meth:`Case.to_di
 sorted), so the same case gets the same key in any spec and on any machine.
 
 Units follow the FMUs (SI, rad) except the named axes ``angle`` [deg] and ``rate_limit``
-[deg/s], which are converted. ``delay`` [s] becomes ``sensor.delay_<c>`` = delay / period of
+[deg/s], which are converted. Each named axis's unit and allowed range are those of
+:data:`foilcosim.studies.ranges.QUANTITIES` (the Case record and the CLI use the same).
+``delay`` [s] becomes ``sensor.delay_<c>`` = delay / period of
 channel c (its sampling period in the case's scenario and overrides, or the macro step when it
 samples every step); a delay that is not a whole number of samples is an error naming the
 channel.
@@ -68,7 +70,8 @@ else:  # pragma: no cover - Python 3.10
 from foilcosim.scenarios import PHYSICAL, SCENARIOS, scenario_parameters
 from foilcosim.studies.cases import Case
 from foilcosim.studies.metrics import lost_metrics
-from foilcosim.studies.parameters import DEG, HS, STEP, STOP, VARIANTS, WINDOW_START
+from foilcosim.studies.parameters import DEG, STEP, STOP, VARIANTS, WINDOW_START
+from foilcosim.studies.ranges import QUANTITIES
 
 __all__ = [
     "AXIS_ORDER", "DEFAULT_METRICS", "FIGURE_KINDS", "CampaignCase", "CampaignSpec", "SpecError",
@@ -92,7 +95,8 @@ SENSOR_CHANNELS = ("z", "theta", "z_dot", "theta_dot")
 # The 'physical' scenario's sensor noise std per channel (SI): noise_scale = 1 is that noise.
 NOISE_REFERENCE = {c: float(PHYSICAL.settings["sensor"][f"noise_{c}"].value)
                    for c in SENSOR_CHANNELS}
-_DEFAULTS = {"variant": "afontsmc", "scenario": "paper", "angle": 60.0, "hs": HS}
+_DEFAULTS = {"variant": "afontsmc", "scenario": "paper", "angle": QUANTITIES["angle"].default,
+             "hs": QUANTITIES["hs"].default}
 _WHOLE = 1e-9  # relative tolerance of "delay is a whole number of samples" (float division)
 
 
@@ -137,15 +141,6 @@ class CampaignSpec:
 # ---------------------------------------------------------------------------------------------
 def _where(key: str) -> str:
     return f"campaign spec: {key}"
-
-
-def _number(key: str, value, lo: float, hi: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise SpecError(f"{_where(key)} = {value!r}: a number in [{lo:g}, {hi:g}] is required")
-    v = float(value)
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise SpecError(f"{_where(key)} = {value!r}: allowed range is [{lo:g}, {hi:g}]")
-    return v
 
 
 def _list(key: str, value) -> list:
@@ -198,11 +193,7 @@ def _axis_values(name: str, values: list, variants: Mapping[str, tuple]) -> list
                 raise SpecError(f"{_where(key)}: {v!r} is not a scenario; choose from "
                                 f"{', '.join(SCENARIOS)}")
         return values
-    ranges = {"angle": (0.0, 360.0), "hs": (0.0, 15.0), "perturbation": (0.0, 0.5),
-              "noise_scale": (0.0, 100.0), "delay": (0.0, 10.0), "rate_limit": (0.0, 1e4),
-              "servo_lag": (0.0, 10.0)}
-    lo, hi = ranges[name]
-    return [_number(key, v, lo, hi) for v in values]
+    return [QUANTITIES[name].check(_where(key), v, SpecError) for v in values]
 
 
 def _seeds(value) -> list[int]:
@@ -211,11 +202,8 @@ def _seeds(value) -> list[int]:
             raise SpecError(f"{_where('axes.seed')} = {value!r}: a count in [1, 100000] or a "
                             "list of seeds")
         return list(range(int(value)))
-    for s in _list("axes.seed", value):
-        if isinstance(s, bool) or not isinstance(s, numbers.Integral) or not 0 <= s <= 2**31 - 1:
-            raise SpecError(f"{_where('axes.seed')}: {s!r} is not an integer in "
-                            "[0, 2147483647]")
-    return [int(s) for s in value]
+    return [QUANTITIES["seed"].check(_where("axes.seed"), s, SpecError)
+            for s in _list("axes.seed", value)]
 
 
 def _variants(raw: Mapping) -> dict[str, tuple]:
@@ -335,10 +323,11 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
         "step_time": fixed.get("step_time"), "feedforward": fixed.get("feedforward", True),
         "ordering": fixed.get("ordering", "gauss-seidel"),
     }
-    for k in ("stop", "step", "start", "window_start"):
-        _number(f"fixed.{k}", settings[k], 0.0, 1e6)
-    if settings["step_time"] is not None:
-        _number("fixed.step_time", settings["step_time"], 0.0, 1e6)
+    for k in ("start", "window_start", "step_time"):
+        if settings[k] is not None:
+            QUANTITIES["time"].check(_where(f"fixed.{k}"), settings[k], SpecError)
+    QUANTITIES["stop"].check(_where("fixed.stop"), settings["stop"], SpecError)
+    QUANTITIES["step"].check(_where("fixed.step"), settings["step"], SpecError)
     if not isinstance(settings["feedforward"], bool):
         raise SpecError(f"{_where('fixed.feedforward')}: true or false")
 

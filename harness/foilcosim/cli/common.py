@@ -56,6 +56,31 @@ def integer(name: str, lo: int, hi: int):
     return parse
 
 
+def quantity(option: str, name: str):
+    """Option type of the case quantity ``name`` (:data:`foilcosim.studies.ranges.QUANTITIES`:
+    the range the Case record and the campaign specs accept too)."""
+    from foilcosim.studies.ranges import QUANTITIES
+
+    q = QUANTITIES[name]
+
+    def parse(text: str):
+        try:
+            v = int(text) if q.integer else float(text)
+        except ValueError:
+            kind = "an integer" if q.integer else "a number"
+            raise argparse.ArgumentTypeError(f"{option} {text!r} is not {kind}") from None
+        return q.check(option, v, argparse.ArgumentTypeError)
+
+    return parse
+
+
+def quantity_help(name: str) -> str:
+    """The ``--help`` line of the case quantity ``name``."""
+    from foilcosim.studies.ranges import QUANTITIES
+
+    return QUANTITIES[name].help()
+
+
 def assignment(text: str) -> tuple[str, str]:
     name, sep, value = text.partition("=")
     comp, dot, var = name.strip().partition(".")
@@ -67,7 +92,7 @@ def assignment(text: str) -> tuple[str, str]:
 
 
 def angle_list(text: str) -> tuple[float, ...]:
-    parse = number("--angles", 0.0, 360.0)
+    parse = quantity("--angles", "angle")
     try:
         return tuple(parse(t) for t in text.split(",") if t.strip())
     except argparse.ArgumentTypeError:

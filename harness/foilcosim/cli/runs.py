@@ -17,8 +17,9 @@ from .common import (
     assignment,
     common_fmu,
     ensure_fmus,
-    integer,
     number,
+    quantity,
+    quantity_help,
     run_failed,
     scenario_option,
 )
@@ -45,23 +46,20 @@ def add_parsers(sub, fmt) -> None:
                "  foilcosim run --controller fotsmc --angle 30 --stop 20\n"
                "  foilcosim run --hs 0 --step-time 10 --stop 30 --output step.csv\n"
                "  foilcosim run --set actuator.rate_limit=0.5 --ordering jacobi\n")
+    from foilcosim.studies.ranges import QUANTITIES
     from foilcosim.system import CONTROLLERS
 
     p.add_argument("--controller", choices=sorted(CONTROLLERS), default="afontsmc",
                    help="controller (default %(default)s)")
-    p.add_argument("--angle", type=number("--angle", 0.0, 360.0), default=60.0,
-                   help="encounter angle [deg]: 0 following, 90 beam, 180 head (default 60)")
-    p.add_argument("--hs", type=number("--hs", 0.0, 15.0), default=1.5,
-                   help="significant wave height [m], 0 = calm (default 1.5)")
-    p.add_argument("--seed", type=integer("--seed", 0, 2**31 - 1), default=0,
-                   help="wave and perturbation seed (default 0)")
-    p.add_argument("--stop", type=number("--stop", 0.0, 1e5, lo_open=True), default=100.0,
+    for option, name in (("--angle", "angle"), ("--hs", "hs"), ("--seed", "seed"),
+                         ("--step", "step")):
+        p.add_argument(option, type=quantity(option, name), default=QUANTITIES[name].default,
+                       help=quantity_help(name))
+    p.add_argument("--stop", type=quantity("--stop", "stop"), default=100.0,
                    help="stop time [s] (default 100)")
-    p.add_argument("--step", type=number("--step", 0.0, 1.0, lo_open=True), default=0.005,
-                   help="macro step [s] (default 0.005)")
-    p.add_argument("--window", type=number("--window", 0.0, 1e5), default=20.0,
+    p.add_argument("--window", type=quantity("--window", "time"), default=20.0,
                    help="metrics over t >= WINDOW [s] (default 20; 0 if WINDOW >= stop)")
-    p.add_argument("--step-time", type=number("--step-time", 0.0, 1e5), default=None,
+    p.add_argument("--step-time", type=quantity("--step-time", "time"), default=None,
                    help="tracking: tanh heave step 0.1 tanh((t - T)/0.1) at T [s] "
                         "(paper cases 1-2: 30, 50)")
     p.add_argument("--set", type=assignment, action="append", default=[], metavar="C.V=X",

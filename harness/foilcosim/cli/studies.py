@@ -20,7 +20,7 @@ from .common import (
     common_fmu,
     ensure_fmus,
     integer,
-    number,
+    quantity,
     scenario_option,
 )
 from .limits import check_size
@@ -31,11 +31,11 @@ def study_options(p: argparse.ArgumentParser, stop_help: str) -> None:
                    help=f"number of wave seeds per cell (default {DEFAULT_SEEDS}; --quick: 1)")
     p.add_argument("--first-seed", type=integer("--first-seed", 0, 2**31 - 1001), default=0,
                    help="first seed; the seeds are first-seed .. first-seed + seeds - 1")
-    p.add_argument("--stop", type=number("--stop", 0.0, 1e5, lo_open=True), default=None,
+    p.add_argument("--stop", type=quantity("--stop", "stop"), default=None,
                    help=stop_help)
-    p.add_argument("--step", type=number("--step", 0.0, 1.0, lo_open=True), default=0.005,
+    p.add_argument("--step", type=quantity("--step", "step"), default=0.005,
                    help="macro step [s] (default %(default)s)")
-    p.add_argument("--window", type=number("--window", 0.0, 1e5), default=None,
+    p.add_argument("--window", type=quantity("--window", "time"), default=None,
                    help=f"metrics over t >= WINDOW [s] (default {DEFAULT_WINDOW:g}; --quick: 1)")
     p.add_argument("--jobs", type=integer("--jobs", 1, 256), default=2,
                    help="worker processes (default %(default)s)")

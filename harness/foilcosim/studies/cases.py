@@ -26,6 +26,7 @@ from foilcosim.studies.parameters import (
     TRACKING_WIDTH,
     WINDOW_START,
 )
+from foilcosim.studies.ranges import QUANTITIES
 from foilcosim.system import CONTROLLERS, closed_loop
 
 
@@ -45,15 +46,18 @@ def _check_real(name: str, value, lo: float, hi: float) -> float:
 class Case:
     """One closed-loop run: a plain, picklable record (a run is a pure function of it).
 
+    Units and allowed ranges of angle_deg, hs, seed, step and the times:
+    :data:`foilcosim.studies.ranges.QUANTITIES`.
+
     Parameters
     ----------
     controller : {'tsmc', 'fotsmc', 'afontsmc'}
     angle_deg : float
-        Encounter angle chi [deg], 0 following, 90 beam, 180 head seas; in [0, 360].
+        Encounter angle chi [deg], 0 following, 90 beam, 180 head seas.
     hs : float
-        Significant wave height [m]; 0 = calm water; in [0, 15].
+        Significant wave height [m]; 0 = calm water.
     seed : int
-        Plant seed (wave phases/frequencies and coefficient perturbation), in [0, 2^31 - 1].
+        Plant seed (wave phases/frequencies and coefficient perturbation).
     stop : float
         Stop time [s].
     start : float
@@ -108,15 +112,13 @@ class Case:
             raise ValueError(
                 f"Case.controller = {self.controller!r}: choose one of {sorted(CONTROLLERS)}"
             )
-        _check_real("angle_deg", self.angle_deg, 0.0, 360.0)
-        _check_real("hs", self.hs, 0.0, 15.0)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or not (
-            0 <= self.seed <= 2**31 - 1
-        ):
-            raise ValueError(f"Case.seed = {self.seed!r}: an integer in [0, 2147483647]")
-        _check_real("step", self.step, 1e-6, 1.0)
-        _check_real("start", self.start, 0.0, 1e6)
-        _check_real("stop", self.stop, self.start + self.step, 1e6)
+        q = QUANTITIES
+        q["angle"].check("Case.angle_deg", self.angle_deg)
+        q["hs"].check("Case.hs", self.hs)
+        q["seed"].check("Case.seed", self.seed)
+        q["step"].check("Case.step", self.step)
+        q["time"].check("Case.start", self.start)
+        _check_real("stop", self.stop, self.start + self.step, q["time"].hi)
         _check_real("window_start", self.window_start, self.start, self.stop)
         if self.window_start >= self.stop:
             raise ValueError(
