@@ -20,7 +20,7 @@ common gains have the same names in all three FMUs.
 
 from __future__ import annotations
 
-from fmu_base import SampledSlave, Var
+from fmu_base import SampledSlave, Var, declared_values, declared_variables
 
 from foilsim.controllers import (
     AdaptiveGains,
@@ -30,7 +30,6 @@ from foilsim.controllers import (
     FractionalGains,
     TsmcGains,
 )
-from foilsim.parameters import declared_parameters
 
 INPUTS = (
     ("z", "m"), ("theta", "rad"), ("z_dot", "m/s"), ("theta_dot", "rad/s"),
@@ -61,49 +60,14 @@ FRACTIONAL_OUTPUTS = COMMANDS + (
 OUTPUTS = FRACTIONAL_OUTPUTS  # the port names are the same for the three controllers
 BIG = 1e6  # inputs beyond this are not physical for the craft
 
-def _source(cls, info) -> str:
-    where = f"foilsim.controllers.{cls.__name__}"
-    return f"{info.source} ({where})" if info.source else where
-
-
 def gain_variables(cls) -> tuple[Var, ...]:
-    """FMU parameters of one gain dataclass, from its field declarations
-    (:func:`foilsim.parameters.parameter`: default, unit, range, description, source)."""
-    out = []
-    for f, info in declared_parameters(cls):
-        name, default, source = info.name or f.name, f.default, _source(cls, info)
-        low, high = info.range if info.range is not None else (None, None)
-        if info.choices is not None:
-            choices = info.choices
-            out.append(Var(name, "parameter", choices.index(default), "1",
-                           f"{info.description} "
-                           f"({', '.join(f'{i} = {c}' for i, c in enumerate(choices))})",
-                           low=0, high=len(choices) - 1, source=source))
-        elif isinstance(default, tuple):
-            for suffix, value, unit in zip(("z", "theta"), default, info.channel_units(),
-                                           strict=True):
-                out.append(Var(f"{name}_{suffix}", "parameter", float(value), unit,
-                               f"{info.description} ({suffix} channel)", low=low, high=high,
-                               source=source))
-        else:
-            value = default if isinstance(default, bool | int) else float(default)
-            out.append(Var(name, "parameter", value, info.unit, info.description, low=low,
-                           high=high, source=source))
-    return tuple(out)
+    """FMU parameters of one gain dataclass, from its field declarations."""
+    return declared_variables(cls, f"foilsim.controllers.{cls.__name__}")
 
 
 def gains_from(slave, cls):
     """Build the gain dataclass from the slave's parameter attributes."""
-    values = {}
-    for f, info in declared_parameters(cls):
-        name = info.name or f.name
-        if info.choices is not None:
-            values[f.name] = info.choices[getattr(slave, name)]
-        elif isinstance(f.default, tuple):
-            values[f.name] = (getattr(slave, f"{name}_z"), getattr(slave, f"{name}_theta"))
-        else:
-            values[f.name] = getattr(slave, name)
-    return cls(**values)
+    return cls(**declared_values(slave, cls))
 
 
 def controller_variables(groups, outputs=FRACTIONAL_OUTPUTS) -> tuple[Var, ...]:

@@ -7,7 +7,7 @@ memories D^(alpha-1) and D^alpha of sig^lambda2(e1) sample at the communication 
 the first doStep) and are part of the FMU state. The first sample initialises: d_hat = 0.
 """
 
-from fmu_base import SampledSlave, Var
+from fmu_base import SampledSlave, Var, declared_values, declared_variables
 
 from foilsim.observer import DisturbanceObserver as Observer
 from foilsim.observer import ObserverParameters
@@ -18,6 +18,10 @@ REFERENCES = (
     ("theta_ref", "rad"), ("theta_ref_dot", "rad/s"), ("theta_ref_ddot", "rad/s2"),
 )
 BIG = 1e6  # inputs beyond this are not physical for the craft: rejected as out of range
+WHERE = "foilsim.observer.ObserverParameters"
+# FMU parameters declared on ObserverParameters (its memory becomes the bool full_memory; its
+# coefficients are always the nominal ones, not a parameter)
+GAINS = ("g_z", "g_theta", "lambda1", "lambda2", "alpha", "fractional")
 
 
 class DisturbanceObserver(SampledSlave):
@@ -33,28 +37,15 @@ class DisturbanceObserver(SampledSlave):
         *(Var(n, "input", 0.0, u, f"reference {n}", low=-BIG, high=BIG) for n, u in REFERENCES),
         Var("dhat_z", "output", 0.0, "m/s2", "estimated lumped disturbance, heave channel"),
         Var("dhat_theta", "output", 0.0, "rad/s2", "estimated lumped disturbance, pitch channel"),
-        Var("g_z", "parameter", 10.0, "1/s", "observer gain, heave", low=1e-6, high=1e4,
-            source="paper Table 2"),
-        Var("g_theta", "parameter", 12.0, "1/s", "observer gain, pitch", low=1e-6, high=1e4,
-            source="paper Table 2"),
-        Var("lambda1", "parameter", 0.1, "1", "weight of the fractional term", low=0.0,
-            high=1e3, source="paper Sec. 4.1"),
-        Var("lambda2", "parameter", 0.2, "1", "power of sig^lambda2(e1)", low=0.0, high=2.0,
-            source="paper Sec. 4.1"),
-        Var("alpha", "parameter", 0.5, "1", "fractional order", low=0.01, high=0.99,
-            source="paper Sec. 4.1"),
-        Var("fractional", "parameter", True, description="true = FNDOB, false = DOB (no "
-            "fractional term)", source="paper Sec. 4.1"),
+        *declared_variables(ObserverParameters, WHERE, GAINS),
         Var("full_memory", "parameter", False, description="true = full-memory GL (reference, "
             "O(n) per step); false = bounded memory", source="docs/model.md section 5"),
-        Var("internal_step", "parameter", 0.0, "s", "sub-step of the L integration; 0 = one "
-            "sub-step per sample", low=0.0, high=1.0),
+        *declared_variables(ObserverParameters, WHERE, ("internal_step",)),
     )
 
     def configure(self):
         return ObserverParameters(
-            g_z=self.g_z, g_theta=self.g_theta, lambda1=self.lambda1, lambda2=self.lambda2,
-            alpha=self.alpha, fractional=self.fractional, internal_step=self.internal_step,
+            **declared_values(self, ObserverParameters, (*GAINS, "internal_step")),
             memory="full" if self.full_memory else "bounded",
         )
 

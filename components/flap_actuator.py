@@ -10,11 +10,10 @@ the outputs are the servo state, advanced in doStep with the command held over t
 import math
 import struct
 
-from fmu_base import FoilSlave, Var
+from fmu_base import FoilSlave, Var, declared_values, declared_variables
 
 from foilsim.actuator import ActuatorParameters, FlapServo
 
-DEG = math.pi / 180.0
 CMDS = ("cmd_fore", "cmd_aft")
 LIVE = ("flap_fore", "flap_aft", "excess_fore", "excess_aft", "saturated_fore", "saturated_aft")
 
@@ -35,22 +34,12 @@ class FlapActuator(FoilSlave):
             "limit", depends=CMDS[:1]),
         Var("saturated_aft", "output", False, description="aft flap at a position or rate limit",
             depends=CMDS[1:]),
-        Var("limit_fore", "parameter", 45 * DEG, "rad", "fore flap position limit (+-)",
-            low=1e-4, high=math.pi / 2, source="paper Sec. 4.1 (+-45 deg)"),
-        Var("limit_aft", "parameter", 45 * DEG, "rad", "aft flap position limit (+-)",
-            low=1e-4, high=math.pi / 2, source="paper Sec. 4.1 (+-45 deg)"),
-        Var("rate_limit", "parameter", 0.0, "rad/s", "flap rate limit; 0 = none", low=0.0,
-            high=100.0, source="docs/model.md section 4 (saturation scenarios)"),
-        Var("time_constant", "parameter", 0.0, "s", "first-order servo lag; 0 = ideal",
-            low=0.0, high=10.0, source="docs/model.md section 1"),
+        *declared_variables(ActuatorParameters, "foilsim.actuator.ActuatorParameters"),
     )
 
     def build(self):
         self._live_key = None
-        self.core = FlapServo(ActuatorParameters(
-            limit_fore=self.limit_fore, limit_aft=self.limit_aft,
-            rate_limit=self.rate_limit, time_constant=self.time_constant,
-        ))
+        self.core = FlapServo(ActuatorParameters(**declared_values(self, ActuatorParameters)))
         self._publish(self.core.evaluate(self._cmd()))
 
     def _cmd(self):

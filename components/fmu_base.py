@@ -714,3 +714,54 @@ class SampledSlave(FoilSlave):
 
     def sample(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+# ---------------------------------------------------------------------------------------------
+# parameters declared on a core dataclass (foilsim.parameters)
+# ---------------------------------------------------------------------------------------------
+def declared_variables(cls, where: str, only=None) -> tuple[Var, ...]:
+    """FMU parameters of the fields of core dataclass ``cls`` (all, or the names in ``only``),
+    each from its declaration (:func:`foilsim.parameters.parameter`): start = the default,
+    unit, low/high = the range, description, source (+ ``where``, the class's public path).
+    A (heave, pitch) pair field becomes ``<name>_z``, ``<name>_theta``; a str field with
+    ``choices`` an Integer index into them."""
+    from foilsim.parameters import declared_parameters
+
+    out = []
+    for f, info in declared_parameters(cls, only):
+        name, default = info.name or f.name, f.default
+        source = f"{info.source} ({where})" if info.source else where
+        low, high = info.range if info.range is not None else (None, None)
+        if info.choices is not None:
+            listed = ", ".join(f"{i} = {c}" for i, c in enumerate(info.choices))
+            out.append(Var(name, "parameter", info.choices.index(default), "1",
+                           f"{info.description} ({listed})", low=0,
+                           high=len(info.choices) - 1, source=source))
+        elif isinstance(default, tuple):
+            for suffix, value, unit in zip(("z", "theta"), default, info.channel_units(),
+                                           strict=True):
+                out.append(Var(f"{name}_{suffix}", "parameter", float(value), unit,
+                               f"{info.description} ({suffix} channel)", low=low, high=high,
+                               source=source))
+        else:
+            value = default if isinstance(default, bool | int) else float(default)
+            out.append(Var(name, "parameter", value, info.unit, info.description, low=low,
+                           high=high, source=source))
+    return tuple(out)
+
+
+def declared_values(slave, cls, only=None) -> dict:
+    """The keyword arguments of ``cls`` read back from the slave's parameters (the inverse of
+    :func:`declared_variables`)."""
+    from foilsim.parameters import declared_parameters
+
+    values = {}
+    for f, info in declared_parameters(cls, only):
+        name = info.name or f.name
+        if info.choices is not None:
+            values[f.name] = info.choices[getattr(slave, name)]
+        elif isinstance(f.default, tuple):
+            values[f.name] = (getattr(slave, f"{name}_z"), getattr(slave, f"{name}_theta"))
+        else:
+            values[f.name] = getattr(slave, name)
+    return values

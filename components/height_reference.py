@@ -7,12 +7,11 @@ a positive amplitude moves the craft deeper. After doStep the outputs hold the v
 of the step, t0 + n h (integer time).
 """
 
-from fmu_base import FoilSlave, Var
+from fmu_base import FoilSlave, Var, declared_values, declared_variables
 
 from foilsim.reference import HeightReference as Reference
 from foilsim.reference import ReferenceParameters
 
-MODES = ("regulation", "tanh_step")
 OUTPUTS = (
     ("z_ref", "m"), ("z_ref_dot", "m/s"), ("z_ref_ddot", "m/s2"),
     ("theta_ref", "rad"), ("theta_ref_dot", "rad/s"), ("theta_ref_ddot", "rad/s2"),
@@ -26,33 +25,11 @@ class HeightReference(FoilSlave):
         *(Var(name, "output", 0.0, unit, f"reference {name}") for name, unit in OUTPUTS),
         # start 0 = the closed-loop archives' value: hosts that ignore SSP parameter bindings
         # run the same scenario (docs/model.md section 10)
-        Var("mode", "parameter", 0, "1", "0 = regulation (all zero), 1 = tanh step", low=0,
-            high=1, source="paper Secs 4.1-4.2"),
-        Var("z_amplitude", "parameter", 0.1, "m", "heave step half-height (+ = deeper)",
-            low=-2.0, high=2.0, source="paper Sec. 4.2 case 1"),
-        Var("z_step_time", "parameter", 30.0, "s", "time of the heave step", low=-1e9, high=1e9,
-            source="paper Sec. 4.2 (case 1: 30 s, case 2: 50 s)"),
-        Var("z_width", "parameter", 0.1, "s", "time scale of the heave step", low=1e-6,
-            high=1e4, source="paper Sec. 4.2"),
-        Var("z_offset", "parameter", 0.0, "m", "heave reference at the step time", low=-2.0,
-            high=2.0),
-        Var("theta_amplitude", "parameter", 0.0, "rad", "pitch step half-height (+ = bow up)",
-            low=-0.5, high=0.5),
-        Var("theta_step_time", "parameter", 30.0, "s", "time of the pitch step", low=-1e9,
-            high=1e9),
-        Var("theta_width", "parameter", 0.1, "s", "time scale of the pitch step", low=1e-6,
-            high=1e4),
-        Var("theta_offset", "parameter", 0.0, "rad", "pitch reference at the step time",
-            low=-0.5, high=0.5),
+        *declared_variables(ReferenceParameters, "foilsim.reference.ReferenceParameters"),
     )
 
     def build(self):
-        self.core = Reference(ReferenceParameters(
-            mode=MODES[self.mode], z_amplitude=self.z_amplitude, z_step_time=self.z_step_time,
-            z_width=self.z_width, z_offset=self.z_offset, theta_amplitude=self.theta_amplitude,
-            theta_step_time=self.theta_step_time, theta_width=self.theta_width,
-            theta_offset=self.theta_offset,
-        ))
+        self.core = Reference(ReferenceParameters(**declared_values(self, ReferenceParameters)))
         self._publish(self._run["t0"])
 
     def advance(self, time, n_sub):

@@ -48,6 +48,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from foilsim.pairs import fast_pair
+from foilsim.parameters import parameter
 
 __all__ = ["ActuatorOutputs", "ActuatorParameters", "FlapServo", "FLAP_NAMES"]
 
@@ -75,10 +76,14 @@ class ActuatorParameters:
         First-order servo lag T [s]. Default 0 = ideal servo (paper: none). Allowed [0, inf).
     """
 
-    limit_fore: float = math.radians(45.0)
-    limit_aft: float = math.radians(45.0)
-    rate_limit: float = 0.0
-    time_constant: float = 0.0
+    limit_fore: float = parameter(math.radians(45.0), "rad", (1e-4, math.pi / 2),
+                                  "fore flap position limit (+-)", "paper Sec. 4.1 (+-45 deg)")
+    limit_aft: float = parameter(math.radians(45.0), "rad", (1e-4, math.pi / 2),
+                                 "aft flap position limit (+-)", "paper Sec. 4.1 (+-45 deg)")
+    rate_limit: float = parameter(0.0, "rad/s", (0.0, 100.0), "flap rate limit; 0 = none",
+                                  "docs/model.md section 4 (saturation scenarios)")
+    time_constant: float = parameter(0.0, "s", (0.0, 10.0), "first-order servo lag; 0 = ideal",
+                                     "docs/model.md section 1")
 
     def __post_init__(self):
         for f in fields(self):

@@ -173,7 +173,7 @@ class AntiWindupGains:
                            "excess applied - commanded)", "docs/decisions.md")
     unsaturated: str = parameter("decay", "1", None, "phi when inactive: decay (phi_dot = -k3 "
                                  "phi) or hold (phi_dot = 0, literal eq 18)", "eq 18",
-                                 choices=("decay", "hold"))
+                                 choices=UNSATURATED_MODES)
     normalisation: bool = parameter(False, "1", None, "include eq 18's term -(|S^T "
                                     "D^(alpha-1)(B du)| + rho^2/2 du^T du)/|phi|^2 phi",
                                     "docs/decisions.md")

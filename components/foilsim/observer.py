@@ -58,6 +58,7 @@ import numpy as np
 from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
 from foilsim.pairs import checked_pair, float_pairs, sign
+from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -123,13 +124,18 @@ class ObserverParameters:
         section 3: the observer always uses the nominal values).
     """
 
-    g_z: float = 10.0
-    g_theta: float = 12.0
-    lambda1: float = 0.1
-    lambda2: float = 0.2
-    alpha: float = 0.5
-    fractional: bool = True
-    internal_step: float = 0.0
+    g_z: float = parameter(10.0, "1/s", (1e-6, 1e4), "observer gain, heave", "paper Table 2")
+    g_theta: float = parameter(12.0, "1/s", (1e-6, 1e4), "observer gain, pitch",
+                               "paper Table 2")
+    lambda1: float = parameter(0.1, "1", (0.0, 1e3), "weight of the fractional term",
+                               "paper Sec. 4.1")
+    lambda2: float = parameter(0.2, "1", (0.0, 2.0), "power of sig^lambda2(e1)",
+                               "paper Sec. 4.1")
+    alpha: float = parameter(0.5, "1", (0.01, 0.99), "fractional order", "paper Sec. 4.1")
+    fractional: bool = parameter(True, "1", None, "true = FNDOB, false = DOB (no fractional "
+                                 "term)", "paper Sec. 4.1")
+    internal_step: float = parameter(0.0, "s", (0.0, 1.0), "sub-step of the L integration; "
+                                     "0 = one sub-step per sample")
     memory: str = "bounded"
     coefficients: Coefficients = NOMINAL
 

@@ -65,6 +65,13 @@ def parameter_info(f: dataclasses.Field) -> ParameterInfo:
                          "(unit, range, description)") from None
 
 
-def declared_parameters(cls) -> list[tuple[dataclasses.Field, ParameterInfo]]:
-    """(field, info) of every field of dataclass ``cls``, in declaration order."""
-    return [(f, parameter_info(f)) for f in dataclasses.fields(cls)]
+def declared_parameters(cls, only=None) -> list[tuple[dataclasses.Field, ParameterInfo]]:
+    """(field, info) of every field of dataclass ``cls`` (or of the names in ``only``), in
+    declaration order."""
+    fields = dataclasses.fields(cls)
+    if only is not None:
+        unknown = set(only) - {f.name for f in fields}
+        if unknown:
+            raise ValueError(f"{cls.__name__}: no fields {sorted(unknown)}")
+        fields = [f for f in fields if f.name in only]
+    return [(f, parameter_info(f)) for f in fields]

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.parameters import parameter
+
 __all__ = ["MODES", "HeightReference", "ReferenceParameters", "tanh_step"]
 
 MODES = ("regulation", "tanh_step")
@@ -117,15 +119,20 @@ class ReferenceParameters:
     cos(theta) (``foilsim.plant.nominal_model``).
     """
 
-    mode: str = "regulation"
-    z_amplitude: float = 0.1
-    z_step_time: float = 30.0
-    z_width: float = 0.1
-    z_offset: float = 0.0
-    theta_amplitude: float = 0.0
-    theta_step_time: float = 30.0
-    theta_width: float = 0.1
-    theta_offset: float = 0.0
+    mode: str = parameter("regulation", "1", None, "regulation (all zero) or tanh step",
+                          "paper Secs 4.1-4.2", choices=MODES)
+    z_amplitude: float = parameter(0.1, "m", (-2.0, 2.0), "heave step half-height (+ = deeper)",
+                                   "paper Sec. 4.2 case 1")
+    z_step_time: float = parameter(30.0, "s", (-1e9, 1e9), "time of the heave step",
+                                   "paper Sec. 4.2 (case 1: 30 s, case 2: 50 s)")
+    z_width: float = parameter(0.1, "s", (1e-6, 1e4), "time scale of the heave step",
+                               "paper Sec. 4.2")
+    z_offset: float = parameter(0.0, "m", (-2.0, 2.0), "heave reference at the step time")
+    theta_amplitude: float = parameter(0.0, "rad", (-0.5, 0.5), "pitch step half-height "
+                                       "(+ = bow up)")
+    theta_step_time: float = parameter(30.0, "s", (-1e9, 1e9), "time of the pitch step")
+    theta_width: float = parameter(0.1, "s", (1e-6, 1e4), "time scale of the pitch step")
+    theta_offset: float = parameter(0.0, "rad", (-0.5, 0.5), "pitch reference at the step time")
 
     def __post_init__(self):
         if self.mode not in MODES:
