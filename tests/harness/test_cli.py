@@ -4,6 +4,7 @@ every subcommand on a short horizon writing its files, and byte-identical result
 from __future__ import annotations
 
 import filecmp
+import re
 import zipfile
 
 import pytest
@@ -186,3 +187,33 @@ def test_same_inputs_give_byte_identical_result_csvs(quick_runs):
     assert (both / "physical" / "comparison" / "table3_heave_rmse.csv").is_file()
     _, mismatch, errors = filecmp.cmpfiles(single, both, [str(p) for p in csvs], shallow=False)
     assert not mismatch and not errors, mismatch + errors
+
+
+@pytest.mark.parametrize("quantity, value, case_field, option", [
+    ("angle", 361.0, "angle_deg", "--angle"), ("hs", 15.5, "hs", "--hs"),
+    ("seed", 2**31, "seed", "--seed"), ("step", 2.0, "step", "--step"),
+])
+def test_the_case_the_campaign_spec_and_the_cli_share_one_range(capsys, quantity, value,
+                                                                  case_field, option):
+    # one declaration (foilcosim.studies.ranges); each consumer names itself in the error
+    from foilcosim.campaigns.spec import SpecError, parse_spec
+    from foilcosim.studies import Case
+    from foilcosim.studies.ranges import QUANTITIES
+
+    allowed = QUANTITIES[quantity].range_text()
+    with pytest.raises(ValueError, match=rf"Case\.{case_field} = .*{re.escape(allowed)}"):
+        Case(**{case_field: value})
+    if quantity in ("angle", "hs"):
+        with pytest.raises(SpecError, match=rf"axes\.{quantity} = .*{re.escape(allowed)}"):
+            parse_spec({"axes": {quantity: [value]}})
+    elif quantity == "seed":
+        with pytest.raises(SpecError, match=rf"axes\.seed = .*{re.escape(allowed)}"):
+            parse_spec({"axes": {"seed": [value]}})
+    else:
+        with pytest.raises(SpecError, match=rf"fixed\.step = .*{re.escape(allowed)}"):
+            parse_spec({"fixed": {"step": value}})
+    code, _, err = _main(["run", option, repr(value), "--no-build"], capsys)
+    assert code == 2 and option in err and allowed in err, err
+    # and the help text states the same range
+    code, out, _ = _main(["run", "--help"], capsys)
+    assert allowed in " ".join(out.split())

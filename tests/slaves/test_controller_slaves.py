@@ -71,3 +71,53 @@ def test_bad_variant_is_refused_with_its_name():
     msgs = [m.msg for m in slave.log_queue if int(m.status) >= 3]
     assert any("variant" in m for m in msgs)
     assert not slave.do_step(0.0, H)
+
+
+GAIN_CLASSES = ("ControllerGains", "TsmcGains", "FotsmcGains", "FractionalGains",
+                "AdaptiveGains", "AntiWindupGains")
+
+
+@pytest.mark.parametrize("name", GAIN_CLASSES)
+def test_every_gain_field_is_declared_once_and_the_fmu_reads_the_declaration(name):
+    # default, unit, range and description come from the field declaration only
+    import dataclasses
+
+    import controller_slave
+
+    import foilsim.controllers as ctl
+    from foilsim.parameters import parameter_info
+
+    cls = getattr(ctl, name)
+    variables = {v.name: v for v in controller_slave.gain_variables(cls)}
+    for f in dataclasses.fields(cls):
+        info = parameter_info(f)  # raises for a field declared without parameter()
+        assert info.description, f.name
+        fmu = info.name or f.name
+        if info.choices is not None:
+            v = variables[fmu]
+            assert (v.start, v.low, v.high) == (info.choices.index(f.default), 0,
+                                                len(info.choices) - 1)
+            continue
+        pairs = ((f"{fmu}_z", f.default[0], info.channel_units()[0]),
+                 (f"{fmu}_theta", f.default[1], info.channel_units()[1])) if isinstance(
+            f.default, tuple) else ((fmu, f.default, info.unit),)
+        for var_name, default, unit in pairs:
+            v = variables[var_name]
+            assert (v.start, v.unit) == (default, unit), var_name
+            assert info.description in v.description
+            if info.range is not None:
+                assert (v.low, v.high) == info.range
+                assert info.range[0] <= default <= info.range[1], var_name  # default allowed
+
+
+def test_a_field_without_a_declaration_is_refused():
+    import dataclasses
+
+    from fmu_base import declared_variables
+
+    @dataclasses.dataclass(frozen=True)
+    class Bare:
+        x: float = 1.0
+
+    with pytest.raises(ValueError, match="'x' is not declared"):
+        declared_variables(Bare, "test")
