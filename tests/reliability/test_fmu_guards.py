@@ -1,4 +1,4 @@
-"""Issue 11, FMU side: bad calls refused with a message naming what is wrong; no hang, no crash.
+"""FMU side: bad calls refused with a message naming what is wrong; no hang, no crash.
 
 Two layers: the Python slave classes in-process (the fmu_base guards, independent of the C
 binary), and the built FMUs through fmpy in a subprocess (``fmi_probe.py``), so that a host crash
@@ -8,7 +8,7 @@ About the C binary: fmu_base raises ValueError for an unknown value reference, a
 bad state. A C layer that maps Python exceptions to fmi2Error returns Error; pythonfmu 0.7.0's
 stock binary returns fmi2Fatal and frees the Python slave (``cleanPyObject``), after which any
 further call crashes the host. FMI 2.0 forbids calls after fmi2Fatal; the tests that make them
-anyway (issue 11 case 1) are expected to fail (xfail) under the stock binary.
+anyway are expected to fail (xfail) under the stock binary.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def test_plant_step_longer_than_the_bound_is_refused_at_once():
     from fmu_base import MAX_SUBSTEPS
 
     slave = make("hydrofoil_plant", "HydrofoilPlant")
-    assert slave.do_step(0.0, 1e6) is False  # 1e9 RK4 steps before the bound (issue 11 case 2)
+    assert slave.do_step(0.0, 1e6) is False  # 1e9 RK4 steps before the bound
     assert f"at most {MAX_SUBSTEPS} per doStep" in errors(slave)[-1]
     fresh = make("hydrofoil_plant", "HydrofoilPlant")  # the bound itself is allowed
     assert fresh.do_step(0.0, 0.1) is True
@@ -102,7 +102,7 @@ def test_plant_step_longer_than_the_bound_is_refused_at_once():
 def test_sample_period_fixed_by_the_first_step_bounds_the_samples(module, cls):
     slave = make(module, cls)
     assert slave.do_step(0.0, 1e-12) is True
-    assert slave.do_step(1e-12, 0.005) is False  # was 5e9 samples: a hang (issue 11 case 2)
+    assert slave.do_step(1e-12, 0.005) is False  # 5e9 samples without the bound: a hang
     assert "at most 100000 per doStep" in errors(slave)[-1]
 
 
@@ -117,7 +117,7 @@ def test_every_parameter_has_a_declared_range(module, cls):
 @pytest.mark.parametrize("cls", ["TsmcController", "FotsmcController", "AfontsmcController"])
 def test_huge_gain_refused_at_initialization(cls):
     module = next(m for m, c in SLAVES if c == cls)
-    slave = make(module, cls, k1_z=1e300)  # gave cmd_fore = 9e293 (issue 11 case 7)
+    slave = make(module, cls, k1_z=1e300)  # unbounded, cmd_fore = 9e293
     assert "k1_z = 1e+300 is outside the allowed range" in errors(slave)[-1]
     assert slave.do_step(0.0, 0.005) is False
 

@@ -1,4 +1,4 @@
-"""Issue 11 cases 8 and 9: streaming runs keep no record; archives and XML are size- and
+"""Streaming runs keep no record; archives and XML are size- and
 entity-safe; lxml pinned to a version whose parsers do not read external entities.
 """
 
@@ -16,14 +16,14 @@ from foilcosim.master import ConfigurationError, check_fmu_archive, simulate
 from foilcosim.observers import MemoryRecorder, RunningMetrics
 from foilcosim.ssd import MAX_XML_MEMBER, SspError, read_ssp, validate_ssd
 from foilcosim.studies import Case, case_metrics, case_system
-from foilcosim.studies.metrics import case_settings
+from foilcosim.studies.metrics import case_settings, case_signals
 
 
 def _run(case, fmu_dir, memory):
     from pathlib import PurePosixPath
 
     system, options = case_system(case, fmu_dir)
-    running = RunningMetrics(case_settings(case))
+    running = RunningMetrics(case_settings(case), case_signals(case))
     data = simulate(system, lambda s: fmu_dir / PurePosixPath(s).name, options,
                     start_time=case.start, stop_time=case.stop, observers=[running],
                     memory=memory)

@@ -27,7 +27,7 @@ a run beyond the size limits (the message names it; checked before anything is s
 command line: angles in deg, heights in m, times in s; ``--set`` values in the FMU's units (SI,
 rad).
 
-Signals (issue 11): SIGINT, SIGTERM and SIGHUP ask the running simulation to stop at its next
+Signals: SIGINT, SIGTERM and SIGHUP ask the running simulation to stop at its next
 macro step (a second one stops at once): a ``run`` keeps its partial CSV (renamed into place),
 a study stops its workers (foilcosim.pool) and the extraction folders are removed; folders left
 by killed processes are removed at the next start (foilcosim.master.clean_stale_workdirs).

@@ -190,7 +190,7 @@ def cmd_run(args) -> int:
     from foilcosim.master import ConfigurationError, Interrupted, SimulationError
     from foilcosim.observers import CsvRecorder, OutputError, ProgressBar, RunningMetrics
     from foilcosim.studies import Case, case_metrics, simulate_case
-    from foilcosim.studies.metrics import case_settings
+    from foilcosim.studies.metrics import case_settings, case_signals
 
     window = args.window if args.window < args.stop else 0.0
     try:
@@ -209,7 +209,7 @@ def cmd_run(args) -> int:
             recorder.claim()
         except OutputError as e:
             raise UsageError(f"--output: {e}") from None
-        running = RunningMetrics(case_settings(case))
+        running = RunningMetrics(case_settings(case), case_signals(case))
         observers += [recorder, running]
     try:
         if not args.no_build:

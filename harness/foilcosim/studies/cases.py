@@ -329,7 +329,7 @@ def simulate_system(case: Case, system, options, fmu_dir: str | os.PathLike = DE
 
 @dataclass(frozen=True)
 class ControllerView:
-    """What the controller of a case sees and its regularisation zones (issue 9, item 6).
+    """What the controller of a case sees and its regularisation zones.
 
     ``z``, ``theta``: the recorded signals wired to the controller's z and theta inputs (the
     plant's true states in the 'paper' scenario, the sensor's measurements otherwise);

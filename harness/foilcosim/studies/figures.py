@@ -26,7 +26,7 @@ def _save(fig, path: Path, files: list[Path]) -> None:
 
 
 
-# One colour per controller variant in every figure (issue 9, item 8).
+# One colour per controller variant in every figure.
 COLOURS = {
     "tsmc": "C0", "tsmc_first_order": "C9", "fotsmc": "C2", "afontsmc": "C3",
     "fotsmc_nocomp": "C1",

@@ -26,7 +26,7 @@ IN_LOOP_GAIN = (10.0, 12.0)  # the observer in the loop, paper Sec. 4.1
 DOB_NAME = "obs_dob"  # DOB (no fractional term) at g = IN_LOOP_GAIN, paper Figs 4-6
 CONTROLLER_ORDER = ("tsmc", "fotsmc", "afontsmc")
 CONTROLLER_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
-# Controller variants beyond the three defaults (issue 9, items 3-4): name -> (controller kind,
+# Controller variants beyond the three defaults: name -> (controller kind,
 # FMU parameter overrides, label). The three defaults are variants of themselves.
 # 'fotsmc_nocomp' is the paper's "FOTSMC without saturation compensation" read literally: the
 # FOTSMC FMU's variant 1, i.e. AFONTSMC with its anti-windup compensator removed and every other
@@ -50,7 +50,7 @@ TRACKING_WIDTH = 0.1  # time scale of the tanh step [s], paper Sec. 4.2
 TRACKING_AFTER = 15.0  # run length past the step [s]; docs/model.md sec. 8: 30 s; docs/decisions
 TRACKING_LEAD = 5.0  # runs start this long before the step [s], docs/decisions.md
 TRACKING_BAND_FRACTION = 0.05  # band = 5 % of the 0.2 m step = 0.01 m, docs/decisions.md
-# Settling-time metrics: name -> band as a fraction of the 0.2 m step (issue 9: the times are
+# Settling-time metrics: name -> band as a fraction of the 0.2 m step (the times are
 # band-dependent, so both usual bands are reported; 'settle_time' is the 5 % one).
 TRACKING_BANDS = {"settle_time": TRACKING_BAND_FRACTION, "settle_time_2pct": 0.02}
 TRACKING_ANGLE_DEG = 60.0  # sea of the tracking runs in waves [deg], docs/decisions.md
@@ -70,9 +70,9 @@ SATURATION_ANGLE_DEG = 60.0  # [deg]
 # (a heavy-sea regulation scenario, e.g. "sea": (3.5, False), is supported but not run by
 # default: at Hs 3-3.5 m a 5 deg flap loses control authority on some seeds).
 # "regulation": the comparison's regulation task with the rate-limited servo, to show how the
-# ordering changes once the flaps cannot follow TSMC's sampled sign law (issue 6 investigation).
+# ordering changes once the flaps cannot follow TSMC's sampled sign law.
 SATURATION_TASKS = {"step": (HS, True), "regulation": (HS, False)}
-# Pitch-disturbance sensitivity (issue 9, item 7; never a default): plant.moment_scale factors.
+# Pitch-disturbance sensitivity (never a default): plant.moment_scale factors.
 # 25 is about the ratio of the paper's moment-channel observer error to ours (Table 2:
 # 0.159 vs 0.0064 rad/s^2 at g = (10, 12)), 5 its geometric midpoint to 1.
 MOMENT_SCALES = (1.0, 5.0, 25.0)
