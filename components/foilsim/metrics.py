@@ -357,7 +357,7 @@ class MetricAccumulator:
         m["flap_rate_rms"] = _root(s.get("rate_fore2", 0.0) + s.get("rate_aft2", 0.0), 2 * nr)
         m["limited_fraction"] = (_ratio(c.get("limited", 0), n)
                                  if {"cmd_fore", "cmd_aft"} <= self.roles else math.nan)
-        m["n_samples"] = n
+        m["n_samples"] = float(n)
         for p in self._all_observers:
             found = p in self.observers
             for label in ("force", "moment"):
@@ -385,14 +385,16 @@ class MetricAccumulator:
         m["peak_error"] = self.maxima.get("peak", math.nan)
 
 
-def _roles(signals: Signals, available) -> dict[str, str]:
-    """role -> column of the roles whose column is in ``available``."""
+def _roles(signals: Signals, data) -> dict[str, str]:
+    """role -> column of the roles whose column ``data`` has (a mapping or a structured array)."""
+    available = set(data.dtype.names) if hasattr(data, "dtype") else set(data)
     return {r: c for r, c in signals.columns().items() if c is not None and c in available}
 
 
 def batch_metrics(data: Mapping[str, np.ndarray], settings: MetricSettings,
                   signals: Signals = IN_PROCESS) -> dict[str, float]:
-    """The metrics of a whole record: ``data`` column -> array, fed in :data:`BLOCK` blocks."""
+    """The metrics of a whole record (``data``: column -> array, or a structured array such as
+    ``foilcosim.observers.read_csv`` gives), fed to one accumulator in :data:`BLOCK` blocks."""
     roles = _roles(signals, data)
     acc = MetricAccumulator(settings, tuple(roles), [p for p, _, _ in signals.observers])
     cols = {r: np.asarray(data[c], dtype=float) for r, c in roles.items()}

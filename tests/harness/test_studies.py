@@ -273,3 +273,17 @@ def test_fmi_metrics_equal_the_in_process_loop_metrics(fmu_dir, kind):
     assert {"heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "obs_force_rmse"} <= set(shared)
     for k in shared:
         assert fmi[k] == pytest.approx(loop[k], rel=1e-9, abs=1e-300), k
+
+
+@pytest.mark.fmu
+def test_a_known_lost_control_time(fmu_dir):
+    # the craft starts beyond its pitch envelope (theta0 = 0.3 rad > max_pitch = 0.2 rad): the
+    # plant refuses the first macro step, the one from t0 = 2 s, so lost_control_time = t0
+    from foilcosim.studies.runner import run_case
+
+    case = Case(start=2.0, stop=3.0, window_start=2.0,
+                overrides={"plant.theta0": 0.3, "plant.max_pitch": 0.2})
+    r = run_case(case, fmu_dir)
+    assert r.status == "lost_control" and "pitch" in r.error
+    assert r.metrics["lost_control_time"] == 2.0
+    assert all(math.isnan(v) for k, v in r.metrics.items() if k != "lost_control_time")

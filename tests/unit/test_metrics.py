@@ -142,6 +142,11 @@ def test_names_units_and_the_signal_mapping():
     with pytest.raises(ValueError, match="not recorded"):
         batch_metrics({"T": t}, MetricSettings(), sig)
     assert IN_PROCESS.z == "z"
+    # a structured array (a CSV record read back) gives the same bits as the dict of columns
+    rec = np.zeros(t.size, dtype=[(k, "f8") for k in data])
+    for k, v in data.items():
+        rec[k] = v
+    assert repr(batch_metrics(rec, MetricSettings(), sig)) == repr(got)
 
 
 def test_lost_control_metrics_are_nan_with_the_time():
