@@ -44,6 +44,19 @@ rounded through s_k), and the tail over lags j >= J is sum_k a_k s_k^J z_k.
   difference of large terms, which would amplify the weight error by |x| / |h^g y|, about 1e3 on
   sin(t) + t over 1e6 steps of 1 ms).
 
+Summation order (the same on every machine). Each output is sum_r K_r S_r over the rows r of the
+state (window rows, then the modes; bounded memory) or over the history (full memory), per
+channel: the products K_r S_r are formed elementwise (exactly rounded), written channel by
+channel into a contiguous buffer, and summed by numpy's ``add.reduce`` along that contiguous axis,
+which is numpy's pairwise summation: n <= 8 terms one after the other; n <= 128 terms in eight
+interleaved partial sums r_0..r_7 (r_i = t_i + t_(i+8) + ...) combined as ((r_0 + r_1) + (r_2 +
+r_3)) + ((r_4 + r_5) + (r_6 + r_7)), then the remaining n mod 8 terms in order; longer sums split
+at m = floor(n/2) rounded down to a multiple of 8 and add the two halves' sums. Only additions and
+multiplications, in an order fixed by that code (no BLAS, whose order depends on the kernel
+chosen for the CPU): tests/unit/test_fractional.py checks it against a Python transcription.
+The SOE coefficients are computed with ``math.exp``/``math.expm1``/``**`` on Python floats (the C
+library's functions, the one part that may differ between machines).
+
 References: Jiang, Zhang, Zhang, Zhang 2017, "Fast evaluation of the Caputo fractional derivative
 and its applications to fractional diffusion equations"; Baffet and Hesthaven 2017, "A kernel
 compression scheme for fractional differential equations". Parameter choices and their measured
@@ -151,15 +164,19 @@ def _soe_cached(beta, window):
     mu = -beta
     c = math.sin(math.pi * mu) / math.pi
     k = int(round((X_HI - X_LO) / DX))
-    x = X_HI - DX * np.arange(k + 1)
-    e = np.exp(x)
-    d = -np.expm1(-e)  # 1 - s_k, exact to rounding even when s_k rounds to 1
-    # a_k s_k^(L+1) with s_k^p = exp(-p e^x_k)
-    coef = c * DX * e * d ** (-mu) * np.exp(-(window + 1 + mu) * e)
+    d, coef = [], []
+    for i in range(k + 1):
+        x = X_HI - DX * i
+        e = math.exp(x)
+        dk = -math.expm1(-e)  # 1 - s_k, exact to rounding even when s_k rounds to 1
+        d.append(dk)
+        # a_k s_k^(L+1) with s_k^p = exp(-p e^x_k)
+        coef.append(c * DX * e * dk ** (-mu) * math.exp(-(window + 1 + mu) * e))
     # nodes x_m = X_LO - m DX, m >= 1: a_m = c DX e^((1-mu) x_m) (1 + O(e^x_m)), s_m = 1
-    lump = c * DX * math.exp((1.0 - mu) * (x[-1] - DX)) / (-math.expm1(-(1.0 - mu) * DX))
-    d = np.append(d, 0.0)
-    coef = np.append(coef, lump)
+    x_last = X_HI - DX * k
+    lump = c * DX * math.exp((1.0 - mu) * (x_last - DX)) / (-math.expm1(-(1.0 - mu) * DX))
+    d = np.array([*d, 0.0])
+    coef = np.array([*coef, lump])
     d.setflags(write=False)
     coef.setflags(write=False)
     return d, coef
@@ -237,6 +254,19 @@ def gl_reference(x, order, step, caputo=True):
     return y[:, 0] if squeeze else y
 
 
+def _weighted_sum(weights, values, buf):
+    """sum_r weights[..., r] values[c, r] for each channel c: ndarray (channels,).
+
+    values (channels, n), any strides; weights (channels, n) or (n,); buf (channels, >= n)
+    C-contiguous scratch. The products go into contiguous rows of buf, each row is summed by
+    ``np.add.reduce`` along it: numpy's pairwise summation, the order of the module docstring
+    (tests/unit/test_fractional.py checks it).
+    """
+    prod = buf[:, : values.shape[1]]
+    np.multiply(values, weights, prod)
+    return np.add.reduce(prod, axis=1)
+
+
 class GrunwaldLetnikov:
     """Online fixed-step Grunwald-Letnikov operator of signed order in (-1, 1).
 
@@ -274,7 +304,6 @@ class GrunwaldLetnikov:
         self.caputo = bool(caputo)
         self._shifted = self.order > 0 and self.caputo
         self._bounded = memory == "bounded"
-        self._shape = (self.channels,)
         self._scale = self.step_size ** (-self.order)
         self._derivative = self.order > 0
         if memory == "bounded":
@@ -290,11 +319,13 @@ class GrunwaldLetnikov:
                 d, coef = soe_tail(self.order, L)
                 row_l = w[L]
             # S rows: [0:L] xs_n..xs_{n-L+1}, [L] xs_{n-L}, [L+1:] the SOE modes z_k
-            self._K = self._scale * np.concatenate([w[:L], [row_l], coef])
+            # the weights of the state's rows, one row per channel (the layout of the products)
+            k = self._scale * np.concatenate([w[:L], [row_l], coef])
+            self._K = np.repeat(k[None, :], self.channels, axis=0)
             self._nmodes = coef.size
             self._nrows = L + 1 + coef.size
             # per mode and channel (a full array: the product then needs no broadcasting)
-            self._d = d if self.channels == 1 else np.repeat(d[:, None], self.channels, axis=1)
+            self._d = np.repeat(d[:, None], self.channels, axis=1)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -302,14 +333,13 @@ class GrunwaldLetnikov:
         """Forget all history: back to the state before the first sample."""
         self._n = 0
         self._x0 = np.zeros(self.channels)
-        self._x0f = 0.0
         self._x0l = self._x0.tolist()
         if self.memory == "bounded":
+            # the state (rows, channels): rows 0..L the window xs_n..xs_{n-L}, then the SOE modes
+            # z_k; row-major, so the modes of all channels are one contiguous block
             self._S = np.zeros((self._nrows, self.channels))
-            # views used by the stepping code (1-D when there is one channel)
-            S = self._S[:, 0] if self.channels == 1 else self._S
+            S = self._S
             L = WINDOW
-            self._Sv = S
             self._win_dst = S[1 : L + 1]
             self._win_src = S[0:L]
             self._row_l = S[L : L + 1]
@@ -317,22 +347,19 @@ class GrunwaldLetnikov:
             self._z = S[L + 1 :]
             self._tmp = np.zeros_like(self._z)
             self._inc = np.zeros_like(self._row_l)
-            self._zc = self._uc = self._views2 = None
+            u = self._inc if self._derivative else self._row_l  # the row that enters the modes
             if self.channels == 2:
                 # z += u with each row's two float64 viewed as one complex128: complex addition
                 # is the two float additions (the same bits), and u broadcasts as a scalar,
-                # about 6 times faster than adding a (1, 2) row (measured 0.32 against 2.1 us).
+                # about 6 times faster than adding a (1, 2) row
                 self._zc = self._z.view(np.complex128)[:, 0]
-                src = self._inc if self._derivative else self._row_l
-                self._uc = src.view(np.complex128).reshape(())
-                # everything step2 touches, looked up once
-                self._views2 = (self._z, self._d, self._tmp, self._zc, self._uc, self._win_dst,
-                                self._win_src, self._Sv, self._K, self._inc, self._row_l1,
-                                self._row_l)
+                self._uc = u.view(np.complex128).reshape(())
+            else:
+                self._zc, self._uc = self._z, u
+            self._prod = np.zeros((self.channels, self._nrows))  # the products, channel-major
         else:
-            self._views2 = None
             self._cap = 0
-            self._hist = np.zeros((0, self.channels))
+            self._hist = np.zeros((self.channels, 0))
             self._wrev = np.zeros(0)
             self._grow(1024)
 
@@ -342,12 +369,14 @@ class GrunwaldLetnikov:
             cap *= 2
         if cap == self._cap:
             return
-        hist = np.zeros((cap, self.channels))
-        hist[: self._n] = self._hist[: self._n]
+        hist = np.zeros((self.channels, cap))  # channel-major: xs_0..xs_{cap-1} per channel
+        hist[:, : self._n] = self._hist[:, : self._n]
         self._hist = hist
         self._cap = cap
-        # reversed weights: wrev[cap-1-j] = w_j, so sum_j w_j xs_{n-j} is one contiguous dot
+        # reversed weights: wrev[cap-1-j] = w_j, so xs_0..xs_n (columns 0..n of the history) meet
+        # w_n..w_0 in the contiguous slice wrev[cap-1-n:]
         self._wrev = gl_weights(self.order, cap)[::-1].copy()
+        self._prod = np.zeros((self.channels, cap))
 
     @property
     def n(self):
@@ -394,7 +423,7 @@ class GrunwaldLetnikov:
             state["window"] = self._S[: WINDOW + 1].tolist()
             state["modes"] = self._S[WINDOW + 1 :].tolist()
         else:
-            state["history"] = self._hist[: self._n].tolist()
+            state["history"] = self._hist[:, : self._n].T.tolist()
         return state
 
     def set_state(self, state):
@@ -436,10 +465,9 @@ class GrunwaldLetnikov:
             hist = self._array(state, "history", (n, c))
             self._n = 0
             self._grow(n + 1)
-            self._hist[:n] = hist
-            self._hist[n:] = 0.0
+            self._hist[:, :n] = hist.T
+            self._hist[:, n:] = 0.0
         self._x0 = x0
-        self._x0f = float(x0[0])
         self._x0l = x0.tolist()
         self._n = n
 
@@ -463,16 +491,24 @@ class GrunwaldLetnikov:
 
     # ------------------------------------------------------------------ stepping
     def _coerce(self, x):
-        """Validate one sample.
+        """One sample as a list of ``channels`` finite Python floats, and whether x was a scalar.
 
-        Returns (value, scalar): value is a float when ``channels == 1``, else an ndarray of shape
-        (channels,); scalar says whether x was a scalar (then a float is returned).
+        The common per-step input (a list/tuple of floats, a float64 array of shape (channels,),
+        a float for one channel) passes without numpy; anything else is converted, or rejected
+        with a ValueError naming the channel.
         """
+        t = type(x)
+        if (t is list or t is tuple) and len(x) == self.channels:
+            for v in x:
+                if type(v) is not float or v - v != 0.0:  # v - v == 0.0 iff v finite
+                    break
+            else:
+                return x, False
         if self.channels == 1 and isinstance(x, numbers.Real) and not isinstance(x, bool):
             xf = float(x)
             if not math.isfinite(xf):
                 raise ValueError(f"{_NAME}: x[0] = {xf!r} is not finite (channel 0)")
-            return xf, True
+            return [xf], True
         try:
             xa = np.asarray(x, dtype=float)
         except (TypeError, ValueError):
@@ -485,48 +521,55 @@ class GrunwaldLetnikov:
                 f"{_NAME}: x must be a scalar or have {self.channels} channel value(s) "
                 f"(shape ({self.channels},)), got shape {xa.shape}"
             )
-        finite = np.isfinite(xa)
-        if not finite.all():
-            bad = int(np.flatnonzero(~finite)[0])
-            raise ValueError(
-                f"{_NAME}: x[{bad}] = {float(xa[bad])!r} is not finite (channel {bad})"
-            )
-        if self.channels == 1:
-            return float(xa[0]), scalar
-        return xa, False
+        values = xa.tolist()
+        for i, v in enumerate(values):
+            if not math.isfinite(v):
+                raise ValueError(f"{_NAME}: x[{i}] = {v!r} is not finite (channel {i})")
+        return values, scalar
 
-    def _shifted_sample(self, xv):
-        """xs_n and the x_0 it implies (x_n itself at the first sample)."""
-        if self.channels == 1:
-            x0 = xv if self._n == 0 else self._x0f
-            return (xv - x0 if self._shifted else xv), x0
-        x0 = xv.copy() if self._n == 0 else self._x0
-        # xv may be the caller's array: it is only read (copied into the state by the update)
-        return (xv - x0 if self._shifted else xv), x0
+    def _shifted_sample(self, values):
+        """xs_n (a list, or ``values`` itself) and the x_0 it implies (x_n at the first sample)."""
+        x0 = values if self._n == 0 else self._x0l
+        if self._shifted:
+            return [v - c for v, c in zip(values, x0, strict=True)], x0
+        return values, x0
 
-    def _bounded_update(self, xs):
-        """Advance the window and the modes by one sample (xs = xs_n)."""
+    def _bounded_output(self, xs):
+        """The one bounded-memory step: advance the modes and the window by xs = xs_n (a sequence
+        of ``channels`` floats), then y_n = sum_r K_r S_r (module docstring: the order)."""
         z = self._z
         if self._derivative:
             # increment xs_{n-L} - xs_{n-L-1} enters the modes (rows L-1, L before the shift)
-            np.subtract(self._row_l1, self._row_l, out=self._inc)
-            u = self._inc
-        else:
-            u = self._row_l  # xs_{n-L-1} enters the modes (row L before the shift)
-        np.multiply(self._d, z, out=self._tmp)
-        z -= self._tmp  # (1 - d_k) z_k with d_k exact, even when 1 - d_k rounds to 1
-        if self._zc is not None:
-            np.add(self._zc, self._uc, self._zc)  # z += u (complex view, the same bits)
-        else:
-            z += u
+            np.subtract(self._row_l1, self._row_l, self._inc)
+        # else row L, xs_{n-L-1} before the shift, enters the modes
+        np.multiply(self._d, z, self._tmp)
+        np.subtract(z, self._tmp, z)  # (1 - d_k) z_k with d_k exact, even when 1 - d_k rounds to 1
+        np.add(self._zc, self._uc, self._zc)  # z_k += u
         self._win_dst[...] = self._win_src  # numpy copies overlapping slices correctly
-        self._Sv[0] = xs
+        S = self._S
+        if self.channels == 2:
+            S[0, 0], S[0, 1] = xs
+        else:
+            S[0] = xs
+        return _weighted_sum(self._K, S.T, self._prod)
 
     def _full_output(self, xs):
+        """y_n = h^-g sum_{j=0..n} w_j xs_{n-j} over the whole history (xs_n written at row n)."""
         n = self._n
         self._grow(n + 1)
-        past = self._wrev[self._cap - n - 1 : self._cap - 1] @ self._hist[:n]
-        return (past + xs) * self._scale
+        self._hist[:, n] = xs
+        w = self._wrev[self._cap - n - 1 :]
+        return _weighted_sum(w, self._hist[:, : n + 1], self._prod) * self._scale
+
+    def _advance(self, values, scalar=False):
+        """Consume one checked sample (``channels`` finite floats): y_n."""
+        xs, x0 = self._shifted_sample(values)
+        y = self._bounded_output(xs) if self._bounded else self._full_output(xs)
+        if self._n == 0:
+            self._x0l = [float(v) for v in x0]
+            self._x0 = np.array(self._x0l)
+        self._n += 1
+        return float(y[0]) if scalar else y
 
     def step(self, x):
         """Consume sample x_n and return y_n.
@@ -541,133 +584,45 @@ class GrunwaldLetnikov:
         float or ndarray, shape (channels,)
             y_n; a float when ``channels == 1`` and x is a scalar.
         """
-        if self._bounded and self.channels > 1:
-            values = self._fast_values(x)
-            if values is not None:
-                return self._bounded_step(values)
-        xv, scalar = self._coerce(x)
-        xs, x0 = self._shifted_sample(xv)
-        if self.memory == "bounded":
-            self._bounded_update(xs)
-            y = self._K @ self._Sv
-        else:
-            y = self._full_output(xs)
-            self._hist[self._n] = xs
-        if self._n == 0:
-            self._x0 = np.array(x0, dtype=float).reshape(self.channels)
-            self._x0f = float(self._x0[0])
-            self._x0l = self._x0.tolist()
-        self._n += 1
-        return self._result(y, scalar)
+        values, scalar = self._coerce(x)
+        return self._advance(values, scalar)
 
     def step2(self, a: float, b: float) -> tuple[float, float]:
         """:meth:`step` of a two-channel operator on two Python floats, y_n as two floats (the
-        per-step form of the controllers and the observer; the same operations)."""
-        views = self._views2
-        if views is not None and type(a) is float and type(b) is float \
-                and a - a == 0.0 and b - b == 0.0:  # finite floats: the inlined bounded step
-            z, d, tmp, zc, uc, dst, src, row, K, inc, row_l1, row_l = views
+        per-step form of the controllers and the observer: :meth:`_advance` without the
+        conversion when a, b are finite floats)."""
+        if self._bounded and type(a) is float and type(b) is float and a - a == 0.0 \
+                and b - b == 0.0 and self.channels == 2:
             first = self._n == 0
-            x0a, x0b = (a, b) if first else self._x0l
             if self._shifted:
-                a, b = a - x0a, b - x0b
-            if self._derivative:
-                np.subtract(row_l1, row_l, inc)  # u = xs_{n-L} - xs_{n-L-1}
-            np.multiply(d, z, tmp)
-            np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-            np.add(zc, uc, zc)  # z += u, complex view
-            dst[...] = src
-            row[0, 0], row[0, 1] = a, b
-            y0, y1 = (K @ row).tolist()
+                x0a, x0b = (a, b) if first else self._x0l
+                y0, y1 = self._bounded_output((a - x0a, b - x0b)).tolist()
+            else:
+                y0, y1 = self._bounded_output((a, b)).tolist()
             if first:
-                self._x0 = np.array([x0a, x0b])
-                self._x0f = x0a
-                self._x0l = [x0a, x0b]
+                self._x0l = [a, b]
+                self._x0 = np.array(self._x0l)
             self._n += 1
             return y0, y1
-        y0, y1 = np.asarray(self.step([a, b]), dtype=float).tolist()
+        values, _ = self._coerce((a, b))
+        y0, y1 = self._advance(values).tolist()
         return y0, y1
-
-    def _fast_values(self, x):
-        """x as a list or tuple of ``channels`` finite Python floats, or None.
-
-        The common per-step input (a list/tuple of floats or a float64 array of shape
-        (channels,)) passes without numpy; None sends anything else through :meth:`_coerce`,
-        which converts it or raises the error.
-        """
-        t = type(x)
-        if t is list or t is tuple:
-            if len(x) != self.channels:
-                return None
-            for v in x:
-                if type(v) is not float or v - v != 0.0:  # v - v == 0.0 iff v finite
-                    return None
-            return x
-        if t is np.ndarray and x.shape == self._shape and x.dtype == np.float64:
-            values = x.tolist()
-            for v in values:
-                if not math.isfinite(v):
-                    return None
-            return values
-        return None
-
-    def _bounded_step(self, values):
-        """:meth:`step` (bounded memory, several channels) of values from :meth:`_fast_values`:
-        the same operations as the general path (:meth:`_bounded_update`, then ``K @ S``) in
-        the same order, inlined, with positional ufunc outputs and the new row written as
-        scalars."""
-        first = self._n == 0
-        x0 = values if first else self._x0l
-        xs = [v - c for v, c in zip(values, x0, strict=True)] if self._shifted else values
-        z = self._z
-        if self._derivative:
-            u = self._inc
-            np.subtract(self._row_l1, self._row_l, u)
-        else:
-            u = self._row_l
-        tmp = self._tmp
-        np.multiply(self._d, z, tmp)
-        np.subtract(z, tmp, z)  # (1 - d_k) z_k with d_k exact
-        if self._zc is not None:
-            np.add(self._zc, self._uc, self._zc)  # z += u, complex view
-        else:
-            np.add(z, u, z)
-        self._win_dst[...] = self._win_src  # numpy copies overlapping slices correctly
-        row = self._Sv
-        if len(xs) == 2:
-            row[0, 0], row[0, 1] = xs
-        else:
-            row[0] = xs
-        y = self._K @ row
-        if first:
-            self._x0 = np.array(x0, dtype=float)
-            self._x0f = float(self._x0[0])
-            self._x0l = self._x0.tolist()
-        self._n += 1
-        return y
-
-    def _result(self, y, scalar):
-        if scalar:
-            return float(y if np.ndim(y) == 0 else y[0])
-        if np.ndim(y) == 0:
-            return np.array([y], dtype=float)
-        return y  # a fresh array of shape (channels,)
 
     def peek(self, x):
         """Return the y_n that ``step(x)`` would return, without consuming the sample.
 
         For implicit schemes: y_n is affine in x_n with slope ``step**-order``.
         """
-        xv, scalar = self._coerce(x)
-        xs, _ = self._shifted_sample(xv)
-        if self.memory == "bounded":
+        values, scalar = self._coerce(x)
+        xs, _ = self._shifted_sample(values)
+        if self._bounded:
             saved = self._S.copy()
-            self._bounded_update(xs)
-            y = self._K @ self._Sv
+            y = self._bounded_output(xs)
             self._S[...] = saved
         else:
             y = self._full_output(xs)
-        return self._result(y, scalar)
+            self._hist[:, self._n] = 0.0
+        return float(y[0]) if scalar else y
 
     def __repr__(self):
         return (
