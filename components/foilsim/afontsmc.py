@@ -16,6 +16,8 @@ adaptive gain (sigma-modification replacing eq 34, :class:`AdaptiveGains`). Unit
 m s^-alpha, S_theta in rad s^-alpha (D^(alpha-1) of a velocity), K_hat in units of S per second (m
 s^-(1+alpha) in heave, rad s^-(1+alpha) in pitch: the paper's one scalar gain serves both
 channels). docs/model.md section 7 and docs/decisions.md give every choice with its reason.
+Arithmetic on Python floats as ``foilsim.sliding_mode`` states (|S| = sqrt(S0 S0 + S1 S1),
+tanh from ``math.tanh``).
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
+from foilsim.pairs import solve2
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,
@@ -40,6 +42,10 @@ from foilsim.sliding_mode import (
 )
 
 __all__ = ["AdaptiveGains", "Afontsmc", "AntiWindupGains", "FractionalGains", "UNSATURATED_MODES"]
+
+MIN_REGULARISATION = 1e-150
+"""Smallest eps_s and eps_phi: their square (>= 1e-300) is a positive normal float, so the
+regularised denominators S^T S + eps_s^2 and |phi|^2 + eps_phi^2 are > 0 for every S, phi."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +99,8 @@ class AdaptiveGains:
     eps_s : float
         Regularisation of S^+ = S/(S^T S + eps_s^2) [units of S]. Default 0.2: the slope of the
         regularised term at S = 0, K_hat Gamma(0)/eps_s^2, then equals the tanh slope K_hat/eps
-        (eps_s = sqrt(Gamma(0) eps)). Allowed (0, inf).
+        (eps_s = sqrt(Gamma(0) eps)). Allowed [1e-150, inf): eps_s^2 stays a positive normal
+        float, so the denominator S^T S + eps_s^2 is never zero.
     observer_gain_norm : float
         |g| of the observer gain in eq 24 [1/s]. Default 12 (= |diag(10, 12)|, paper Table 2).
         Allowed [0, inf).
@@ -115,7 +122,7 @@ class AdaptiveGains:
         _real(o, "k_max", self.k_max, lo=0.0, lo_open=True)
         if not isinstance(self.robust_term, (bool, np.bool_)):
             raise ValueError(f"{o}.robust_term = {self.robust_term!r}: must be True or False")
-        _real(o, "eps_s", self.eps_s, lo=0.0, lo_open=True)
+        _real(o, "eps_s", self.eps_s, lo=MIN_REGULARISATION)
         _real(o, "observer_gain_norm", self.observer_gain_norm, lo=0.0)
 
 
@@ -148,7 +155,8 @@ class AntiWindupGains:
         False: by Young's inequality it makes d|phi|^2/dt <= (1 - 2 k3)|phi|^2 <= 0, so from
         phi(0) = 0 the compensator stays at 0 (inert); docs/decisions.
     eps_phi : float
-        Regularisation of 1/|phi|^2 -> 1/(|phi|^2 + eps_phi^2) [rad]. Default 1e-3.
+        Regularisation of 1/|phi|^2 -> 1/(|phi|^2 + eps_phi^2) [rad]. Default 1e-3. Allowed
+        [1e-150, inf): the denominator is never zero.
     """
 
     enabled: bool = True
@@ -173,7 +181,7 @@ class AntiWindupGains:
             raise ValueError(
                 f"{o}.unsaturated = {self.unsaturated!r}: allowed values are {UNSATURATED_MODES}"
             )
-        _real(o, "eps_phi", self.eps_phi, lo=0.0, lo_open=True)
+        _real(o, "eps_phi", self.eps_phi, lo=MIN_REGULARISATION)
 
     @property
     def p_norm(self) -> float:
@@ -205,14 +213,11 @@ class _FractionalBase(_SlidingModeBase):
         # D^(1-alpha) of the demand: Riemann-Liouville form (caputo=False), module docstring.
         self._demand_op = GrunwaldLetnikov(1.0 - a, self.h, channels=2, memory=memory,
                                            caputo=False)
-        self._tanh_buf = np.zeros(2)  # np.tanh of the pair in place (numpy's rounding)
 
-    def _tanh(self, x0: float, x1: float) -> tuple[float, float]:
-        """np.tanh of the pair (x0, x1), in a preallocated array."""
-        buf = self._tanh_buf
-        buf[0], buf[1] = x0, x1
-        t0, t1 = np.tanh(buf, buf).tolist()
-        return t0, t1
+    @staticmethod
+    def _tanh(x0: float, x1: float) -> tuple[float, float]:
+        """tanh of the pair (x0, x1) (math.tanh: libm)."""
+        return math.tanh(x0), math.tanh(x1)
 
     def _ops_reset(self):
         self._surface_op.reset()
@@ -283,7 +288,8 @@ class Afontsmc(_FractionalBase):
         self.antiwindup = antiwindup
         aw = antiwindup
         # Gamma(S) = gamma0 + gamma1 |S|  (eq 24 bracket)
-        self._gamma0 = aw.k3 * common.eps + 2.0 * aw.p_norm * float(np.linalg.norm(self._w))
+        w0, w1 = common.disturbance_bound
+        self._gamma0 = aw.k3 * common.eps + 2.0 * aw.p_norm * math.sqrt(w0 * w0 + w1 * w1)
         self._gamma1 = MU_TANH + adaptive.lam * adaptive.observer_gain_norm - 1.0
         self._k_decay = math.exp(-adaptive.gamma * adaptive.sigma * self.h)
         self._phi_decay = math.exp(-aw.k3 * self.h)
@@ -352,28 +358,26 @@ class Afontsmc(_FractionalBase):
     # -- law -----------------------------------------------------------------------------------
     def _update_phi(self, s, excess, bmat) -> None:
         """Eq 18 over the step just ended; s and excess pairs of floats, bmat (B00, B01, B10,
-        B11); the products and norms with numpy's rounding (exact2)."""
+        B11)."""
         aw = self.antiwindup
         if not aw.enabled:
             return
         e0, e1 = excess
         i_bdu = None
         if self._norm_op is not None:
-            i_bdu = self._norm_op.step(list(exact2.matvec(*bmat, e0, e1))).tolist()
+            b00, b01, b10, b11 = bmat
+            i_bdu = self._norm_op.step2(b00 * e0 + b01 * e1, b10 * e0 + b11 * e1)
         if self._n == 0:
             return  # no step has ended yet: the excess input carries no information
-        if e0 == 0.0 and e1 == 0.0:
-            active = False  # |0| = 0 exactly
-        else:
-            active = math.sqrt(exact2.dot(e0, e1)) > aw.tau  # = np.linalg.norm(excess)
+        e_sq = e0 * e0 + e1 * e1
+        active = math.sqrt(e_sq) > aw.tau  # |excess|
         p0, p1 = self._phi
         if active:
             dec, gain = self._phi_decay, self._phi_gain
             n0, n1 = dec * p0 + gain * e0, dec * p1 + gain * e1
             if aw.normalisation:
-                c = abs(exact2.fma(s[1], i_bdu[1], s[0] * i_bdu[0])) \
-                    + 0.5 * aw.rho**2 * exact2.dot(e0, e1)
-                nu = c / (exact2.dot(p0, p1) + aw.eps_phi**2)
+                c = abs(s[0] * i_bdu[0] + s[1] * i_bdu[1]) + 0.5 * aw.rho**2 * e_sq
+                nu = c / ((p0 * p0 + p1 * p1) + aw.eps_phi**2)  # > 0: MIN_REGULARISATION
                 den = 1.0 + self.h * nu
                 n0, n1 = n0 / den, n1 / den
             self._phi = (n0, n1)
@@ -400,8 +404,7 @@ class Afontsmc(_FractionalBase):
         x1, x2, xd, xd_dot, xd_ddot, d_hat, excess = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
-        # per channel on Python floats, the same operations as the vector form of the class
-        # docstring; numpy where its rounding differs (powers, tanh, norms, B products, solve)
+        # per channel on Python floats, the vector form of the class docstring
         ad = self.adaptive
         eps = self.common.eps
         lam, h = ad.lam, self.h
@@ -415,21 +418,22 @@ class Afontsmc(_FractionalBase):
         j0, j1 = self._surface_op.step2(ed0, ed1)
         s0 = j0 + chi0 * e0 + t0 + lam * dh0
         s1 = j1 + chi1 * e1 + t1 + lam * dh1
-        s_norm = math.sqrt(exact2.dot(s0, s1))  # = np.linalg.norm(s)
+        s_sq = s0 * s0 + s1 * s1
+        s_norm = math.sqrt(s_sq)  # |S|
         f0, f1, bmat = self._nominal(x1, x2)
         self._update_phi((s0, s1), excess, bmat)
         self._update_gain(s_norm)
         k = self._k_hat
         p0, p1 = self._reaching_power(s0, s1)
         th0, th1 = self._tanh(s0 / eps, s1 / eps)
-        bp0, bp1 = exact2.matvec(*bmat, *self._phi)
+        b00, b01, b10, b11 = bmat
+        ph0, ph1 = self._phi
+        bp0, bp1 = b00 * ph0 + b01 * ph1, b10 * ph0 + b11 * ph1  # B phi
         r0 = p0 - k * th0 - s0 + bp0
         r1 = p1 - k * th1 - s1 + bp1
         if ad.robust_term:
             gamma = self._gamma0 + self._gamma1 * s_norm
-            den = s_norm * s_norm + ad.eps_s**2
-            if den == 0.0:
-                den = np.float64(0.0)  # as the array form: inf/nan, caught by _finish
+            den = s_sq + ad.eps_s**2  # >= eps_s^2 > 0 (MIN_REGULARISATION)
             kg = k * gamma
             r0, r1 = r0 - kg * s0 / den, r1 - kg * s1 / den
         self._target = (r0, r1)
@@ -437,7 +441,7 @@ class Afontsmc(_FractionalBase):
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self.common.feedforward:  # - d_hat in u (eqs 23-25); lambda d_hat in S stays
             r0, r1 = r0 - dh0, r1 - dh1
-        cmd = exact2.solve(*bmat, r0, r1)
+        cmd = solve2(self._where, b00, b01, b10, b11, r0, r1)
         out = self._finish(cmd, (s0, s1), k)
         self._dhat_prev = d_hat
         self._n += 1

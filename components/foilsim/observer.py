@@ -45,6 +45,11 @@ Initialisation: the first call (n = 0, at t0) sets L_0 = -g H_0 so that d_hat(t0
 carries no information on d_w (it needs a velocity difference), so zero is the neutral estimate;
 L_0 = 0 would instead output a start-up kick g H_0 = g e1_dot(0) (+ the fractional part) that the
 controller would feed forward. The flap argument of that first call is not used.
+
+Arithmetic: per channel on Python floats in the written order (B delta as b00 d0 + b01 d1, etc.):
+IEEE operations, the same bits on every machine. |e1|^lambda2 (``**`` on floats) and the constants
+exp(-g tau), expm1 (``math``) come from the C library (libm), the one part that may differ
+between machines in the last bit.
 """
 
 from __future__ import annotations
@@ -55,9 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim import exact2
 from foilsim.fractional import GrunwaldLetnikov
-from foilsim.pairs import checked_pair, float_pairs, sign
+from foilsim.pairs import checked_pair, float_pairs
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]
@@ -66,6 +70,11 @@ STATE_FORMAT = "foilsim.observer.DisturbanceObserver"
 STATE_VERSION = 1
 MEMORY_MODES = ("bounded", "full")
 _CHANNELS = ("z", "theta")
+
+
+def _sig(x: float, r: float) -> float:
+    """sig^r(x) of one float: copysign(|x|^r, x), 0 at x = 0 (the observer's per-step form)."""
+    return math.copysign(abs(x) ** r, x) if x != 0.0 else 0.0
 
 
 def sig(x, r: float) -> np.ndarray:
@@ -79,7 +88,8 @@ def sig(x, r: float) -> np.ndarray:
         Exponent, > 0.
     """
     x = np.asarray(x, dtype=float)
-    return np.sign(x) * np.abs(x) ** r
+    r = float(r)
+    return np.array([_sig(v, r) for v in x.reshape(-1).tolist()], dtype=float).reshape(x.shape)
 
 
 def _real(name: str, value) -> float:
@@ -224,16 +234,13 @@ class DisturbanceObserver:
         self.n_sub = int(n_sub)
         self._g = params.gains
         tau = self.h / self.n_sub
-        self._a = np.exp(-self._g * tau)
-        self._b = -np.expm1(-self._g * tau)
-        # per-step constants as Python floats (same values as the arrays above)
-        self._g_f = tuple(self._g.tolist())
-        self._ng_f = tuple((-self._g).tolist())
-        self._a_f = tuple(self._a.tolist())
-        self._b_f = tuple(self._b.tolist())
+        # per-step constants as Python floats: g, -g, a = exp(-g tau), 1 - a = -expm1(-g tau)
+        g = (params.g_z, params.g_theta)
+        self._g_f = g
+        self._ng_f = (-g[0], -g[1])
+        self._a_f = (math.exp(-g[0] * tau), math.exp(-g[1] * tau))
+        self._b_f = (-math.expm1(-g[0] * tau), -math.expm1(-g[1] * tau))
         self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
-        # |e1|^lambda2 of both channels in one numpy call (numpy's rounding, exact2.Powers)
-        self._pow = exact2.Powers((params.lambda2, params.lambda2))
         self._fractional = bool(params.fractional)
         if self._fractional:
             self._integral = GrunwaldLetnikov(
@@ -383,9 +390,7 @@ class DisturbanceObserver:
 
     def _estimate(self, x1, x2, delta, xd, xd_dot, xd_ddot) -> tuple[float, float]:
         """d_hat from checked inputs (pairs of finite floats, |theta| < pi/2)."""
-        # Per channel on Python floats, the same operations as the vector form of the module
-        # docstring; numpy's rounding where it differs (the power of sig, the B products:
-        # foilsim.exact2).
+        # per channel on Python floats, the vector form of the module docstring
         p = self.params
         g0, g1 = self._g_f
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
@@ -393,8 +398,8 @@ class DisturbanceObserver:
         fd0 = fd1 = 0.0
         if self._fractional:
             lam = p.lambda1
-            pw0, pw1 = self._pow.of(abs(e0), abs(e1))
-            s0, s1 = sign(e0) * pw0, sign(e1) * pw1  # sig^lambda2(e1)
+            lam2 = p.lambda2
+            s0, s1 = _sig(e0, lam2), _sig(e1, lam2)  # sig^lambda2(e1)
             i0, i1 = self._integral.step2(s0, s1)
             h0, h1 = h0 + lam * i0, h1 + lam * i1
             q0, q1 = self._derivative.step2(s0, s1)
@@ -410,10 +415,11 @@ class DisturbanceObserver:
             ng0, ng1 = self._ng_f
             l0, l1 = ng0 * h0, ng1 * h1
         else:
-            # B_prev delta and B_new delta as numpy's 2x2 product rounds them (exact2)
+            # B_prev delta and B_new delta
             (pb00, pb01), (pb10, pb11) = self._b_prev
-            bp0, bp1 = exact2.matvec(pb00, pb01, pb10, pb11, delta[0], delta[1])
-            bn0, bn1 = exact2.matvec(b00, b01, b10, b11, delta[0], delta[1])
+            u0, u1 = delta
+            bp0, bp1 = pb00 * u0 + pb01 * u1, pb10 * u0 + pb11 * u1
+            bn0, bn1 = b00 * u0 + b01 * u1, b10 * u0 + b11 * u1
             fp0, fp1 = self._f_prev
             xp0, xp1 = self._xdd_prev
             mp0, mp1 = fp0 + bp0 - xp0, fp1 + bp1 - xp1

@@ -5,6 +5,9 @@ operation, so the per-step code extracts the pair as Python floats. :func:`fast_
 the common exact types (tuple/list of two finite floats, a float64 array of shape (2,)) and
 returns None for anything else, so that the caller falls back to its own checked conversion,
 which raises with the caller's message (component, argument, channel).
+
+The arithmetic on pairs is plain Python float expressions in a written order (2x2 products
+b00*u0 + b01*u1, :func:`solve2`): IEEE operations, the same bits on every machine.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import math
 
 import numpy as np
 
-__all__ = ["checked_pair", "fast_pair", "float_pairs", "sign"]
+__all__ = ["checked_pair", "fast_pair", "float_pairs", "sign", "solve2"]
 
 
 def fast_pair(value) -> tuple[float, float] | None:
@@ -73,3 +76,28 @@ def sign(x: float) -> float:
     if x < 0.0:
         return -1.0
     return 0.0 if x == 0.0 else x
+
+
+SINGULAR_RATIO = 1e-12
+"""solve2 rejects B when |det B| <= SINGULAR_RATIO (|b00 b11| + |b01 b10|): the determinant is
+then lost in the rounding of its two products (relative error about 1e-16 / SINGULAR_RATIO)."""
+
+
+def solve2(where: str, b00: float, b01: float, b10: float, b11: float, r0: float,
+           r1: float) -> tuple[float, float]:
+    """x = B^-1 r for B = [[b00, b01], [b10, b11]] by Cramer's rule, in this order:
+
+        det = b00 b11 - b01 b10,   x0 = (b11 r0 - b01 r1) / det,   x1 = (b00 r1 - b10 r0) / det.
+
+    Raises ValueError naming ``where`` (e.g. ``'Tsmc.step'``) when B is singular or so
+    ill-conditioned that det is rounding noise (:data:`SINGULAR_RATIO`), or not finite.
+    """
+    p, q = b00 * b11, b01 * b10
+    det = p - q
+    if not abs(det) > SINGULAR_RATIO * (abs(p) + abs(q)):  # also catches NaN
+        raise ValueError(
+            f"{where}: the nominal flap matrix B = [[{b00!r}, {b01!r}], [{b10!r}, {b11!r}]] is "
+            f"singular or ill-conditioned (det = {det!r}): the flap command cannot be solved "
+            "for; check the nominal coefficients (a6, a7, b6, b7)"
+        )
+    return (b11 * r0 - b01 * r1) / det, (b00 * r1 - b10 * r0) / det

@@ -12,6 +12,12 @@ record :class:`ControllerOutput` and the base class :class:`_SlidingModeBase` (n
 u = B^-1 (...), reaching-law powers, state bookkeeping). Signs: z DOWN, theta BOW UP
 (docs/model.md section 2). The laws themselves are in ``foilsim.tsmc``, ``foilsim.fotsmc`` and
 ``foilsim.afontsmc``; ``foilsim.controllers`` re-exports everything and builds controllers by name.
+
+Arithmetic (the same in every controller): per channel on Python floats, in the order the
+expressions are written; 2x2 products as b00*u0 + b01*u1, the inversion by Cramer's rule
+(``foilsim.pairs.solve2``), x^3 as (x*x)*x. These are IEEE operations and give the same bits on
+every machine. The powers |x|^r (``**`` on floats) and tanh (``math.tanh``) come from the C
+library (libm) and are the one part that may differ between machines in the last bit.
 """
 
 from __future__ import annotations
@@ -22,8 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim import exact2
-from foilsim.pairs import checked_pair, float_pairs, sign
+from foilsim.pairs import checked_pair, float_pairs, solve2
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [
@@ -79,6 +84,7 @@ def regularised_sig(e, r: float, e_c: float) -> tuple[np.ndarray, np.ndarray]:
     a = (3 - r)/2, b = (r - 1)/2, which matches value and slope at |e| = e_c. sigma' is bounded by
     a e_c^(r-1) (its value at 0): beta sigma'(e1) e1_dot is never singular, and a reaching term
     K sigma(S) has a finite gain at S = 0, so it does not chatter at the sampling rate.
+    Elementwise through :class:`_RegularisedSig` (the controllers' per-step form).
 
     Parameters
     ----------
@@ -94,69 +100,48 @@ def regularised_sig(e, r: float, e_c: float) -> tuple[np.ndarray, np.ndarray]:
     (sigma, dsigma) : ndarray, ndarray
     """
     e = np.asarray(e, dtype=float)
-    ae = np.abs(e)
-    outer = ae >= e_c
-    x = np.where(outer, 0.0, e / e_c)
-    a, b = 0.5 * (3.0 - r), 0.5 * (r - 1.0)
-    sig_in = e_c**r * (a * x + b * x**3)
-    dsig_in = e_c ** (r - 1.0) * (a + 3.0 * b * x * x)
-    safe = np.where(outer, ae, 1.0)  # never evaluates |e|^(r-1) inside the zone
-    sig_out = np.sign(e) * safe**r
-    dsig_out = r * safe ** (r - 1.0)
-    return np.where(outer, sig_out, sig_in), np.where(outer, dsig_out, dsig_in)
+    sig = _RegularisedSig(float(r), float(e_c))
+    values = [sig.value_slope(v) for v in e.reshape(-1).tolist()]
+    sigma = np.array([v[0] for v in values], dtype=float).reshape(e.shape)
+    dsigma = np.array([v[1] for v in values], dtype=float).reshape(e.shape)
+    return sigma, dsigma
 
 
 class _RegularisedSig:
-    """:func:`regularised_sig` of one (r, e_c) on two Python floats, the per-step form.
+    """sigma and sigma' of :func:`regularised_sig` for one (r, e_c), on Python floats.
 
-    The same floating-point operations as the array function (its powers from numpy, batched
-    by :class:`foilsim.exact2.Powers`), the constants e_c^r, e_c^(r-1), a, b computed once.
+    Outside the zone sigma = copysign(|e|^r, e) and sigma' = r |e|^r / |e| (one libm pow);
+    inside, with x = e / e_c, sigma = e_c^r (a x + b (x x) x) and sigma' = e_c^(r-1) (a + 3 b x x);
+    the constants e_c^r, e_c^(r-1), a, b, 3b computed once.
     """
 
     def __init__(self, r: float, e_c: float):
         self.r, self.e_c = r, e_c
-        self.r1 = r - 1.0
         self.a, self.b = 0.5 * (3.0 - r), 0.5 * (r - 1.0)
         self.b3 = 3.0 * self.b
         self.c_sig = e_c**r
         self.c_dsig = e_c ** (r - 1.0)
-        # the powers of one call in one numpy call (exact2.Powers): cube inside, r and r - 1
-        # outside the zone, per channel
-        self._cube = exact2.Powers((3, 3))
-        self._outer = exact2.Powers((r, r))
-        self._outer_slope = exact2.Powers((r, r, self.r1, self.r1))
 
-    def pair(self, e0: float, e1: float, slope: bool = True):
-        """(sigma(e0), sigma(e1), sigma'(e0), sigma'(e1)); the slopes are None if not slope."""
-        ec = self.e_c
-        ae0, ae1 = abs(e0), abs(e1)
-        out0, out1 = ae0 >= ec, ae1 >= ec
-        d0 = d1 = None
-        if not (out0 and out1):  # the cubic inside the zone (x = 0 outside, as the array form)
-            x0 = 0.0 if out0 else e0 / ec
-            x1 = 0.0 if out1 else e1 / ec
-            c0, c1 = self._cube.of(x0, x1)
-            a, b, b3 = self.a, self.b, self.b3
-            s0 = self.c_sig * (a * x0 + b * c0)
-            s1 = self.c_sig * (a * x1 + b * c1)
-            if slope:
-                d0 = self.c_dsig * (a + b3 * x0 * x0)
-                d1 = self.c_dsig * (a + b3 * x1 * x1)
-        if out0 or out1:  # sig^r outside (|e| = 1 where unused, as the array form)
-            safe0, safe1 = ae0 if out0 else 1.0, ae1 if out1 else 1.0
-            if slope:
-                p0, p1, q0, q1 = self._outer_slope.of(safe0, safe1, safe0, safe1)
-                if out0:
-                    d0 = self.r * q0
-                if out1:
-                    d1 = self.r * q1
-            else:
-                p0, p1 = self._outer.of(safe0, safe1)
-            if out0:
-                s0 = sign(e0) * p0
-            if out1:
-                s1 = sign(e1) * p1
-        return s0, s1, d0, d1
+    def value(self, e: float) -> float:
+        """sigma(e)."""
+        ae = abs(e)
+        if ae >= self.e_c:
+            return _copysign(ae**self.r, e)
+        x = e / self.e_c
+        return self.c_sig * (self.a * x + self.b * (x * x * x))
+
+    def value_slope(self, e: float) -> tuple[float, float]:
+        """(sigma(e), sigma'(e))."""
+        ae = abs(e)
+        if ae >= self.e_c:
+            p = ae**self.r
+            return _copysign(p, e), self.r * p / ae
+        x = e / self.e_c
+        return (self.c_sig * (self.a * x + self.b * (x * x * x)),
+                self.c_dsig * (self.a + self.b3 * (x * x)))
+
+
+_copysign = math.copysign
 
 
 def _floats(a) -> list:
@@ -298,8 +283,7 @@ class _SlidingModeBase:
 
     Subclasses implement :meth:`step_values` (the law on Python floats, returning
     (cmd_fore, cmd_aft, s_z, s_theta, gain)); :meth:`step` wraps it in a
-    :class:`ControllerOutput`. The 2x2 products and the solve of the nominal inversion use
-    :mod:`foilsim.exact2` (numpy's rounding on Python floats).
+    :class:`ControllerOutput`. Arithmetic as the module docstring states.
     """
 
     kind = "base"
@@ -313,6 +297,7 @@ class _SlidingModeBase:
             raise ValueError(f"{owner}: coefficients must be Coefficients, got {coefficients!r}")
         self.common = common
         self.h = _check_step(owner, step)
+        self._where = f"{owner}.step"  # names the component in solve2's error
         self.coefficients = coefficients
         self._chi = np.array(common.chi, dtype=float)
         self._k1 = np.array(common.k1, dtype=float)
@@ -322,7 +307,7 @@ class _SlidingModeBase:
         self._chi_f = tuple(self._chi.tolist())
         self._nk1_f = tuple((-self._k1).tolist())
         self._k2_f = tuple(self._k2.tolist())
-        self._sig_key = None  # the ControllerGains the two _RegularisedSig below are built from
+        self._sig_key = None  # the ControllerGains the two _RegularisedSig are built from
         self._flap_key = self._flap_acc = None  # coefficients -> their flap matrix
 
     # -- helpers -----------------------------------------------------------------------------
@@ -379,38 +364,32 @@ class _SlidingModeBase:
         if c is not self._sig_key:
             self._sig_key = c
             self._sig_pair = (_RegularisedSig(c.ratio, c.terminal_eps), _RegularisedSig(c.m, c.eps))
-            self._reach_pow = exact2.Powers((c.m, c.m, c.n, c.n))  # sig^m outside, sig^n
-            self._n_pow = exact2.Powers((c.n, c.n))
         return self._sig_pair
 
     def _reaching_power(self, s0: float, s1: float) -> tuple[float, float]:
-        """-K1 sig_eps^m(S) - K2 sig^n(S), per channel (the powers in one numpy call when both
-        channels are outside the zone |S| < eps)."""
+        """-K1 sig_eps^m(S) - K2 sig^n(S), per channel."""
         sig = self._sigs()[1]
-        a0, a1 = abs(s0), abs(s1)
-        if a0 >= sig.e_c and a1 >= sig.e_c:  # sig^m(S) = sign(S) |S|^m on both channels
-            p0, p1, n0, n1 = self._reach_pow.of(a0, a1, a0, a1)
-            m0, m1 = sign(s0) * p0, sign(s1) * p1
-        else:
-            m0, m1, _, _ = sig.pair(s0, s1, slope=False)
-            n0, n1 = self._n_pow.of(a0, a1)
+        n = self.common.n
         (nk10, nk11), (k20, k21) = self._nk1_f, self._k2_f
-        return nk10 * m0 - k20 * (sign(s0) * n0), nk11 * m1 - k21 * (sign(s1) * n1)
+        return (nk10 * sig.value(s0) - k20 * _copysign(abs(s0) ** n, s0),
+                nk11 * sig.value(s1) - k21 * _copysign(abs(s1) ** n, s1))
 
     def _terminal(self, e0: float, e1: float, ed0: float, ed1: float):
         """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded), per channel:
         (term0, term1, rate0, rate1)."""
         beta = self.common.beta
-        s0, s1, d0, d1 = self._sigs()[0].pair(e0, e1)
+        sig = self._sigs()[0]
+        s0, d0 = sig.value_slope(e0)
+        s1, d1 = sig.value_slope(e1)
         return beta * s0, beta * s1, beta * d0 * ed0, beta * d1 * ed1
 
     def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> tuple[float, float]:
-        """u = B^-1 (a + x_d_ddot - f - c d_hat) (np.linalg.solve's rounding, exact2.solve)."""
+        """u = B^-1 (a + x_d_ddot - f - c d_hat) (``foilsim.pairs.solve2``)."""
         f0, f1, bmat = self._nominal(x1, x2)
         r0, r1 = a0 + xd_ddot[0] - f0, a1 + xd_ddot[1] - f1
         if self._uses_dhat and self.common.feedforward:
             r0, r1 = r0 - d_hat[0], r1 - d_hat[1]
-        return exact2.solve(*bmat, r0, r1)
+        return solve2(self._where, *bmat, r0, r1)
 
     def _finish(self, cmd, s, gain) -> tuple:
         """(cmd0, cmd1, s0, s1, gain) as Python floats, checked finite."""

@@ -72,7 +72,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim import exact2
 from foilsim.pairs import sign
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
@@ -153,13 +152,6 @@ def full_order_constants(common: ControllerGains = DEFAULT_COMMON) -> dict:
             "zone_edot": zone_edot, "c1": c1, "c2": c2}
 
 
-def _sig_value(sig, e, outer, x, power):
-    """sigma(e) of one value from its power: sign(e) |e|^r outside, e_c^r (a x + b x^3) inside."""
-    if outer:
-        return sign(e) * power
-    return sig.c_sig * (sig.a * x + sig.b * power)
-
-
 class Tsmc(_SlidingModeBase):
     """Integer-order fast terminal SMC (paper Sec. 4.2 "TSMC"), two variants (module docstring).
 
@@ -212,13 +204,6 @@ class Tsmc(_SlidingModeBase):
         self._c1_f, self._c2_f = fo["c1"], fo["c2"]
         self._sig_a1 = _RegularisedSig(fo["a1"], fo["zone_e"])
         self._sig_a2 = tuple(_RegularisedSig(fo["a2"], zd) for zd in fo["zone_edot"])
-        # the four regularised powers of the surface in one numpy call, per pattern of the
-        # zones (bit k set: value k outside its zone): x^3 inside, |x|^r outside
-        sigs = (self._sig_a1, self._sig_a1, *self._sig_a2)
-        self._surface_pw = [
-            exact2.Powers([sig.r if key >> k & 1 else 3.0 for k, sig in enumerate(sigs)])
-            for key in range(16)
-        ]
         self.reset()
 
     def reset(self) -> None:
@@ -308,20 +293,9 @@ class Tsmc(_SlidingModeBase):
         return out
 
     def _surface_sigs(self, e0, e1, ed0, ed1):
-        """sigma_a1(e1) and sigma_a2(e1_dot) per channel: (p0, p1, q0, q1), the operations of
-        :meth:`foilsim.sliding_mode._RegularisedSig.pair` per value (inside the zone x = e/e_c,
-        e_c^r (a x + b x^3); outside sign(e) |e|^r), the four powers in one numpy call."""
+        """sigma_a1(e1) and sigma_a2(e1_dot) per channel: (p0, p1, q0, q1)."""
         sa1, (sa20, sa21) = self._sig_a1, self._sig_a2
-        o0, o1 = abs(e0) >= sa1.e_c, abs(e1) >= sa1.e_c
-        o2, o3 = abs(ed0) >= sa20.e_c, abs(ed1) >= sa21.e_c
-        x0 = abs(e0) if o0 else e0 / sa1.e_c
-        x1 = abs(e1) if o1 else e1 / sa1.e_c
-        x2 = abs(ed0) if o2 else ed0 / sa20.e_c
-        x3 = abs(ed1) if o3 else ed1 / sa21.e_c
-        pw = self._surface_pw[o0 | o1 << 1 | o2 << 2 | o3 << 3]
-        p0, p1, q0, q1 = pw.of(x0, x1, x2, x3)
-        return (_sig_value(sa1, e0, o0, x0, p0), _sig_value(sa1, e1, o1, x1, p1),
-                _sig_value(sa20, ed0, o2, x2, q0), _sig_value(sa21, ed1, o3, x3, q1))
+        return sa1.value(e0), sa1.value(e1), sa20.value(ed0), sa21.value(ed1)
 
     def _step_first_order(self, x1, x2, xd, xd_dot, xd_ddot, d_hat):
         # per channel on Python floats, the same operations as the vector form
