@@ -1,5 +1,6 @@
 """Core controllers: closed forms of single steps, reaching law, adaptive law, anti-windup."""
 
+import dataclasses
 import json
 import math
 
@@ -67,6 +68,8 @@ def test_regularised_sig_matches_sig_outside_and_is_c1_at_the_edge():
         (lambda: FotsmcGains(variant=True), "FotsmcGains.variant"),
         (lambda: FractionalGains(alpha=1.0), "alpha"),
         (lambda: AdaptiveGains(sigma=-1.0), "sigma"),
+        (lambda: AdaptiveGains(eps_s=1e-200), r"eps_s = 1e-200 : allowed range is \[1e-150"),
+        (lambda: AntiWindupGains(eps_phi=0.0), "eps_phi"),
         (lambda: AntiWindupGains(k3=1.0), "k3"),
         (lambda: AntiWindupGains(unsaturated="freeze"), "unsaturated"),
         (lambda: Afontsmc(adaptive=AdaptiveGains(k_max=0.1)), "k_max"),
@@ -320,3 +323,44 @@ def test_outputs_stay_finite_at_singular_points_and_large_errors(kind):
         out = _drive(ctrl, x1, x2, d_hat=(10.0, -1.0), excess=(0.1, -0.1))
         assert np.all(np.isfinite(out.cmd)) and np.all(np.isfinite(out.s))
         assert math.isfinite(out.gain_hat)
+
+
+# -- the 2x2 solve and the zero denominators ----------------------------------------------------
+def test_solve2_matches_numpy_and_rejects_a_singular_matrix():
+    from foilsim.pairs import solve2
+
+    # Cramer's rule against LAPACK's LU: both backward stable for 2x2, so they agree to about
+    # cond(B) eps; 1e-13 cond(B) relative to |x| (cond <= 1e3 here)
+    rng = np.random.default_rng(4)
+    for _ in range(500):
+        b = rng.normal(size=(2, 2))
+        cond = np.linalg.cond(b)
+        if cond > 1e3:
+            continue
+        r = rng.normal(size=2) * 10.0 ** rng.uniform(-3, 3)
+        x = np.array(solve2("test", *b.ravel().tolist(), *r.tolist()))
+        want = np.linalg.solve(b, r)
+        assert np.max(np.abs(x - want)) <= 1e-13 * cond * np.max(np.abs(want))
+    for bad in ((1.0, 2.0, 2.0, 4.0), (0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 1.0, 1.0 + 1e-15),
+                (math.nan, 0.0, 0.0, 1.0)):
+        with pytest.raises(ValueError, match=r"Tsmc.step: the nominal flap matrix B .* singular"):
+            solve2("Tsmc.step", *bad, 1.0, 1.0)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_singular_nominal_flap_matrix_is_a_clear_error(kind):
+    # b6/a6 = b7/a7 makes both flaps act alike: B is singular, the command cannot be solved
+    coeffs = dataclasses.replace(NOMINAL, b6=NOMINAL.a6, b7=NOMINAL.a7)
+    ctrl = make_controller(kind, H, coefficients=coeffs)
+    with pytest.raises(ValueError, match=r"\.step: the nominal flap matrix B = .* singular"):
+        _drive(ctrl, (0.05, 0.0), ZERO)
+
+
+def test_afontsmc_robust_term_at_s_zero_is_finite_and_zero():
+    # S = 0 exactly (on the reference, d_hat = 0): S^+ = S/(S^T S + eps_s^2) = 0, no 0/0;
+    # with the smallest allowed eps_s the denominator is eps_s^2 = 1e-300 > 0
+    for eps_s in (0.2, 1e-150):
+        ctrl = Afontsmc(adaptive=AdaptiveGains(eps_s=eps_s), step=H)
+        out = _drive(ctrl, ZERO, ZERO)
+        assert out.s.tolist() == [0.0, 0.0] and ctrl.target_rate.tolist() == [0.0, 0.0]
+        assert np.all(np.isfinite(out.cmd))

@@ -219,8 +219,61 @@ def test_channels_are_independent(memory):
     y = run(GrunwaldLetnikov(0.7, 0.01, channels=3, memory=memory), x)
     for c in range(3):
         yc = run(GrunwaldLetnikov(0.7, 0.01, memory=memory), x[:, c])
-        # gemv vs dot may sum in another order: rounding only
-        assert np.allclose(y[:, c], yc, rtol=1e-13, atol=1e-13 * np.max(np.abs(yc)))
+        # every channel is summed on its own in the same order: the same bits
+        assert np.array_equal(y[:, c], yc)
+
+
+# ------------------------------------------------------------------ the summation order
+def _pairwise(t):
+    """The order of foilsim.fractional's module docstring, transcribed (numpy's pairwise sum)."""
+    n = len(t)
+    if n < 8:
+        r = -0.0
+        for v in t:
+            r += v
+        return r
+    if n <= 128:
+        r = list(t[:8])
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += t[i + j]
+            i += 8
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for v in t[i:]:
+            res += v
+        return res
+    m = n // 2
+    m -= m % 8
+    return _pairwise(t[:m]) + _pairwise(t[m:])
+
+
+@pytest.mark.parametrize("channels", [1, 2, 3])
+def test_weighted_sum_is_the_documented_order(channels):
+    # bit for bit: the order is part of the specification (same bits on every machine)
+    from foilsim.fractional import _weighted_sum
+
+    rng = np.random.default_rng(channels)
+    for n in (1, 5, 8, 9, 20, 128, 134, 135, 300, 1000, 4097):
+        values = rng.normal(size=(n, channels)) * 10.0 ** rng.uniform(-8, 8, size=(n, channels))
+        w = rng.normal(size=n)
+        y = _weighted_sum(w, values.T, np.zeros((channels, n + 3)))
+        for c in range(channels):
+            prod = [a * b for a, b in zip(values[:, c].tolist(), w.tolist(), strict=True)]
+            assert float(y[c]) == _pairwise(prod), (n, c)
+
+
+@pytest.mark.parametrize("memory", MEMORIES)
+@pytest.mark.parametrize("order", ORDERS)
+def test_step2_is_step(order, memory):
+    # step2 is the same step on two floats (a thin entry): identical bits and state
+    rng = np.random.default_rng(8)
+    x = rng.standard_normal((200, 2)).cumsum(axis=0)
+    a = GrunwaldLetnikov(order, 0.005, channels=2, memory=memory)
+    b = GrunwaldLetnikov(order, 0.005, channels=2, memory=memory)
+    for v in x.tolist():
+        assert a.step2(*v) == tuple(b.step(v).tolist())
+    assert a.get_state() == b.get_state()
 
 
 # ------------------------------------------------------------------ discrete identity

@@ -340,13 +340,65 @@ def test_pitch_at_ninety_degrees_rejected():
         obs.step((0.0, math.pi / 2), ZERO, ZERO, ZERO, ZERO, ZERO)
 
 
-def test_stacked_flap_products_equal_separate_products():
-    # DisturbanceObserver.step computes B_prev delta and B_new delta as one stacked numpy
-    # product; numpy applies the same 2x2 kernel (which may fuse multiply-adds) to each matrix
-    # of the stack, so the pair is bit-identical to two separate products.
-    rng = np.random.default_rng(11)
-    for _ in range(2000):
-        a, b = rng.normal(size=(2, 2, 2)) * 10.0 ** rng.uniform(-3, 3, size=(2, 2, 2))
-        u = rng.normal(size=2)
-        stacked = (np.array((a.tolist(), b.tolist())) @ u).tolist()
-        assert stacked == [(a @ u).tolist(), (b @ u).tolist()]
+def _vector_form_oracle(params, h, samples):
+    """The module docstring's update written with numpy arrays (@, np.exp, numpy powers), the
+    fractional sums by the direct full-memory GL definition: an independent oracle."""
+    from foilsim.plant import nominal_model
+
+    g = np.array([params.g_z, params.g_theta])
+    a = np.exp(-g * h)
+    s_hist, out = [], []
+    L = d = None
+    h_prev = m_prev = None
+    for k, (x1, x2, delta, xd, xd_dot, xd_ddot) in enumerate(samples):
+        x1, x2, delta = np.array(x1), np.array(x2), np.array(delta)
+        e1, e1_dot = x1 - np.array(xd), x2 - np.array(xd_dot)
+        s_hist.append(np.sign(e1) * np.abs(e1) ** params.lambda2)
+        xs = np.array(s_hist)
+        n = len(xs)
+        w_i = gl_weights(params.alpha - 1.0, n)[::-1]
+        w_d = gl_weights(params.alpha, n)[::-1]
+        integral = h ** (1.0 - params.alpha) * (w_i @ xs)
+        derivative = h ** (-params.alpha) * (w_d @ (xs - xs[0]))
+        H = e1_dot + params.lambda1 * integral
+        f, B = nominal_model(x1, x2)
+        if k == 0:
+            L = -g * H
+            m_prev_b = B
+        else:
+            m_new = f + B @ delta - np.array(xd_ddot)
+            m_old = m_prev + m_prev_b @ delta
+            d = L + g * h_prev
+            d = a * d + (1 - a) * ((H - h_prev) / h - 0.5 * (m_old + m_new)
+                                   - params.lambda1 * derivative)
+            L = d - g * H
+            m_prev_b = B
+        m_prev = f - np.array(xd_ddot)
+        h_prev = H
+        out.append(L + g * H)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("fractional", [True, False])
+def test_step_matches_the_numpy_vector_form(fractional):
+    # the per-channel float code against the numpy oracle above: the same formula in another
+    # order (BLAS products, numpy's pow/exp, a direct GL sum): rounding only, measured 4e-16 of
+    # the largest estimate; 1e-11 leaves room for the full-memory sums' rounding.
+    rng = np.random.default_rng(3)
+    p = ObserverParameters(fractional=fractional, memory="full",
+                           lambda1=0.1 if fractional else 0.0)
+    samples = [(tuple(rng.normal(scale=[0.1, 0.02]).tolist()),
+                tuple(rng.normal(scale=[0.5, 0.05]).tolist()),
+                tuple(rng.normal(scale=0.1, size=2).tolist()),
+                (0.01, 0.0), (0.0, 0.0), (0.02, 0.0)) for _ in range(200)]
+    obs = DisturbanceObserver(p, 5e-3)
+    got = np.array([obs.step_values(*smp) for smp in samples])
+    want = _vector_form_oracle(p, 5e-3, samples)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-11 * np.max(np.abs(want)))
+
+
+def test_sig_matches_numpy():
+    # copysign(|x|^r, x) with the C library's pow against numpy's power: 1 ulp apart at most
+    x = np.array([-2.5, -1e-7, 0.0, 3e-12, 0.4, 7.0])
+    np.testing.assert_allclose(sig(x, 0.2), np.sign(x) * np.abs(x) ** 0.2, rtol=4e-16, atol=0)
+    assert sig(x, 0.2)[2] == 0.0 and sig(x.reshape(2, 3), 0.2).shape == (2, 3)
