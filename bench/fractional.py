@@ -1,5 +1,4 @@
-"""Benchmark of the fixed-step Grunwald-Letnikov operators (issue 2 item 7; docs/model.md
-section 5).
+"""Benchmark of the fixed-step Grunwald-Letnikov operators (docs/model.md section 5).
 
 Prints, measured in one run, for orders -0.9, -0.4, 0.5, 0.9 and history lengths n = 1e3, 1e4,
 1e5, 1e6 (``--quick``: 1e3 and 3e3, a smoke run used by tests/unit/test_fractional.py):
@@ -45,8 +44,8 @@ from foilsim.fractional import (  # noqa: E402
 ORDERS = (-0.9, -0.4, 0.5, 0.9)
 STEP = 1e-3  # [s] sampling step of the test signals (plant internal step, docs/model.md section 8)
 SEED = 20250101  # random-walk seed
-TARGET_ERROR = 1e-8  # issue 2 "must show"
-TARGET_RATIO = 1.2  # issue 2 "must show"
+TARGET_ERROR = 1e-8  # required max relative error of the bounded memory
+TARGET_RATIO = 1.2  # required bounded t(1e6)/t(1e3): O(1) work per step
 
 
 def _blas_limits():

@@ -48,7 +48,7 @@ Summation order (the same on every machine). Each output is sum_r K_r S_r over t
 state (window rows, then the modes; bounded memory) or over the history (full memory), per
 channel: the products K_r S_r are formed elementwise (exactly rounded), written channel by
 channel into a contiguous buffer, and summed by numpy's ``add.reduce`` along that contiguous axis,
-which is numpy's pairwise summation: n <= 8 terms one after the other; n <= 128 terms in eight
+which is numpy's pairwise summation: n < 8 terms one after the other; n <= 128 terms in eight
 interleaved partial sums r_0..r_7 (r_i = t_i + t_(i+8) + ...) combined as ((r_0 + r_1) + (r_2 +
 r_3)) + ((r_4 + r_5) + (r_6 + r_7)), then the remaining n mod 8 terms in order; longer sums split
 at m = floor(n/2) rounded down to a multiple of 8 and add the two halves' sums. Only additions and
