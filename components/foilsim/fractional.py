@@ -528,11 +528,15 @@ class GrunwaldLetnikov:
         return values, scalar
 
     def _shifted_sample(self, values):
-        """xs_n (a list, or ``values`` itself) and the x_0 it implies (x_n at the first sample)."""
+        """xs_n (``values`` itself, or values - x_0) and the x_0 it implies (x_n at the first
+        sample)."""
         x0 = values if self._n == 0 else self._x0l
-        if self._shifted:
-            return [v - c for v, c in zip(values, x0, strict=True)], x0
-        return values, x0
+        if not self._shifted:
+            return values, x0
+        if self.channels == 2:
+            (a, b), (c, d) = values, x0
+            return (a - c, b - d), x0
+        return [v - c for v, c in zip(values, x0, strict=True)], x0
 
     def _bounded_output(self, xs):
         """The one bounded-memory step: advance the modes and the window by xs = xs_n (a sequence
@@ -589,23 +593,12 @@ class GrunwaldLetnikov:
 
     def step2(self, a: float, b: float) -> tuple[float, float]:
         """:meth:`step` of a two-channel operator on two Python floats, y_n as two floats (the
-        per-step form of the controllers and the observer: :meth:`_advance` without the
-        conversion when a, b are finite floats)."""
-        if self._bounded and type(a) is float and type(b) is float and a - a == 0.0 \
-                and b - b == 0.0 and self.channels == 2:
-            first = self._n == 0
-            if self._shifted:
-                x0a, x0b = (a, b) if first else self._x0l
-                y0, y1 = self._bounded_output((a - x0a, b - x0b)).tolist()
-            else:
-                y0, y1 = self._bounded_output((a, b)).tolist()
-            if first:
-                self._x0l = [a, b]
-                self._x0 = np.array(self._x0l)
-            self._n += 1
-            return y0, y1
-        values, _ = self._coerce((a, b))
-        y0, y1 = self._advance(values).tolist()
+        per-step form of the controllers and the observer; finite floats skip the conversion)."""
+        if type(a) is float and type(b) is float and a - a == 0.0 and b - b == 0.0 \
+                and self.channels == 2:
+            y0, y1 = self._advance((a, b)).tolist()
+        else:
+            y0, y1 = self.step([a, b]).tolist()
         return y0, y1
 
     def peek(self, x):
