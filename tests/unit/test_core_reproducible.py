@@ -5,8 +5,9 @@ Their per-step arithmetic is Python float expressions in a fixed order, numpy el
 operations and numpy's pairwise sum (the GL operators), none of which depends on the CPU
 features numpy or OpenBLAS dispatch on. Each case below runs a chain observer -> controller ->
 actuator on a fixed input sequence (a logistic map: only IEEE multiplications and subtractions,
-no libm) in a fresh interpreter under the default environment and the four settings that
-change numpy's and OpenBLAS's kernels, and the sha256 of every output (float.hex) must be equal.
+no libm) in a fresh interpreter under the default environment and the settings of
+tests/cpu_kernels.py that change numpy's and OpenBLAS's kernels, and the sha256 of every output
+(float.hex) must be equal.
 The C library's pow/tanh/exp are the same library in every run here; across machines they are
 the one part that may differ (docs/decisions.md).
 """
@@ -14,22 +15,9 @@ the one part that may differ (docs/decisions.md).
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-
-ENVS = {
-    "default": {},
-    "openblas_prescott": {"OPENBLAS_CORETYPE": "Prescott"},
-    "openblas_haswell": {"OPENBLAS_CORETYPE": "Haswell"},
-    "npy_no_v4": {"NPY_DISABLE_CPU_FEATURES": "X86_V4,AVX512_ICL,AVX512_SPR"},
-    "npy_no_v3": {"NPY_DISABLE_CPU_FEATURES": "X86_V3,X86_V4,AVX512_ICL,AVX512_SPR"},
-}
+from cpu_kernels import environments, run_under
 
 SCRIPT = r'''
 import hashlib, json, sys
@@ -88,14 +76,7 @@ json.dump(result, sys.stdout)
 
 
 def _digests(extra: dict) -> dict:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
-    env.update(extra)
-    env["PYTHONPATH"] = str(ROOT / "components")
-    proc = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True,
-                          text=True, timeout=600, check=False)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(proc.stdout)
+    return json.loads(run_under(SCRIPT, extra))
 
 
 @pytest.fixture(scope="module")
@@ -103,9 +84,9 @@ def reference():
     return _digests({})
 
 
-@pytest.mark.parametrize("name", [n for n in ENVS if n != "default"])
+@pytest.mark.parametrize("name", [n for n in environments() if n != "default"])
 def test_same_bits_under_other_numpy_and_openblas_kernels(reference, name):
-    got = _digests(ENVS[name])
+    got = _digests(environments()[name])
     differ = sorted(k for k in reference if got.get(k) != reference[k])
     assert not differ, f"{name}: {len(differ)} of {len(reference)} cases differ: {differ}"
 
