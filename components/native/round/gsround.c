@@ -1,4 +1,4 @@
-/* gsround.c: the master's round of FMI calls (foilcosim.gsround), one C call per macro step.
+/* gsround.c: the master's round of FMI calls (foilcosim.master.fmiround), one C call per macro step.
  *
  * Not part of the FMUs (nativebuild compiles it into its own library, libfoilcosim-round.so):
  * every master algorithm (foilcosim.master.orderings: Gauss-Seidel, Jacobi, Jacobi-plain) and
