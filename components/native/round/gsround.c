@@ -1,4 +1,5 @@
-/* gsround.c: the master's round of FMI calls (foilcosim.master.fmiround), one C call per macro step.
+/* gsround.c: the master's round of FMI calls, one C call per macro step (Python side:
+ * foilcosim.master.fmiround).
  *
  * Not part of the FMUs (nativebuild compiles it into its own library, libfoilcosim-round.so):
  * every master algorithm (foilcosim.master.orderings: Gauss-Seidel, Jacobi, Jacobi-plain) and
