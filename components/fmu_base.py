@@ -24,7 +24,7 @@ Written once here, used by every thin FMU script in ``components/``:
   integrators) + the base's own bookkeeping (time index, failure), JSON-serialisable, bit-exact;
   a state given to setFMUstate is validated whole (its model, every variable name and type, the
   bookkeeping) and applied as one transaction: on any failure the instance is rolled back to
-  where it was, so nothing is partly applied (issue 11);
+  where it was, so nothing is partly applied;
 - calls the FMU cannot honour raise ValueError naming the FMU and the value reference: an
   unknown value reference, a variable of another type (get/set Real/Integer/Boolean/String), a
   rejected FMU state or undecodable state bytes. The instance is marked failed first (every later
@@ -54,11 +54,11 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 STEP_TOLERANCE = 1e-9
-"""Relative tolerance of the fixed-step guard (issue 3): step/internal_step must be an integer
+"""Relative tolerance of the fixed-step guard: step/internal_step must be an integer
 within this, and a step must start where the last one ended within this times the time scale."""
 
 MAX_SUBSTEPS = 100_000
-"""Most internal steps one doStep may take (issue 11: a step of 1e6 s at the plant's 1 ms RK4
+"""Most internal steps one doStep may take (a step of 1e6 s at the plant's 1 ms RK4
 step would be 1e9 steps, an apparent hang). 1e5 steps are 100 s of simulated time at the plant's
 default 1 ms (about 10 s of wall time); a longer communication step is refused with a message
 giving this limit (split it into several doSteps)."""
@@ -708,7 +708,7 @@ class SampledSlave(FoilSlave):
     the inputs, calls the core and sets the outputs; until the first doStep the outputs hold
     their start values (0). The sample period is fixed by the first doStep; a later step must be
     an integer multiple of it (n samples with the inputs held), and at most ``MAX_SUBSTEPS`` of
-    them (issue 11: a first step of 1e-12 s then 0.005 s would mean 5e9 samples, an apparent
+    them (a first step of 1e-12 s then 0.005 s would mean 5e9 samples, an apparent
     hang: refused by the base's step check).
     """
 

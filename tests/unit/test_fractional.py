@@ -1,6 +1,6 @@
 """Tests of foilsim.fractional: closed forms, bounded vs full memory, identities, state, errors.
 
-References: docs/model.md section 5 (closed forms and the discrete identity), issue 2 items 5-7.
+References: docs/model.md section 5 (closed forms and the discrete identity).
 """
 
 from __future__ import annotations
@@ -179,7 +179,8 @@ def test_bounded_matches_full_long_run(order):
     y = run(op, x)
     ref = gl_reference(x, order, h)
     err = np.max(np.abs(y - ref), axis=0) / np.max(np.abs(ref), axis=0)
-    # issue 2 target is 1e-8; the SOE tail weights are exact to 1e-10 (measured ~1e-12 here)
+    # the bounded memory's stated accuracy is 1e-8; the SOE tail weights are exact to 1e-10
+    # (measured ~1e-12 here)
     assert np.all(err <= 1e-9), err
 
 

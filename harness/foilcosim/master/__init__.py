@@ -21,7 +21,7 @@ One concept per module:
 ========================  ==========================================================
 
 Every public name is importable from ``foilcosim.master``. Units: times in s. No equation of
-the paper (Niu et al. 2025) is computed here (issue 6).
+the paper (Niu et al. 2025) is computed here.
 """
 
 from .errors import ConfigurationError, SimulationError

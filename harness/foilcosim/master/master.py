@@ -23,7 +23,7 @@ Recording: observers receive the recording vector at t0 after initialization and
 macro step (see :mod:`foilcosim.observers`). A stop request (:mod:`foilcosim.master.stop`) is
 checked between macro steps.
 
-Units: times in s. No equation of the paper (Niu et al. 2025) is computed here (issue 6).
+Units: times in s. No equation of the paper (Niu et al. 2025) is computed here.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Stopping a run on a signal (issue 11), between macro steps.
+"""Stopping a run on a signal (SIGINT, SIGTERM, SIGHUP), between macro steps.
 
 A signal must not be raised inside an FMU's Python code (pythonfmu would report the
 KeyboardInterrupt as fmi2Fatal of that FMU). Signal handlers call :func:`request_stop` instead,
