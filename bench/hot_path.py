@@ -1,5 +1,9 @@
 """Hot path of the closed loop: in-process vs FMI per macro step, per part, before vs after.
 
+It first prints which compiled code each part of the loop runs here (:func:`kernels`: the core's
+C kernel, the master's round, the FMUs' native layer, and numpy's SIMD dispatch and OpenBLAS's
+CPU kernel, which no result depends on).
+
 Per controller, in one run: the in-process loop (``foilsim.closed_loop.run_closed_loop``), the
 same loop through the FMUs and our master (``foilcosim.master.Master.run`` with a memory
 recorder, bit-identical results, tests/system/test_fmi_matches_in_process.py), their ratio (the
@@ -145,6 +149,46 @@ def forcing_costs(repeat: int) -> dict:
     return out
 
 
+def _openblas_core() -> str:
+    """The kernel OpenBLAS picked for this CPU (numpy's bundled OpenBLAS), or why unknown."""
+    import ctypes
+
+    import numpy  # noqa: F401  (loads its OpenBLAS)
+
+    with open("/proc/self/maps") as maps:
+        paths = sorted({line.split()[-1] for line in maps if "openblas" in line.lower()})
+    for path in paths:
+        lib = ctypes.CDLL(path)
+        for name in ("scipy_openblas_get_corename64_", "openblas_get_corename64_",
+                     "openblas_get_corename"):
+            get = getattr(lib, name, None)
+            if get is not None:
+                get.restype = ctypes.c_char_p
+                return get().decode()
+    return "unknown (no OpenBLAS loaded)"
+
+
+def kernels() -> list[str]:
+    """Which compiled code each part of the loop runs, in this process (lines to print)."""
+    import numpy as np
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    from foilcosim.nativebuild import build_round_library, selected_layer
+    from foilsim.kernel import KERNEL
+
+    simd = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    return [
+        f"plant, waves: foilsim._kernel (C, -ffp-contract=off) {KERNEL.__file__}",
+        "observer, controllers, actuator, GL operators: Python floats, numpy elementwise ops "
+        "and numpy's pairwise sum",
+        f"master round: C {build_round_library()[0] or build_round_library()[1]}",
+        f"FMU {selected_layer().describe()}",
+        f"numpy {np.__version__}, SIMD dispatch {','.join(simd) or 'baseline'}; OpenBLAS "
+        f"{_openblas_core()} (neither is on a path that changes results: "
+        f"tests/unit/test_reproducible.py)",
+    ]
+
+
 def measure(stop: float, parts: bool) -> dict:
     """One round: {kind: {"core": us/step, "fmi": us/step, parts...}} for this source tree."""
     from foilcosim.fmubuild import ROOT, build_all
@@ -221,6 +265,7 @@ def main(argv=None) -> int:
             grid = b.get("grid", float("nan"))
             print(f"{block:>6} {b['direct']:>8.1f} {grid:>8.1f} {b['direct'] / grid:>7.2f}")
         return 0
+    print("kernels:\n" + "\n".join(f"  {line}" for line in kernels()))
     trees = {"now": None}
     if args.baseline is not None:
         trees = {"before": args.baseline.resolve(), "now": None}
