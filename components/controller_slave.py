@@ -10,7 +10,7 @@ only the component's source (docs/model.md section 1):
 
 A controller ignores the inputs it does not use. Parameters are generated from the field
 declarations of the core gain dataclasses of ``foilsim.controllers`` (default, unit, range,
-description and source declared once, there, with :func:`foilsim.parameters.parameter`): a
+description and source declared once, there, with :func:`foilsim.declarations.parameter`): a
 scalar field keeps its name (or its declared ``name``), a (heave, pitch) pair becomes
 ``<name>_z`` and ``<name>_theta``, a str field with ``choices`` an Integer index. The ranges
 are generous envelopes around the paper's gains (at least 100 times beyond them) that keep

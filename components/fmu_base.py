@@ -751,15 +751,15 @@ class SampledSlave(FoilSlave):
 
 
 # ---------------------------------------------------------------------------------------------
-# parameters declared on a core dataclass (foilsim.parameters)
+# parameters declared on a core dataclass (foilsim.declarations)
 # ---------------------------------------------------------------------------------------------
 def declared_variables(cls, where: str, only=None) -> tuple[Var, ...]:
     """FMU parameters of the fields of core dataclass ``cls`` (all, or the names in ``only``),
-    each from its declaration (:func:`foilsim.parameters.parameter`): start = the default,
+    each from its declaration (:func:`foilsim.declarations.parameter`): start = the default,
     unit, low/high = the range, description, source (+ ``where``, the class's public path).
     A (heave, pitch) pair field becomes ``<name>_z``, ``<name>_theta``; a str field with
     ``choices`` an Integer index into them."""
-    from foilsim.parameters import declared_parameters
+    from foilsim.declarations import declared_parameters
 
     out = []
     for f, info in declared_parameters(cls, only):
@@ -787,7 +787,7 @@ def declared_variables(cls, where: str, only=None) -> tuple[Var, ...]:
 def declared_values(slave, cls, only=None) -> dict:
     """The keyword arguments of ``cls`` read back from the slave's parameters (the inverse of
     :func:`declared_variables`)."""
-    from foilsim.parameters import declared_parameters
+    from foilsim.declarations import declared_parameters
 
     values = {}
     for f, info in declared_parameters(cls, only):

@@ -47,8 +47,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from foilsim.declarations import parameter
 from foilsim.pairs import fast_pair
-from foilsim.parameters import parameter
 
 __all__ = ["ActuatorOutputs", "ActuatorParameters", "FlapServo", "FLAP_NAMES"]
 

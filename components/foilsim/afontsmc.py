@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.declarations import parameter
 from foilsim.fractional import GrunwaldLetnikov
 from foilsim.pairs import solve2
-from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,

@@ -37,7 +37,7 @@ from foilsim.afontsmc import (
     FractionalGains,
     _FractionalBase,
 )
-from foilsim.parameters import parameter
+from foilsim.declarations import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import DEFAULT_COMMON, ControllerGains
 

@@ -60,9 +60,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.declarations import parameter
 from foilsim.fractional import GrunwaldLetnikov
 from foilsim.pairs import checked_pair, float_pairs
-from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = ["DisturbanceObserver", "ObserverParameters", "sig"]

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim.parameters import parameter
+from foilsim.declarations import parameter
 
 __all__ = ["MODES", "HeightReference", "ReferenceParameters", "tanh_step"]
 

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.declarations import parameter
 from foilsim.pairs import checked_pair, float_pairs, solve2
-from foilsim.parameters import parameter
 from foilsim.plant import Coefficients, _flap_accelerations, _nominal_terms
 
 __all__ = [

@@ -72,8 +72,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foilsim.declarations import parameter
 from foilsim.pairs import sign
-from foilsim.parameters import parameter
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,

@@ -9,7 +9,7 @@ import pytest
 
 from foilcosim.campaigns import SpecError, parse_spec
 from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, breaks, ladder
-from foilcosim.campaigns.figures import write_figures
+from foilcosim.campaigns.plots import write_figures
 from foilcosim.campaigns.table import case_row
 
 METRICS = ["heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",

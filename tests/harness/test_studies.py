@@ -53,7 +53,7 @@ def test_running_metrics_of_a_long_record_are_the_bits_of_case_metrics(step_time
     # 6001 samples: more than one accumulator block, so the block boundaries are exercised;
     # the observer feeds the same accumulator the same blocks as the batch form
     from foilcosim.observers import SYSTEM_SIGNALS, RunningMetrics
-    from foilcosim.studies.metrics import case_settings, case_signals
+    from foilcosim.studies.case_metrics import case_settings, case_signals
 
     case = Case(stop=30.0, window_start=10.0, step_time=step_time)
     rng = np.random.default_rng(2)

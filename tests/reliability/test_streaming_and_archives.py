@@ -16,7 +16,7 @@ from foilcosim.master import ConfigurationError, check_fmu_archive, simulate
 from foilcosim.observers import MemoryRecorder, RunningMetrics
 from foilcosim.ssd import MAX_XML_MEMBER, SspError, read_ssp, validate_ssd
 from foilcosim.studies import Case, case_metrics, case_system
-from foilcosim.studies.metrics import case_settings, case_signals
+from foilcosim.studies.case_metrics import case_settings, case_signals
 
 
 def _run(case, fmu_dir, memory):

@@ -85,7 +85,7 @@ def test_every_gain_field_is_declared_once_and_the_fmu_reads_the_declaration(nam
     import controller_slave
 
     import foilsim.controllers as ctl
-    from foilsim.parameters import parameter_info
+    from foilsim.declarations import parameter_info
 
     cls = getattr(ctl, name)
     variables = {v.name: v for v in controller_slave.gain_variables(cls)}

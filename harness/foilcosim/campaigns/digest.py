@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, breaks, ladder, ordered
-from foilcosim.campaigns.figures import LADDER_METRICS
+from foilcosim.campaigns.plots import LADDER_METRICS
 from foilcosim.campaigns.spec import NOISE_REFERENCE
 from foilcosim.campaigns.table import summary_rows
 

@@ -16,7 +16,7 @@ seconds and raises :class:`CampaignInterrupted` (exit code 128 + signal, as the 
 Each finished case becomes a row of ``out/cases.parquet`` (:mod:`.table`); the table is
 rewritten at most every :data:`SAVE_EVERY` seconds while the campaign runs and once at the end,
 so an interrupted campaign keeps its finished cases. At the end also the summary over seeds
-(:mod:`.table`), the figures of the kinds the spec names (:mod:`.figures`) and ``summary.md``
+(:mod:`.table`), the figures of the kinds the spec names (:mod:`.plots`) and ``summary.md``
 (:mod:`.digest`). ``resume=True`` reads the table
 in ``out`` and runs only the cases it lacks: a case counts as done when its key is in the table
 with status 'ok' or 'lost_control' (an outcome of the controller); 'error' rows (a failure of
@@ -34,11 +34,11 @@ from pathlib import Path
 from typing import Any
 
 from foilcosim.campaigns.digest import write_digest
-from foilcosim.campaigns.figures import write_figures
+from foilcosim.campaigns.plots import write_figures
 from foilcosim.campaigns.spec import CampaignCase, CampaignSpec
 from foilcosim.campaigns.table import CASES_FILE, case_row, read_rows, write_tables
+from foilcosim.studies.case_metrics import nan_metrics
 from foilcosim.studies.cases import CaseResult
-from foilcosim.studies.metrics import nan_metrics
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR
 from foilcosim.studies.runner import run_case
 

@@ -68,8 +68,8 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from foilcosim.scenarios import PHYSICAL, SCENARIOS, scenario_parameters
+from foilcosim.studies.case_metrics import lost_metrics
 from foilcosim.studies.cases import Case
-from foilcosim.studies.metrics import lost_metrics
 from foilcosim.studies.parameters import DEG, STEP, STOP, VARIANTS, WINDOW_START
 from foilcosim.studies.ranges import QUANTITIES
 
@@ -84,7 +84,7 @@ AXIS_ORDER = ("variant", "scenario", "angle", "hs", "perturbation", "noise_scale
 FIXED_KEYS = ("stop", "step", "start", "window_start", "step_time", "feedforward", "ordering",
               "overrides", *AXIS_ORDER)
 CAMPAIGN_KEYS = ("name", "description", "metrics", "figures")
-FIGURE_KINDS = {  # kind -> the axes it needs swept (foilcosim.campaigns.figures)
+FIGURE_KINDS = {  # kind -> the axes it needs swept (foilcosim.campaigns.plots)
     "ablation": ("variant",),
     "robustness": ("variant", "noise_scale", "delay"),
 }

@@ -190,7 +190,7 @@ def cmd_run(args) -> int:
     from foilcosim.master import ConfigurationError, Interrupted, SimulationError
     from foilcosim.observers import CsvRecorder, OutputError, ProgressBar, RunningMetrics
     from foilcosim.studies import Case, case_metrics, simulate_case
-    from foilcosim.studies.metrics import case_settings, case_signals
+    from foilcosim.studies.case_metrics import case_settings, case_signals
 
     window = args.window if args.window < args.stop else 0.0
     try:

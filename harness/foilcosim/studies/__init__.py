@@ -55,15 +55,15 @@ decimated) and PNG figures (matplotlib, Agg) under ``<out>/<study>/``, plus ``ru
 (settings, failures, wall time: the only file that changes between identical runs).
 
 Layout (one concept per module): :mod:`.parameters` (the studies' parameters, declared once),
-:mod:`.cases` (Case, its SSP system, one simulation), :mod:`.metrics`, :mod:`.runner` (one case,
+:mod:`.cases` (Case, its SSP system, one simulation), :mod:`.case_metrics`, :mod:`.runner` (one case,
 a campaign), :mod:`.tables`, :mod:`.settings`, :mod:`.figures`, and one module per study
 (:mod:`.observer_study`, :mod:`.comparison`, :mod:`.tracking`, :mod:`.saturation`), registered by
 name in :mod:`.registry`.
 """
 
+from foilcosim.studies.case_metrics import case_metrics, reaching_time, rms, settling_time
 from foilcosim.studies.cases import Case, CaseResult, case_parameters, case_system, simulate_case
 from foilcosim.studies.comparison import SUMMARY_METRICS, comparison_cases, comparison_study
-from foilcosim.studies.metrics import case_metrics, reaching_time, rms, settling_time
 from foilcosim.studies.observer_study import observer_cases, observer_study
 from foilcosim.studies.parameters import (
     ANGLES_DEG,

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from foilcosim.exitguard import exit_guard
+from foilcosim.studies.case_metrics import case_metrics, lost_metrics, nan_metrics
 from foilcosim.studies.cases import (
     Case,
     CaseResult,
@@ -16,7 +17,6 @@ from foilcosim.studies.cases import (
     controller_view,
     simulate_system,
 )
-from foilcosim.studies.metrics import case_metrics, lost_metrics, nan_metrics
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR, SERIES_VARIABLES
 
 

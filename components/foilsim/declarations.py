@@ -61,7 +61,7 @@ def parameter_info(f: dataclasses.Field) -> ParameterInfo:
     try:
         return f.metadata[_KEY]
     except KeyError:
-        raise ValueError(f"field {f.name!r} is not declared with foilsim.parameters.parameter "
+        raise ValueError(f"field {f.name!r} is not declared with foilsim.declarations.parameter "
                          "(unit, range, description)") from None
 
 
