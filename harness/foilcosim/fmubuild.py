@@ -27,6 +27,7 @@ from foilcosim.nativebuild import (
     has_layer,
     install,
     selected_layer,
+    stock_layer,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -93,11 +94,13 @@ def build_fmu(script: Path, dest: Path, layer: NativeLayer | None = None) -> Pat
     return fmu
 
 
-def build_all(dest: Path, force: bool = False, jobs: int = 2) -> list[Path]:
-    """Build the stale FMUs (all with ``force``) in parallel; return the FMUs rebuilt."""
+def build_all(dest: Path, force: bool = False, jobs: int = 2,
+              layer: NativeLayer | None = None) -> list[Path]:
+    """Build the stale FMUs (all with ``force``) in parallel with ``layer`` (default: the
+    selected one) as their native binary; return the FMUs rebuilt."""
     dest = Path(dest).resolve()
     build_plant_kernel()  # into components/foilsim/, which every FMU bundles
-    layer = selected_layer()  # compiled once, copied into every FMU
+    layer = layer or selected_layer()  # compiled once, copied into every FMU
     todo = [
         s for s in fmu_scripts()
         if force or is_stale(s, dest / f"{model_identifier(s)}.fmu", layer)
@@ -111,11 +114,16 @@ def main(argv=None) -> int:
     parser.add_argument("--dest", type=Path, default=ROOT / "fmus", help="output folder")
     parser.add_argument("--force", action="store_true", help="rebuild every FMU")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="parallel builds")
+    parser.add_argument("--layer", choices=("foilcosim", "pythonfmu"), default="foilcosim",
+                        help="native binary of the FMUs: ours (default, where it can be built) "
+                             "or pythonfmu 0.7.0's stock binary")
     args = parser.parse_args(argv)
-    print(selected_layer().describe())
+    layer = (stock_layer("stock binary: --layer pythonfmu") if args.layer == "pythonfmu"
+             else selected_layer())
+    print(layer.describe())
     kernel, reason = build_plant_kernel()
     print(f"core kernel: {'foilsim._kernel' if kernel else 'NOT BUILT'} ({reason})")
-    built = build_all(args.dest, force=args.force, jobs=args.jobs)
+    built = build_all(args.dest, force=args.force, jobs=args.jobs, layer=layer)
     for fmu in built:
         print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}")
     if not built:

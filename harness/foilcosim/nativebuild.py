@@ -4,8 +4,9 @@
 (with a C compiler, the Python headers of the building interpreter and the FMI 2.0 headers that
 ship in fmpy's ``c-code/`` folder) and puts it in every FMU as
 ``binaries/linux64/<modelIdentifier>.so``, in place of pythonfmu 0.7.0's
-``libpythonfmu-export.so``. Without a compiler or the headers, or with ``FOILCOSIM_NATIVE=0``,
-the FMUs keep pythonfmu's binary (the fallback); the build prints which one it used.
+``libpythonfmu-export.so``. Without a compiler or the headers, or with ``python -m
+foilcosim.fmubuild --layer pythonfmu``, the FMUs keep pythonfmu's binary; the build prints
+which one it used.
 
 Our library links the build's libpython (DT_NEEDED on its soname, RUNPATH its folder), so a C
 host can ``dlopen`` the FMU without ``LD_PRELOAD``. It records two paths of the building
@@ -41,8 +42,6 @@ ROOT = Path(__file__).resolve().parents[2]
 NATIVE_SOURCES = ROOT / "components" / "native"
 BUILD_DIR = ROOT / "build" / "native"
 LIBRARY_NAME = "libfoilcosim-fmi2.so"
-SWITCH = "FOILCOSIM_NATIVE"
-"""Environment variable: "0" keeps pythonfmu's stock binary in the FMUs."""
 CFLAGS = ("-O2", "-g", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden")
 
 
@@ -257,10 +256,14 @@ def main_kernel(argv=None) -> int:
 
 @functools.lru_cache(maxsize=1)
 def selected_layer() -> NativeLayer:
-    """Our layer where it can be built (unless FOILCOSIM_NATIVE=0), else pythonfmu's."""
-    if os.environ.get(SWITCH, "1").strip() == "0":
-        return NativeLayer("pythonfmu", stock_library(), f"stock binary: {SWITCH}=0")
+    """Our layer where it can be built, else pythonfmu's (``make fmus``'s default; the stock
+    binary on request: ``python -m foilcosim.fmubuild --layer pythonfmu``)."""
     return build_library()
+
+
+def stock_layer(reason: str) -> NativeLayer:
+    """pythonfmu 0.7.0's stock binary as the FMUs' native layer."""
+    return NativeLayer("pythonfmu", stock_library(), reason)
 
 
 def _member(model_identifier: str) -> str:

@@ -146,8 +146,8 @@ def test_plain_fmpy_simulate_shows_why_a_run_ended_early(fmu_dir, layer, tmp_pat
 
 
 def test_stock_fallback_still_builds_and_runs(tmp_path):
-    """FOILCOSIM_NATIVE=0 or no compiler: pythonfmu's binary, with its own semantics (a bad
-    parameter is reported at the first doStep, which is discarded)."""
+    """`fmubuild --layer pythonfmu` or no compiler: pythonfmu's binary, with its own semantics
+    (a bad parameter is reported at the first doStep, which is discarded)."""
     stock = NativeLayer("pythonfmu", stock_library(), "test")
     fmu = build_fmu(COMPONENTS / "flap_actuator.py", tmp_path, layer=stock)
     assert has_layer(fmu, "FlapActuator", stock)

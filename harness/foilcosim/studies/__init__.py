@@ -55,8 +55,9 @@ decimated) and PNG figures (matplotlib, Agg) under ``<out>/<study>/``, plus ``ru
 (settings, failures, wall time: the only file that changes between identical runs).
 
 Layout (one concept per module): :mod:`.parameters` (the studies' parameters, declared once),
-:mod:`.cases` (Case, its SSP system, one simulation), :mod:`.case_metrics`, :mod:`.runner` (one case,
-a campaign), :mod:`.tables`, :mod:`.settings`, :mod:`.figures`, and one module per study
+:mod:`.cases` (Case, its SSP system, one simulation), :mod:`.ranges` (the case quantities),
+:mod:`.case_metrics`, :mod:`.runner` (one case, a campaign), :mod:`.tables`, :mod:`.settings`,
+:mod:`.figures`, and one module per study
 (:mod:`.observer_study`, :mod:`.comparison`, :mod:`.tracking`, :mod:`.saturation`), registered by
 name in :mod:`.registry`.
 """
