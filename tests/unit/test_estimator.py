@@ -287,6 +287,7 @@ def estimation_rms(seed, stop=20.0, skip=1.0):
 def test_closed_loop_estimation_error_is_below_the_sensor_noise():
     err, raw = estimation_rms(seed=12)  # a seed outside the evaluation set 0-9 and the tuning 11
     assert (err < raw).all()
-    # bounds about 1.5x the values measured on seed 12 (docs/decisions.md, "State estimator")
-    assert err[0] < 2.5e-3 and err[1] < 0.01 * DEG
-    assert err[2] < 8e-3 and err[3] < 0.05 * DEG
+    # bounds about 1.5x the values measured on seed 12 (2.29 mm, 0.0052 deg, 4.79 mm/s,
+    # 0.028 deg/s; docs/decisions.md, "State estimator"): a regression guard, not a claim
+    assert err[0] < 3.5e-3 and err[1] < 0.008 * DEG
+    assert err[2] < 7e-3 and err[3] < 0.042 * DEG
