@@ -490,7 +490,7 @@ class StateEstimator:
             self._k = 1
             return tuple(self._x[:N_BASE])
         shifts, updates = self._plan[k % self.schedule.period]
-        new = [sum_row(row, x, u0, u1) for row in self._rows]
+        new = [_sum_row(row, x, u0, u1) for row in self._rows]
         new += x[4:N_BASE]
         new += x[N_BASE:]
         sched = self.schedule
@@ -532,7 +532,7 @@ class StateEstimator:
                 raise ValueError(f"{COMPONENT}.step: input {name} = {v!r}: must be finite")
 
 
-def sum_row(row: tuple, x: list, u0: float, u1: float) -> float:
+def _sum_row(row: tuple, x: list, u0: float, u1: float) -> float:
     """row . [x0..x5, u0, u1] summed left to right (the transition of one xi component)."""
     return (row[0] * x[0] + row[1] * x[1] + row[2] * x[2] + row[3] * x[3] + row[4] * x[4]
             + row[5] * x[5] + row[6] * u0 + row[7] * u1)
