@@ -53,7 +53,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from foilsim.declarations import parameter
-from foilsim.plant import NOMINAL, Coefficients
+from foilsim.plant import NOMINAL, Coefficients, linearize
+from foilsim.sensor import ticks_per_sample
 
 __all__ = [
     "CHANNELS", "EstimatorParameters", "StateEstimator", "expm", "linear_model", "matmul",
@@ -197,24 +198,17 @@ def expm(m: np.ndarray, order: int = 16) -> np.ndarray:
 def linear_model(coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
     """(A_xi, B_xi) of xi_dot = A_xi xi + B_xi u, xi = [z, theta, z_dot, theta_dot].
 
-    The plant's linearization at trim (the matrices of ``foilsim.plant.linearize``, rows 2-3 =
-    M^-1 K with M = [[1, a3], [b1, 1]]), in plain float arithmetic, then xi = T x with
-    w = z_dot + U theta: row z_ddot = w_dot - U q, row theta_ddot = q_dot."""
-    c = coeffs
-    det = 1.0 - c.a3 * c.b1
-    m = ((1.0 / det, -c.a3 / det), (-c.b1 / det, 1.0 / det))
-    k = ((-c.a2, -c.a5, -c.a1, -c.a4), (-c.b3, -c.b5, -c.b2, -c.b4))
-    kb = ((-c.a6, -c.a7), (-c.b6, -c.b7))
-    ax = [[m[r][0] * k[0][j] + m[r][1] * k[1][j] for j in range(4)] for r in range(2)]
-    bx = [[m[r][0] * kb[0][j] + m[r][1] * kb[1][j] for j in range(2)] for r in range(2)]
-    u = c.speed
+    The plant's linearization at trim (:func:`foilsim.plant.linearize`, x = [z, theta, w, q])
+    in the coordinates xi = T x, w = z_dot + U theta: rows z_ddot = w_dot - U q and
+    theta_ddot = q_dot, the input rows unchanged."""
+    ax, b = linearize(coeffs)
+    u = coeffs.speed
     a = np.zeros((4, 4))
     a[0, 2] = a[1, 3] = 1.0
-    for r, row in enumerate(ax):  # x = T^-1 xi: z, theta, w = z_dot + U theta, q
-        a[2 + r] = [row[0], row[1] + u * row[2], row[2], row[3]]
+    for r in (2, 3):  # x = T^-1 xi: z, theta, w = z_dot + U theta, q
+        row = ax[r].tolist()
+        a[r] = [row[0], row[1] + u * row[2], row[2], row[3]]
     a[2, 3] -= u  # z_ddot = w_dot - U theta_dot
-    b = np.zeros((4, 2))
-    b[2:] = bx
     return a, b
 
 
@@ -231,17 +225,6 @@ def discretize(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.n
 # ---------------------------------------------------------------------------------------------
 # schedule and periodic steady-state gains
 # ---------------------------------------------------------------------------------------------
-def _ticks(period: float, step: float, channel: str) -> int:
-    if period == 0.0:
-        return 1
-    ratio = period / step
-    m = round(ratio)
-    if m < 1 or abs(ratio - m) > PERIOD_TOLERANCE * max(m, 1):
-        raise ValueError(f"{COMPONENT}: period_{channel} = {period!r} s: must be 0 (every host "
-                         f"step) or a whole multiple >= 1 of the host step {step!r} s")
-    return m
-
-
 @dataclass(frozen=True)
 class Schedule:
     """Which channel publishes when: m_i [ticks], d_i [samples], the register index of each
@@ -256,7 +239,7 @@ class Schedule:
 
     @classmethod
     def of(cls, p: EstimatorParameters, step: float) -> Schedule:
-        ticks = tuple(_ticks(p.period(c), step, c) for c in CHANNELS)
+        ticks = tuple(ticks_per_sample(p.period(c), step, c, COMPONENT) for c in CHANNELS)
         delays = tuple(p.delay(c) for c in CHANNELS)
         used = (True, True, True, True, bool(p.use_acc_z))
         regs, n = [], N_BASE

@@ -102,11 +102,6 @@ class Coefficients:
                 f"Coefficients: mass matrix singular (1 - a3*b1 = {det:.3g}); a3, b1 out of range"
             )
 
-    def mass_matrix_inverse(self) -> np.ndarray:
-        """Inverse of M = [[1, a3], [b1, 1]] (2x2)."""
-        det = 1.0 - self.a3 * self.b1
-        return np.array([[1.0, -self.a3], [-self.b1, 1.0]]) / det
-
     @functools.cached_property
     def packed(self) -> bytes:
         """The coefficients as the kernel reads them: doubles in the order of
@@ -215,20 +210,20 @@ def linearize(coeffs: Coefficients = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
 
     With b2 = 0 the nominal A has eigenvalues about -9.86, -4.31, -1.22, +0.825 1/s (docs/model.md
     section 3): the heave/depth mode diverges, so the open-loop plant is unstable.
+    Plain float arithmetic: rows 3-4 are M^-1 K with M^-1 = [[1, -a3], [-b1, 1]] / (1 - a3 b1)
+    written out (the form of :func:`_flap_accelerations`, which gives B).
     """
-    minv = coeffs.mass_matrix_inverse()
-    k = np.array(
-        [
-            [-coeffs.a2, -coeffs.a5, -coeffs.a1, -coeffs.a4],
-            [-coeffs.b3, -coeffs.b5, -coeffs.b2, -coeffs.b4],
-        ]
-    )
-    a = np.zeros((4, 4))
-    a[0] = [0.0, -coeffs.speed, 1.0, 0.0]
-    a[1] = [0.0, 0.0, 0.0, 1.0]
-    a[2:] = minv @ k
-    b = np.zeros((4, 2))
-    b[2:] = minv @ np.array([[-coeffs.a6, -coeffs.a7], [-coeffs.b6, -coeffs.b7]])
+    c = coeffs
+    det = 1.0 - c.a3 * c.b1
+    kz = (-c.a2, -c.a5, -c.a1, -c.a4)
+    km = (-c.b3, -c.b5, -c.b2, -c.b4)
+    a = np.array([
+        [0.0, -c.speed, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [(kz[j] - c.a3 * km[j]) / det for j in range(4)],
+        [(km[j] - c.b1 * kz[j]) / det for j in range(4)],
+    ])
+    b = np.array([[0.0, 0.0], [0.0, 0.0], *_flap_accelerations(coeffs)])
     return a, b
 
 

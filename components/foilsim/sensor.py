@@ -184,15 +184,15 @@ class SensorParameters:
         return cls(seed=merged["seed"], **kwargs)
 
 
-def _ticks(period: float, step: float, channel: str) -> int:
-    """Sampling period in whole host steps (1 for period 0)."""
+def ticks_per_sample(period: float, step: float, channel: str, where: str = COMPONENT) -> int:
+    """Sampling period in whole host steps (1 for period 0); ValueError naming ``where``."""
     if period == 0.0:
         return 1
     ratio = period / step
     m = round(ratio)
     if m < 1 or abs(ratio - m) > PERIOD_TOLERANCE * max(m, 1):
         raise ValueError(
-            f"{COMPONENT}: period_{channel} = {period!r} s: must be 0 (every host step) or a "
+            f"{where}: period_{channel} = {period!r} s: must be 0 (every host step) or a "
             f"whole multiple >= 1 of the host step {step!r} s (ratio {ratio!r})"
         )
     return m
@@ -218,7 +218,7 @@ class MotionSensor:
         self.params = params
         self.step_size = float(step)
         self._m = tuple(
-            _ticks(p, self.step_size, c)
+            ticks_per_sample(p, self.step_size, c)
             for p, c in zip(params.sample_period, CHANNELS, strict=True)
         )
         self._ideal = params.ideal or (

@@ -1,5 +1,5 @@
-"""The observer, the three controllers and the actuator give the same bits whatever numpy and
-OpenBLAS pick for the CPU.
+"""The observer, the three controllers, the actuator and the state estimator give the same bits
+whatever numpy and OpenBLAS pick for the CPU.
 
 Their per-step arithmetic is Python float expressions in a fixed order, numpy elementwise
 operations and numpy's pairwise sum (the GL operators), none of which depends on the CPU
@@ -65,7 +65,19 @@ def run(memory, fractional, case):
     return hashlib.sha256(" ".join(v.hex() for v in out).encode()).hexdigest()
 
 
-result = {}
+def run_estimator():
+    """The state estimator (periodic steady-state gains computed at construction) on the
+    physical sensor's schedule: its estimates and innovations."""
+    from foilsim.estimator import EstimatorParameters, StateEstimator
+
+    est = StateEstimator(EstimatorParameters(), H)
+    out = []
+    for x1, x2, xd, _, xd_ddot in inputs():
+        out.extend(est.step((*x1, *x2), xd_ddot))
+    return hashlib.sha256(" ".join(float(v).hex() for v in out).encode()).hexdigest()
+
+
+result = {"estimator": run_estimator()}
 for memory in ("bounded", "full"):
     for fractional in (True, False):
         for name, case in CASES.items():
@@ -92,5 +104,5 @@ def test_same_bits_under_other_numpy_and_openblas_kernels(reference, name):
 
 
 def test_two_runs_give_identical_bytes(reference):
-    assert len(reference) == 24
+    assert len(reference) == 25
     assert _digests({}) == reference
