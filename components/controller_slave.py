@@ -4,11 +4,14 @@ The three controller FMUs have identical ports, so a system swaps one for anothe
 only the component's source (docs/model.md section 1):
 
     inputs  z, theta, z_dot, theta_dot, z_ref, z_ref_dot, z_ref_ddot, theta_ref, theta_ref_dot,
-            theta_ref_ddot, dhat_z, dhat_theta, excess_fore, excess_aft
+            theta_ref_ddot, dhat_z, dhat_theta, excess_fore, excess_aft, limit_excess_fore,
+            limit_excess_aft
     outputs cmd_fore, cmd_aft [rad] (unsaturated commands), s_z, s_theta (sliding variables),
             gain_hat (tanh gain: K_hat of AFONTSMC, fixed K of FOTSMC, 0 for TSMC)
 
-A controller ignores the inputs it does not use. Parameters are generated from the field
+A controller ignores the inputs it does not use; AFONTSMC's anti-windup reads
+excess_* (the servo's applied - commanded) or limit_excess_* (sat(commanded) - commanded), as its
+parameter ``antiwindup_excess`` says. Parameters are generated from the field
 declarations of the core gain dataclasses of ``foilsim.controllers`` (default, unit, range,
 description and source declared once, there, with :func:`foilsim.declarations.parameter`): a
 scalar field keeps its name (or its declared ``name``), a (heave, pitch) pair becomes
@@ -37,6 +40,7 @@ INPUTS = (
     ("theta_ref", "rad"), ("theta_ref_dot", "rad/s"), ("theta_ref_ddot", "rad/s2"),
     ("dhat_z", "m/s2"), ("dhat_theta", "rad/s2"),
     ("excess_fore", "rad"), ("excess_aft", "rad"),
+    ("limit_excess_fore", "rad"), ("limit_excess_aft", "rad"),
 )
 COMMANDS = (
     ("cmd_fore", "rad", "commanded fore flap angle (before saturation)"),
@@ -59,6 +63,8 @@ FRACTIONAL_OUTPUTS = COMMANDS + (
 )
 OUTPUTS = FRACTIONAL_OUTPUTS  # the port names are the same for the three controllers
 BIG = 1e6  # inputs beyond this are not physical for the craft
+_SERVO = ("excess_fore", "excess_aft")  # the excess inputs of each AntiWindupGains.excess
+_POSITION = ("limit_excess_fore", "limit_excess_aft")
 
 def gain_variables(cls) -> tuple[Var, ...]:
     """FMU parameters of one gain dataclass, from its field declarations."""
@@ -98,12 +104,13 @@ class ControllerSlave(SampledSlave):
 
     def sample(self):
         v = self.__dict__
+        ef, ea = _POSITION if self.core.excess_source == "position" else _SERVO
         c0, c1, s0, s1, gain = self.CORE.step_values(  # Python floats, checked finite
             self.core,
             (v["z"], v["theta"]), (v["z_dot"], v["theta_dot"]),
             (v["z_ref"], v["theta_ref"]), (v["z_ref_dot"], v["theta_ref_dot"]),
             (v["z_ref_ddot"], v["theta_ref_ddot"]), (v["dhat_z"], v["dhat_theta"]),
-            (v["excess_fore"], v["excess_aft"]),
+            (v[ef], v[ea]),
         )
         self.cmd_fore, self.cmd_aft, self.s_z, self.s_theta, self.gain_hat = c0, c1, s0, s1, gain
 

@@ -4,8 +4,10 @@ Thin adapter over ``foilsim.actuator``. With the defaults (no lag, no rate limit
 ideal: applied = sat(commanded) at the same instant, so the outputs have direct feedthrough from
 the commands (declared in ModelStructure; ``refresh_outputs`` recomputes them when a read follows a
 new command). With a lag or a rate limit the outputs are the servo state, advanced in doStep with
-the command held over the step. ``excess`` = applied - commanded is the delta_u of the anti-windup
-compensator (paper eq 18).
+the command held over the step. Two excesses for the anti-windup compensator (paper eq 18; the
+controller's ``antiwindup_excess`` chooses one): ``excess`` = applied - commanded (servo lag, rate
+and position limit) and ``limit_excess`` = sat(commanded) - commanded (position saturation only,
+eqs 17-18), both relative to the command the outputs were computed with.
 """
 
 import math
@@ -16,7 +18,8 @@ from fmu_base import FoilSlave, Var, declared_values, declared_variables
 from foilsim.actuator import ActuatorParameters, FlapServo
 
 CMDS = ("cmd_fore", "cmd_aft")
-LIVE = ("flap_fore", "flap_aft", "excess_fore", "excess_aft", "saturated_fore", "saturated_aft")
+LIVE = ("flap_fore", "flap_aft", "excess_fore", "excess_aft", "limit_excess_fore",
+        "limit_excess_aft", "saturated_fore", "saturated_aft")
 
 
 class FlapActuator(FoilSlave):
@@ -31,6 +34,10 @@ class FlapActuator(FoilSlave):
             depends=CMDS[:1]),
         Var("excess_aft", "output", 0.0, "rad", "applied - commanded, aft (delta_u)",
             depends=CMDS[1:]),
+        Var("limit_excess_fore", "output", 0.0, "rad", "sat(commanded) - commanded, fore "
+            "(position-saturation excess, eqs 17-18)", depends=CMDS[:1]),
+        Var("limit_excess_aft", "output", 0.0, "rad", "sat(commanded) - commanded, aft "
+            "(position-saturation excess, eqs 17-18)", depends=CMDS[1:]),
         Var("saturated_fore", "output", False, description="fore flap at a position or rate "
             "limit", depends=CMDS[:1]),
         Var("saturated_aft", "output", False, description="aft flap at a position or rate limit",
@@ -51,6 +58,7 @@ class FlapActuator(FoilSlave):
         # step_values + saturated: the floats and flags of core.step's ActuatorOutputs
         self.flap_fore, self.flap_aft, self.excess_fore, self.excess_aft = core.step_values(
             cmd, n_sub * self.internal_step_size)
+        self.limit_excess_fore, self.limit_excess_aft = core.limit_excess_values(cmd)
         self.saturated_fore, self.saturated_aft = core.saturated
         # ideal servo: step(cmd) gives evaluate(cmd) (foilsim.actuator), so the published
         # outputs are those of the held command (its key is made at the next refresh)
@@ -59,6 +67,7 @@ class FlapActuator(FoilSlave):
     def _publish(self, out):
         self.flap_fore, self.flap_aft = (float(v) for v in out.flap)
         self.excess_fore, self.excess_aft = (float(v) for v in out.excess)
+        self.limit_excess_fore, self.limit_excess_aft = (float(v) for v in out.limit_excess)
         self.saturated_fore, self.saturated_aft = out.saturated
 
     def refresh_outputs(self):

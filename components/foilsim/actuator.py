@@ -26,9 +26,13 @@ into the stop), but its state is the applied (clipped) angle, so the actuator it
 hidden wound-up state. With both a lag and a rate limit the per-step composition is a macro-step
 approximation of the rate-limited lag (exact when only one of the two is active).
 
-Outputs: the applied angles delta [rad], the excess delta_u = delta - u [rad] (the paper's
-Delta u of eq 18, fed to the anti-windup compensator; it includes the lag error when T > 0) and a
-saturation flag per flap (position limit or rate limit active during the step).
+Outputs: the applied angles delta [rad], the servo excess delta - u [rad] (it includes the lag
+and rate-limit error when T > 0 or r > 0), the position-saturation excess
+sat(u) - u = clip(u, -limit, +limit) - u [rad] (the paper's Delta u = delta - u of eqs 17-18 with
+delta = sat(u): only the mechanical stop counts) and a saturation flag per flap (position limit
+or rate limit active during the step). Which excess the anti-windup compensator gets is the
+controller's choice (``foilsim.afontsmc.AntiWindupGains.excess``). With the ideal servo the two
+excesses are the same numbers (delta = sat(u)).
 
 Signs (docs/model.md section 2): u = [flap_fore, flap_aft] in rad, positive flap = more lift.
 
@@ -129,7 +133,9 @@ class ActuatorOutputs:
     flap : ndarray, shape (2,)
         Applied flap angles delta [rad].
     excess : ndarray, shape (2,)
-        delta - u, applied minus commanded [rad] (paper's Delta u, eq 18).
+        delta - u, applied minus commanded [rad] (the servo excess: lag, rate and position limit).
+    limit_excess : ndarray, shape (2,)
+        sat(u) - u, the position-saturation excess of the command [rad] (paper eqs 17-18).
     saturated : tuple of 2 bool
         Position limit or rate limit active, per flap.
     position_limited : tuple of 2 bool
@@ -140,6 +146,7 @@ class ActuatorOutputs:
 
     flap: np.ndarray
     excess: np.ndarray
+    limit_excess: np.ndarray
     saturated: tuple[bool, bool]
     position_limited: tuple[bool, bool]
     rate_limited: tuple[bool, bool]
@@ -259,6 +266,7 @@ class FlapServo:
         return ActuatorOutputs(
             flap=np.array([f0, f1]),
             excess=np.array([f0 - cmd[0], f1 - cmd[1]]),
+            limit_excess=np.array(self.limit_excess_values(cmd)),
             saturated=(p0 or r0, p1 or r1),
             position_limited=(p0, p1),
             rate_limited=(r0, r1),
@@ -269,7 +277,7 @@ class FlapServo:
 
         Ideal servo: flap = sat(cmd) (eq 17), flags = position limit active. Otherwise the flap
         is the current state (no feedthrough), excess = flap - cmd, and the flags are those of
-        the last step.
+        the last step. limit_excess = sat(cmd) - cmd in both cases.
 
         Parameters
         ----------
@@ -303,6 +311,16 @@ class FlapServo:
         c = _cmd_pair(cmd)
         self.step_values(c, h)
         return self._outputs(self._flap, c, self._pos, self._rate)
+
+    def limit_excess_values(self, cmd) -> tuple[float, float]:
+        """Position-saturation excess sat(cmd) - cmd per flap [rad] (eqs 17-18), Python floats.
+
+        A pure function of the command and the limits (no state): 0 inside the limits, the
+        distance to the stop (opposite sign to the command) beyond them.
+        """
+        c0, c1 = _cmd_pair(cmd)
+        l0, l1 = self._lim
+        return _clip(c0, l0) - c0, _clip(c1, l1) - c1
 
     def step_values(self, cmd, h: float) -> tuple[float, float, float, float]:
         """:meth:`step` as Python floats: (flap_fore, flap_aft, excess_fore, excess_aft)."""

@@ -11,13 +11,14 @@ step h (``foilsim.controllers`` module docstring: why this is the consistent law
     u = B^-1 (-f - d_hat + x_d_ddot + D^(1-alpha)[V])                              (23-25)
 
 (the - d_hat of u only with ``ControllerGains.feedforward``, the default; lambda d_hat in S
-always), with phi the anti-windup state (eq 18, :class:`AntiWindupGains`) and K_hat the bounded
-adaptive gain (sigma-modification replacing eq 34, :class:`AdaptiveGains`). Units: S_z in
-m s^-alpha, S_theta in rad s^-alpha (D^(alpha-1) of a velocity), K_hat in units of S per second (m
-s^-(1+alpha) in heave, rad s^-(1+alpha) in pitch: the paper's one scalar gain serves both
-channels). docs/model.md section 7 and docs/decisions.md give every choice with its reason.
-Arithmetic on Python floats as ``foilsim.sliding_mode`` states (|S| = sqrt(S0 S0 + S1 S1),
-tanh from ``math.tanh``).
+always; the lambda difference term of V only with ``AdaptiveGains.dhat_rate``, the default: it is
+the derivative of S's lambda d_hat, eq 20, which eq 24 leaves to the robust term), with phi the
+anti-windup state (eq 18, :class:`AntiWindupGains`) and K_hat the bounded adaptive gain
+(sigma-modification replacing eq 34, :class:`AdaptiveGains`). Units: S_z in m s^-alpha, S_theta in
+rad s^-alpha (D^(alpha-1) of a velocity), K_hat in units of S per second (m s^-(1+alpha) in heave,
+rad s^-(1+alpha) in pitch: the paper's one scalar gain serves both channels). docs/model.md
+section 7 and docs/decisions.md give every choice with its reason. Arithmetic on Python floats as
+``foilsim.sliding_mode`` states (|S| = sqrt(S0 S0 + S1 S1), tanh from ``math.tanh``).
 """
 
 from __future__ import annotations
@@ -42,7 +43,10 @@ from foilsim.sliding_mode import (
     _SlidingModeBase,
 )
 
-__all__ = ["AdaptiveGains", "Afontsmc", "AntiWindupGains", "FractionalGains", "UNSATURATED_MODES"]
+__all__ = [
+    "AdaptiveGains", "Afontsmc", "AntiWindupGains", "EXCESS_SOURCES", "FractionalGains",
+    "UNSATURATED_MODES",
+]
 
 MIN_REGULARISATION = 1e-150
 """Smallest eps_s and eps_phi: their square (>= 1e-300) is a positive normal float, so the
@@ -108,6 +112,11 @@ class AdaptiveGains:
     observer_gain_norm : float
         |g| of the observer gain in eq 24 [1/s]. Default 12 (= |diag(10, 12)|, paper Table 2).
         Allowed [0, inf).
+    dhat_rate : bool
+        Include -lambda (d_hat_n - d_hat_{n-1})/h in the demand V. Default True: S holds
+        lambda d_hat (eq 19), so S_dot holds lambda d_hat_dot (eq 20) and S_dot = R needs it
+        cancelled; eq 24 has no such term (it bounds lambda g d_tilde by the robust term's
+        lambda |g| |S| instead). False = eq 24 literally (docs/decisions.md).
     """
 
     lam: float = parameter(0.002, "s", (0.0, 1.0), "lambda, weight of d_hat in S", "eq 19; "
@@ -124,6 +133,10 @@ class AdaptiveGains:
                              "eps_s^2) [units of S]", "docs/decisions.md")
     observer_gain_norm: float = parameter(12.0, "1/s", (0.0, 1e4), "|g| of the observer gain "
                                           "in eq 24", "paper Table 2 (|diag(10, 12)|)")
+    dhat_rate: bool = parameter(True, "1", None, "include -lambda (d_hat_n - d_hat_{n-1})/h in "
+                                "the demand (the derivative of lambda d_hat in S, eqs 19-20); "
+                                "false = eq 24 literally", "eqs 19-20, 24; docs/decisions.md",
+                                name="dhat_rate_term")
 
     def __post_init__(self):
         o = "AdaptiveGains"
@@ -131,13 +144,17 @@ class AdaptiveGains:
         _real(o, "gamma", self.gamma, lo=0.0, lo_open=True)
         _real(o, "sigma", self.sigma, lo=0.0, lo_open=True)
         _real(o, "k_max", self.k_max, lo=0.0, lo_open=True)
-        if not isinstance(self.robust_term, (bool, np.bool_)):
-            raise ValueError(f"{o}.robust_term = {self.robust_term!r}: must be True or False")
+        for name in ("robust_term", "dhat_rate"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{o}.{name} = {getattr(self, name)!r}: must be True or False")
         _real(o, "eps_s", self.eps_s, lo=MIN_REGULARISATION)
         _real(o, "observer_gain_norm", self.observer_gain_norm, lo=0.0)
 
 
 UNSATURATED_MODES = ("decay", "hold")
+EXCESS_SOURCES = ("servo", "position")
+"""Values of ``AntiWindupGains.excess``: the servo excess applied - commanded, or the
+position-saturation excess sat(commanded) - commanded (``foilsim.actuator``)."""
 
 
 @dataclass(frozen=True)
@@ -168,6 +185,11 @@ class AntiWindupGains:
     eps_phi : float
         Regularisation of 1/|phi|^2 -> 1/(|phi|^2 + eps_phi^2) [rad]. Default 1e-3. Allowed
         [1e-150, inf): the denominator is never zero.
+    excess : str
+        Which excess delta_u the compensator gets (the caller passes it as ``excess``, read from
+        :attr:`Afontsmc.excess_source`): 'servo' (applied - commanded of the servo: its lag and
+        rate limit count as saturation; default) or 'position' (sat(commanded) - commanded, the
+        position saturation of eqs 17-18 only). Equal with the ideal servo.
     """
 
     enabled: bool = parameter(True, "1", None, "false removes the compensator (phi = 0, the "
@@ -187,6 +209,10 @@ class AntiWindupGains:
                                     "docs/decisions.md")
     eps_phi: float = parameter(1e-3, "rad", (1e-9, 1.0), "regularisation of 1/|phi|^2 -> "
                                "1/(|phi|^2 + eps_phi^2)", "docs/decisions.md")
+    excess: str = parameter("servo", "1", None, "excess fed to the compensator: servo (applied "
+                            "- commanded) or position (sat(commanded) - commanded, eqs 17-18)",
+                            "eqs 17-18; docs/decisions.md", choices=EXCESS_SOURCES,
+                            name="antiwindup_excess")
 
     def __post_init__(self):
         o = "AntiWindupGains"
@@ -202,6 +228,10 @@ class AntiWindupGains:
                 f"{o}.unsaturated = {self.unsaturated!r}: allowed values are {UNSATURATED_MODES}"
             )
         _real(o, "eps_phi", self.eps_phi, lo=MIN_REGULARISATION)
+        if self.excess not in EXCESS_SOURCES:
+            raise ValueError(
+                f"{o}.excess = {self.excess!r}: allowed values are {EXCESS_SOURCES}"
+            )
 
     @property
     def p_norm(self) -> float:
@@ -262,8 +292,9 @@ class Afontsmc(_FractionalBase):
         - chi e1_dot - beta sigma'(e1) e1_dot - lambda D_h d_hat                       (24)
     u = B^-1 (-f - d_hat + x_d_ddot + D^(1-alpha)[V])                              (23-25)
 
-    phi: anti-windup state (eq 18) driven by the previous step's excess; K_hat: bounded adaptive
-    gain (module docstring).
+    phi: anti-windup state (eq 18) driven by the previous step's excess (the servo's or the
+    position-saturation excess, ``AntiWindupGains.excess``); K_hat: bounded adaptive gain
+    (module docstring). The lambda D_h d_hat term only with ``AdaptiveGains.dhat_rate``.
 
     Parameters
     ----------
@@ -306,8 +337,10 @@ class Afontsmc(_FractionalBase):
             )
         self.adaptive = adaptive
         self.antiwindup = antiwindup
+        self.excess_source = antiwindup.excess
         aw = antiwindup
-        # Gamma(S) = gamma0 + gamma1 |S|  (eq 24 bracket)
+        # Gamma(S) = gamma0 + gamma1 |S|  (eq 24 bracket); Gamma is one scalar for both channels,
+        # so its k3 eps is the paper's scalar eps, the heave boundary layer, under every zone_rule
         w0, w1 = common.disturbance_bound
         self._gamma0 = aw.k3 * common.eps + 2.0 * aw.p_norm * math.sqrt(w0 * w0 + w1 * w1)
         self._gamma1 = MU_TANH + adaptive.lam * adaptive.observer_gain_norm - 1.0
@@ -418,23 +451,27 @@ class Afontsmc(_FractionalBase):
         """Command at the current communication point: (cmd_fore, cmd_aft, s_z, s_theta, K_hat).
 
         Parameters as :meth:`Tsmc.step`; d_hat [m/s^2, rad/s^2] is fed forward and enters S;
-        excess [rad] = applied - commanded flaps over the step just ended (actuator output),
-        ignored at the first call.
+        excess [rad] = the actuator's excess of the step just ended, the one
+        ``AntiWindupGains.excess`` names (:attr:`excess_source`: servo applied - commanded, or
+        position sat(commanded) - commanded), ignored at the first call.
         """
         x1, x2, xd, xd_dot, xd_ddot, d_hat, excess = self._inputs(
             x1, x2, xd, xd_dot, xd_ddot, d_hat, excess
         )
         # per channel on Python floats, the vector form of the class docstring
         ad = self.adaptive
-        eps = self.common.eps
+        eps0, eps1 = self.common.eps_pair  # boundary layer per channel (zone_rule)
         lam, h = ad.lam, self.h
         chi0, chi1 = self._chi_f
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
         ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
         t0, t1, tr0, tr1 = self._terminal(e0, e1, ed0, ed1)
         dh0, dh1 = d_hat
-        pv0, pv1 = d_hat if self._n == 0 else self._dhat_prev
-        dr0, dr1 = lam * (dh0 - pv0) / h, lam * (dh1 - pv1) / h
+        if ad.dhat_rate:  # lambda D_h d_hat, the derivative of S's lambda d_hat
+            pv0, pv1 = d_hat if self._n == 0 else self._dhat_prev
+            dr0, dr1 = lam * (dh0 - pv0) / h, lam * (dh1 - pv1) / h
+        else:  # eq 24 literally
+            dr0 = dr1 = 0.0
         j0, j1 = self._surface_op.step2(ed0, ed1)
         s0 = j0 + chi0 * e0 + t0 + lam * dh0
         s1 = j1 + chi1 * e1 + t1 + lam * dh1
@@ -445,7 +482,7 @@ class Afontsmc(_FractionalBase):
         self._update_gain(s_norm)
         k = self._k_hat
         p0, p1 = self._reaching_power(s0, s1)
-        th0, th1 = self._tanh(s0 / eps, s1 / eps)
+        th0, th1 = self._tanh(s0 / eps0, s1 / eps1)
         b00, b01, b10, b11 = bmat
         ph0, ph1 = self._phi
         bp0, bp1 = b00 * ph0 + b01 * ph1, b10 * ph0 + b11 * ph1  # B phi

@@ -17,6 +17,9 @@ Macro step k = 0 .. N-1 (values at t_{k+1}):
     cmd_{k+1}   = controller(m_{k+1}, ref_{k+1}, d_hat_{k+1}, excess_k)
     flap_{k+1}, excess_{k+1} = actuator.step(cmd_{k+1}, h)        (ideal: sat(cmd_{k+1}))
 
+excess is the one the controller names (``excess_source``, AFONTSMC's ``AntiWindupGains.excess``):
+the servo's applied - commanded, or the position saturation sat(cmd_{k+1}) - cmd_{k+1}.
+
 The motion sensor (:mod:`foilsim.sensor`, the MotionSensor FMU) samples once per macro step, from
 t_1 on, like the observer; its recorded outputs at t0 are 0 (the FMU's start values). Metrics are
 computed from the TRUE states (keys z, theta, ...), never from the measured ones (z_meas, ...).
@@ -239,7 +242,10 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     # values, 0): d_hat_0 = 0, cmd_0 = 0, so flap_0 = actuator(0).
     act = servo.evaluate(np.zeros(2))
     f0, f1 = flap = tuple(act.flap.tolist())
-    excess = tuple(act.excess.tolist())
+    # the excess the controller asks for: the servo's, or the position saturation of the command
+    position = controller.excess_source == "position"
+    limit_excess = servo.limit_excess_values
+    excess = tuple((act.limit_excess if position else act.excess).tolist())
     z, th, z_dot, q, _, dist_z, dist_th, eta = plant.output_values(flap)
     (zr, thr), _, _ = reference.evaluate_values(0.0)
     rows.append((0.0, z, th, z_dot, q, zr, thr, dist_z, dist_th, 0.0, 0.0, 0.0, 0.0, f0, f1,
@@ -257,7 +263,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
         d_hat = observe(x1, x2, flap, ref, ref_dot, ref_ddot)
         c0, c1, s0, s1, gain = control(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
         f0, f1, e0, e1 = actuate((c0, c1), h)
-        flap, excess = (f0, f1), (e0, e1)
+        flap, excess = (f0, f1), (limit_excess((c0, c1)) if position else (e0, e1))
         append((t, z, th, z_dot, q, ref[0], ref[1], dist_z, dist_th, d_hat[0], d_hat[1], c0, c1,
                 f0, f1, s0, s1, gain, eta, *meas))
     table = np.array(rows, dtype=float)

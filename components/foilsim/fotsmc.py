@@ -188,7 +188,7 @@ class Fotsmc(_FractionalBase):
         )
         # per channel on Python floats, the same operations as the vector form
         # S = D^(alpha-1) e1_dot + chi e1 + term, R = power - K tanh(S/eps), V = R - ...
-        eps = self.common.eps
+        eps0, eps1 = self.common.eps_pair  # boundary layer per channel (zone_rule)
         chi0, chi1 = self._chi_f
         e0, e1 = x1[0] - xd[0], x1[1] - xd[1]
         ed0, ed1 = x2[0] - xd_dot[0], x2[1] - xd_dot[1]
@@ -197,7 +197,7 @@ class Fotsmc(_FractionalBase):
         s0, s1 = j0 + chi0 * e0 + t0, j1 + chi1 * e1 + t1
         k = self.fractional.k_tanh
         p0, p1 = self._reaching_power(s0, s1)
-        th0, th1 = self._tanh(s0 / eps, s1 / eps)
+        th0, th1 = self._tanh(s0 / eps0, s1 / eps1)
         r0, r1 = p0 - k * th0, p1 - k * th1
         self._target = (r0, r1)
         a0, a1 = self._demand_op.step2(r0 - chi0 * ed0 - tr0, r1 - chi1 * ed1 - tr1)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,12 +39,16 @@ __all__ = [
     "MEMORY_MODES",
     "MU_TANH",
     "STATE_VERSION",
+    "ZONE_RULES",
     "regularised_sig",
 ]
 
 STATE_VERSION = 2
 """Version of the controllers' state dictionaries (2: full-order TSMC and FOTSMC variants)."""
 MEMORY_MODES = ("bounded", "full")
+ZONE_RULES = ("shared", "terminal", "all")
+"""Values of ``ControllerGains.zone_rule``: which pitch zones are the heave zones scaled by
+``pitch_zone_scale`` (none, the terminal zone e_c, or e_c and the boundary layer eps)."""
 MU_TANH = 0.2785
 """Constant of Lemma 3 (eq 22): 0 <= |x| - x tanh(x/eps) <= mu eps."""
 
@@ -180,16 +185,30 @@ class ControllerGains:
         an infinite gain at S = 0, which makes the sampled loop chatter at the sampling rate,
         amplified about (2/h)^(1-alpha) = 11 times by D^(1-alpha) at 5 ms). Default 0.05: the
         slopes at S = 0, K_max/eps = 60 1/s and 1.25 K1 eps^(m-1) = 8.4 1/s, times h stay below
-        0.35 at h = 5 ms (docs/decisions). Allowed (0, inf).
+        0.35 at h = 5 ms (docs/decisions). Allowed (0, inf). Heave channel; the pitch channel's
+        by ``zone_rule`` (:attr:`eps_pair`).
     terminal_eps : float
         e_c, half-width of the zone |e1| < e_c where sig^(p/q)(e1) is replaced by a C^1 cubic
         (:func:`regularised_sig`) [m or rad]. Default 1e-3: below the errors of interest
         (1 mm, 0.06 deg), it bounds the slope of the terminal term to 1.2 beta e_c^(p/q-1)
-        = 9.5 1/s (docs/decisions). Allowed (0, inf).
+        = 9.5 1/s (docs/decisions). Allowed (0, inf). Heave channel; the pitch channel's by
+        ``zone_rule`` (:attr:`terminal_eps_pair`).
     disturbance_bound : (float, float)
         W, bound of the lumped disturbance [m/s^2, rad/s^2] (paper's W, eqs 24, 34). Default
         (6, 0.3): above the peaks of dZ, dM at Hs = 1.5 m, 30-150 deg (5.6 m/s^2, 0.26 rad/s^2
         over 100 s, docs/model.md section 4 wave model). Allowed (0, inf).
+    zone_rule : str
+        Which zones the pitch channel scales by ``pitch_zone_scale`` (the heave channel always
+        uses ``eps`` [m s^-alpha or m/s] and ``terminal_eps`` [m]): 'shared' (default: pitch
+        uses the same numbers, in rad), 'terminal' (pitch e_c = terminal_eps * scale [rad]) or
+        'all' (also the pitch boundary layer eps_theta = eps * scale). One rule for the three
+        controllers (:attr:`eps_pair`, :attr:`terminal_eps_pair`; docs/decisions.md).
+    pitch_zone_scale : float
+        c [rad/m], pitch zone = heave zone * c under ``zone_rule`` 'terminal' or 'all'. Default
+        1/13.24 = 0.0755: the pitch angle that moves the fore foil (13.24 m forward of the CG,
+        the larger lever arm, ``foilsim.waves.SeaState.x_fore``) vertically by 1 m, so a pitch
+        error inside its zone moves no foil by more than the heave zone (docs/decisions.md).
+        Allowed (0, 100].
     feedforward : bool
         Observer feed-forward: the command u = B^-1 (a + x_d_ddot - f - c d_hat) with c = 1
         (True, default: FOTSMC and AFONTSMC, paper eqs 23-25) or c = 0 (False: the observer
@@ -225,6 +244,14 @@ class ControllerGains:
     disturbance_bound: tuple = parameter((6.0, 0.3), ("m/s2", "rad/s2"), (1e-6, 1e3),
                                          "W, bound of the lumped disturbance",
                                          "paper eqs 24, 34; docs/model.md section 4")
+    zone_rule: str = parameter("shared", "1", None, "pitch zones: shared (the heave numbers), "
+                               "terminal (pitch e_c = terminal_eps * pitch_zone_scale) or all "
+                               "(also pitch eps = eps * pitch_zone_scale)", "docs/decisions.md",
+                               choices=ZONE_RULES)
+    pitch_zone_scale: float = parameter(1.0 / 13.24, "1/m", (1e-6, 100.0), "c [rad/m], pitch "
+                                        "zone = heave zone * c under zone_rule terminal or all",
+                                        "craft geometry: 1 / (fore foil lever arm 13.24 m); "
+                                        "docs/decisions.md")
     feedforward: bool = parameter(True, "1", None, "observer feed-forward: u = B^-1 (a + "
                                   "x_d_ddot - f - c d_hat) with c = 1 (true) or c = 0 (false)",
                                   "paper eqs 23-25")
@@ -252,11 +279,38 @@ class ControllerGains:
         _real(o, "n", self.n, lo=1.0, lo_open=True)
         _real(o, "eps", self.eps, lo=0.0, lo_open=True)
         _real(o, "terminal_eps", self.terminal_eps, lo=0.0, lo_open=True, unit="m or rad")
+        if self.zone_rule not in ZONE_RULES:
+            raise ValueError(f"{o}.zone_rule = {self.zone_rule!r}: allowed values are {ZONE_RULES}")
+        _real(o, "pitch_zone_scale", self.pitch_zone_scale, lo=0.0, hi=100.0, lo_open=True,
+              unit="rad/m")
+        for name, (_, pitch) in (("eps", self.eps_pair), ("terminal_eps", self.terminal_eps_pair)):
+            if not (math.isfinite(pitch) and pitch >= sys.float_info.min):
+                raise ValueError(
+                    f"{o}: pitch {name} = {getattr(self, name)!r} * pitch_zone_scale = {pitch!r} "
+                    "must be a positive normal float; choose a larger pitch_zone_scale"
+                )
 
     @property
     def ratio(self) -> float:
         """p/q."""
         return self.p / self.q
+
+    @property
+    def eps_pair(self) -> tuple[float, float]:
+        """Boundary layer per channel (heave [units of S_z], pitch [units of S_theta]):
+        (eps, eps) or, with ``zone_rule`` 'all', (eps, eps * pitch_zone_scale)."""
+        if self.zone_rule == "all":
+            return self.eps, self.eps * self.pitch_zone_scale
+        return self.eps, self.eps
+
+    @property
+    def terminal_eps_pair(self) -> tuple[float, float]:
+        """Terminal zone e_c per channel (heave [m], pitch [rad]): (terminal_eps, terminal_eps)
+        or, with ``zone_rule`` 'terminal' or 'all', (terminal_eps, terminal_eps *
+        pitch_zone_scale)."""
+        if self.zone_rule in ("terminal", "all"):
+            return self.terminal_eps, self.terminal_eps * self.pitch_zone_scale
+        return self.terminal_eps, self.terminal_eps
 
 
 DEFAULT_COMMON = ControllerGains()
@@ -306,6 +360,10 @@ class _SlidingModeBase:
 
     kind = "base"
     _uses_dhat = True
+    excess_source = "servo"
+    """Which actuator excess the ``excess`` input must carry: 'servo' (applied - commanded) or
+    'position' (sat(commanded) - commanded); only AFONTSMC uses it (``AntiWindupGains.excess``),
+    the others ignore the input."""
 
     def __init__(self, common: ControllerGains, step: float, coefficients: Coefficients):
         owner = type(self).__name__
@@ -377,28 +435,32 @@ class _SlidingModeBase:
         return f0, f1, (b00, b01, b10, b11)
 
     def _sigs(self):
-        """(terminal, reaching) :class:`_RegularisedSig` of the current ``common`` gains."""
+        """((terminal_z, terminal_theta), (reaching_z, reaching_theta)) :class:`_RegularisedSig`
+        of the current ``common`` gains, per channel (zones ``terminal_eps_pair``,
+        ``eps_pair``)."""
         c = self.common
         if c is not self._sig_key:
             self._sig_key = c
-            self._sig_pair = (_RegularisedSig(c.ratio, c.terminal_eps), _RegularisedSig(c.m, c.eps))
+            (ec0, ec1), (ep0, ep1) = c.terminal_eps_pair, c.eps_pair
+            self._sig_pair = ((_RegularisedSig(c.ratio, ec0), _RegularisedSig(c.ratio, ec1)),
+                              (_RegularisedSig(c.m, ep0), _RegularisedSig(c.m, ep1)))
         return self._sig_pair
 
     def _reaching_power(self, s0: float, s1: float) -> tuple[float, float]:
         """-K1 sig_eps^m(S) - K2 sig^n(S), per channel."""
-        sig = self._sigs()[1]
+        sig0, sig1 = self._sigs()[1]
         n = self.common.n
         (nk10, nk11), (k20, k21) = self._nk1_f, self._k2_f
-        return (nk10 * sig.value(s0) - k20 * _copysign(abs(s0) ** n, s0),
-                nk11 * sig.value(s1) - k21 * _copysign(abs(s1) ** n, s1))
+        return (nk10 * sig0.value(s0) - k20 * _copysign(abs(s0) ** n, s0),
+                nk11 * sig1.value(s1) - k21 * _copysign(abs(s1) ** n, s1))
 
     def _terminal(self, e0: float, e1: float, ed0: float, ed1: float):
-        """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded), per channel:
-        (term0, term1, rate0, rate1)."""
+        """beta sigma(e1) and its time derivative beta sigma'(e1) e1_dot (bounded), per channel
+        (zone e_c per channel): (term0, term1, rate0, rate1)."""
         beta = self.common.beta
-        sig = self._sigs()[0]
-        s0, d0 = sig.value_slope(e0)
-        s1, d1 = sig.value_slope(e1)
+        sig0, sig1 = self._sigs()[0]
+        s0, d0 = sig0.value_slope(e0)
+        s1, d1 = sig1.value_slope(e1)
         return beta * s0, beta * s1, beta * d0 * ed0, beta * d1 * ed1
 
     def _command(self, x1, x2, a0, a1, xd_ddot, d_hat) -> tuple[float, float]:

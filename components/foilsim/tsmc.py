@@ -41,13 +41,15 @@ first call there is no previous sample: e1_ddot_0 = 0 and v is not updated (v_0 
 
 Gains: a2 = p/q (the common terminal exponent, 3/5), a1 = a2/(2 - a2) = 3/7; sigma_r is sig^r
 regularised inside a zone (:func:`foilsim.sliding_mode.regularised_sig`, as every power of the
-three controllers), zone e_c = ``terminal_eps`` for e1 and e_c,dot = min(lambda_s, lambda_r) e_c
-for e1_dot (the position zone seen along the slow linear mode). c1, c2 are NOT free: inside the
-zones the full-order loop has the same linear poles as the first-order design with the same
-common gains, -lambda_s and -lambda_r, with
+three controllers), zone e_c = ``terminal_eps_pair`` (per channel) for e1 and
+e_c,dot = min(lambda_s, lambda_r) e_c for e1_dot (the position zone seen along the slow linear
+mode). c1, c2 are NOT free: inside the zones the full-order loop has the same linear poles as
+the first-order design with the same common gains, -lambda_s and -lambda_r, with
 
     lambda_s = chi + beta sigma'_{p/q}(0) = chi + 1.2 beta e_c^(p/q - 1)   (sliding line S = 0)
     lambda_r = K1 sigma'_m(0) = 1.25 K1 eps^(m - 1)                         (linear reaching)
+
+(per channel, with that channel's e_c and eps, ``ControllerGains.zone_rule``)
     c2 sigma'_a2(0) = lambda_s + lambda_r,   c1 sigma'_a1(0) = lambda_s lambda_r,
 
 sigma'_r(0) = (3 - r)/2 e_zone^(r - 1). Defaults: lambda_s = 11.51 1/s, lambda_r = 8.385 1/s,
@@ -144,15 +146,18 @@ def full_order_constants(common: ControllerGains = DEFAULT_COMMON) -> dict:
     -------
     dict
         a1, a2 (exponents), lambda_s, lambda_r ((z, theta) pairs, 1/s: the matched linear poles),
-        zone_e (e_c [m or rad]), zone_edot ((z, theta) [m/s or rad/s]), c1, c2 ((z, theta)).
+        zone_e ((z, theta) e_c [m, rad], ``ControllerGains.terminal_eps_pair``), zone_edot
+        ((z, theta) [m/s, rad/s]), c1, c2 ((z, theta)).
     """
     a2 = common.ratio
     a1 = a2 / (2.0 - a2)
-    e_c = common.terminal_eps
-    lam_s = tuple(chi + common.beta * _zone_slope(common.ratio, e_c) for chi in common.chi)
-    lam_r = tuple(k1 * _zone_slope(common.m, common.eps) for k1 in common.k1)
-    zone_edot = tuple(min(ls, lr) * e_c for ls, lr in zip(lam_s, lam_r, strict=True))
-    c1 = tuple(ls * lr / _zone_slope(a1, e_c) for ls, lr in zip(lam_s, lam_r, strict=True))
+    e_c = common.terminal_eps_pair  # per channel (ControllerGains.zone_rule)
+    lam_s = tuple(chi + common.beta * _zone_slope(common.ratio, ec)
+                  for chi, ec in zip(common.chi, e_c, strict=True))
+    lam_r = tuple(k1 * _zone_slope(common.m, ep)
+                  for k1, ep in zip(common.k1, common.eps_pair, strict=True))
+    zone_edot = tuple(min(ls, lr) * ec for ls, lr, ec in zip(lam_s, lam_r, e_c, strict=True))
+    c1 = tuple(ls * lr / _zone_slope(a1, ec) for ls, lr, ec in zip(lam_s, lam_r, e_c, strict=True))
     c2 = tuple((ls + lr) / _zone_slope(a2, zd)
                for ls, lr, zd in zip(lam_s, lam_r, zone_edot, strict=True))
     return {"a1": a1, "a2": a2, "lambda_s": lam_s, "lambda_r": lam_r, "zone_e": e_c,
@@ -209,7 +214,7 @@ class Tsmc(_SlidingModeBase):
         self._k_v_f = tuple(float(tsmc.switching_margin * b) for b in tsmc.rate_bound)
         fo = self.constants = full_order_constants(common)
         self._c1_f, self._c2_f = fo["c1"], fo["c2"]
-        self._sig_a1 = _RegularisedSig(fo["a1"], fo["zone_e"])
+        self._sig_a1 = tuple(_RegularisedSig(fo["a1"], ze) for ze in fo["zone_e"])
         self._sig_a2 = tuple(_RegularisedSig(fo["a2"], zd) for zd in fo["zone_edot"])
         self.reset()
 
@@ -301,8 +306,8 @@ class Tsmc(_SlidingModeBase):
 
     def _surface_sigs(self, e0, e1, ed0, ed1):
         """sigma_a1(e1) and sigma_a2(e1_dot) per channel: (p0, p1, q0, q1)."""
-        sa1, (sa20, sa21) = self._sig_a1, self._sig_a2
-        return sa1.value(e0), sa1.value(e1), sa20.value(ed0), sa21.value(ed1)
+        (sa10, sa11), (sa20, sa21) = self._sig_a1, self._sig_a2
+        return sa10.value(e0), sa11.value(e1), sa20.value(ed0), sa21.value(ed1)
 
     def _step_first_order(self, x1, x2, xd, xd_dot, xd_ddot, d_hat):
         # per channel on Python floats, the same operations as the vector form

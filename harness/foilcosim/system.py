@@ -73,7 +73,8 @@ def _connections() -> tuple[Connection, ...]:
     wires += [("controller", v, "actuator", v) for v in ("cmd_fore", "cmd_aft")]
     for v in ("flap_fore", "flap_aft"):
         wires += [("actuator", v, "plant", v), ("actuator", v, "observer", v)]
-    wires += [("actuator", v, "controller", v) for v in ("excess_fore", "excess_aft")]
+    wires += [("actuator", v, "controller", v) for v in ("excess_fore", "excess_aft",
+                                                         "limit_excess_fore", "limit_excess_aft")]
     return tuple(Connection(*w) for w in wires)
 
 

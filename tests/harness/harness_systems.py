@@ -93,7 +93,8 @@ def closed_loop_records(step_size: float = 0.005):
             "controller", "resources/AfontsmcController.fmu",
             real(meas, "input", meas_units) + real(ref, "input", ref_units)
             + real(("dhat_z", "dhat_theta"), "input", ("m/s2", "rad/s2"))
-            + real(("excess_fore", "excess_aft"), "input", ("rad", "rad"))
+            + real(("excess_fore", "excess_aft", "limit_excess_fore", "limit_excess_aft"),
+                   "input", ("rad",) * 4)
             + real(("cmd_fore", "cmd_aft", "s_z", "s_theta", "gain_hat"), "output",
                    ("rad", "rad", "1", "1", "1")),
             "resources/controller.ssv",
@@ -101,7 +102,8 @@ def closed_loop_records(step_size: float = 0.005):
         Component(
             "actuator", "resources/FlapActuator.fmu",
             real(("cmd_fore", "cmd_aft"), "input", ("rad", "rad"))
-            + real(flaps + ("excess_fore", "excess_aft"), "output", ("rad",) * 4),
+            + real(flaps + ("excess_fore", "excess_aft", "limit_excess_fore",
+                            "limit_excess_aft"), "output", ("rad",) * 6),
         ),
     ]
     psets = {
@@ -119,7 +121,7 @@ def closed_loop_records(step_size: float = 0.005):
     )
 
 
-# dependencies of the closed loop: only the actuator has direct feedthrough (cmd -> flap, excess)
+# dependencies of the closed loop: only the actuator has direct feedthrough (cmd -> flap, excesses)
 CLOSED_LOOP_DEPS = {
     "reference": {},
     "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta")},
@@ -129,5 +131,6 @@ CLOSED_LOOP_DEPS = {
     "actuator": {
         "flap_fore": ["cmd_fore"], "flap_aft": ["cmd_aft"],
         "excess_fore": ["cmd_fore"], "excess_aft": ["cmd_aft"],
+        "limit_excess_fore": ["cmd_fore"], "limit_excess_aft": ["cmd_aft"],
     },
 }

@@ -81,7 +81,7 @@ def test_feedthrough_order_is_topological():
         for b in bs:
             assert pos[a] < pos[b], (a, b)
             n_edges += 1
-    assert n_edges == len(system.connections) + 4  # + the actuator's 4 internal edges
+    assert n_edges == len(system.connections) + 6  # + the actuator's 6 internal edges
     chain = [("controller", "cmd_fore"), ("actuator", "cmd_fore"), ("actuator", "flap_fore"),
              ("plant", "flap_fore")]
     assert [pos[p] for p in chain] == sorted(pos[p] for p in chain)

@@ -121,3 +121,42 @@ def test_a_field_without_a_declaration_is_refused():
 
     with pytest.raises(ValueError, match="'x' is not declared"):
         declared_variables(Bare, "test")
+
+
+@pytest.mark.parametrize("index, excess", [(0, "servo"), (1, "position")])
+def test_afontsmc_fmu_reads_the_excess_its_parameter_names(index, excess):
+    """antiwindup_excess = 0 (servo) reads excess_*, = 1 (position) limit_excess_*; the other
+    pair is ignored (the core gets exactly the selected one)."""
+    slave = make("afontsmc_controller", "AfontsmcController", antiwindup_excess=index)
+    ref = Afontsmc(antiwindup=AntiWindupGains(excess=excess), step=H)
+    rng = np.random.default_rng(7)
+    for k in range(30):
+        x = rng.normal(0, 0.02, 10)
+        slave.z, slave.theta, slave.z_dot, slave.theta_dot = x[:4]
+        slave.dhat_z, slave.dhat_theta = x[4:6]
+        slave.excess_fore, slave.excess_aft = x[6:8]
+        slave.limit_excess_fore, slave.limit_excess_aft = x[8:10]
+        assert slave.do_step(k * H, H)
+        chosen = x[6:8] if excess == "servo" else x[8:10]
+        out = ref.step(x[:2], x[2:4], (0, 0), (0, 0), (0, 0), x[4:6], chosen)
+        assert [slave.cmd_fore, slave.cmd_aft] == out.cmd.tolist()
+    assert slave.core.excess_source == excess
+
+
+def test_fidelity_options_reach_the_fmu_cores():
+    slave = make("afontsmc_controller", "AfontsmcController", zone_rule=2,
+                 pitch_zone_scale=0.1, dhat_rate_term=False)
+    assert slave.do_step(0.0, H)
+    assert slave.core.common.zone_rule == "all"
+    assert slave.core.common.eps_pair == (0.05, 0.05 * 0.1)
+    assert slave.core.adaptive.dhat_rate is False
+    tsmc = make("tsmc_controller", "TsmcController", zone_rule=1)
+    assert tsmc.do_step(0.0, H)
+    assert tsmc.core.constants["zone_e"] == (1e-3, 1e-3 / 13.24)
+
+
+def test_bad_zone_rule_is_refused_with_its_name():
+    slave = make("fotsmc_controller", "FotsmcController", zone_rule=3)
+    msgs = [m.msg for m in slave.log_queue if int(m.status) >= 3]
+    assert any("zone_rule" in m for m in msgs)
+    assert not slave.do_step(0.0, H)

@@ -42,7 +42,7 @@ def test_full_order_gains_follow_the_feng_condition_and_match_the_first_order_po
     assert fo["lambda_r"][0] == pytest.approx(lam_r, rel=1e-14)
     # the linearised full-order surface p^2 + c2 sigma2'(0) p + c1 sigma1'(0) has the same roots
     for i in range(2):
-        _, d1 = regularised_sig(np.array([0.0]), fo["a1"], fo["zone_e"])
+        _, d1 = regularised_sig(np.array([0.0]), fo["a1"], fo["zone_e"][i])
         _, d2 = regularised_sig(np.array([0.0]), fo["a2"], fo["zone_edot"][i])
         roots = np.sort(np.roots([1.0, fo["c2"][i] * d2[0], fo["c1"][i] * d1[0]]).real)
         np.testing.assert_allclose(roots, np.sort([-lam_s, -lam_r]), rtol=1e-12)  # np.roots
@@ -59,7 +59,8 @@ def test_full_order_surface_and_control_closed_form_over_two_steps():
 
     def terms(x1, x2):
         e, ed = x1 - xd, x2 - xd_dot
-        s1, _ = regularised_sig(e, fo["a1"], fo["zone_e"])
+        s1 = np.array([regularised_sig(np.array([e[i]]), fo["a1"], fo["zone_e"][i])[0][0]
+                       for i in range(2)])
         s2 = np.array([regularised_sig(np.array([ed[i]]), fo["a2"], fo["zone_edot"][i])[0][0]
                        for i in range(2)])
         return ed, np.array(fo["c2"]) * s2 + np.array(fo["c1"]) * s1
