@@ -81,6 +81,7 @@ BASE_UNITS = {
     "1/s": {"s": -1},
     "1/s2": {"s": -2},
     "1/m": {"m": -1},
+    "rad/m": {"rad": 1, "m": -1},
     "m/s3": {"m": 1, "s": -3},
     "rad/s3": {"rad": 1, "s": -3},
     # fractional orders: non-integer exponents (alpha is a parameter), so no BaseUnit element

@@ -248,7 +248,7 @@ class ControllerGains:
                                "terminal (pitch e_c = terminal_eps * pitch_zone_scale) or all "
                                "(also pitch eps = eps * pitch_zone_scale)", "docs/decisions.md",
                                choices=ZONE_RULES)
-    pitch_zone_scale: float = parameter(1.0 / 13.24, "1/m", (1e-6, 100.0), "c [rad/m], pitch "
+    pitch_zone_scale: float = parameter(1.0 / 13.24, "rad/m", (1e-6, 100.0), "c, pitch "
                                         "zone = heave zone * c under zone_rule terminal or all",
                                         "craft geometry: 1 / (fore foil lever arm 13.24 m); "
                                         "docs/decisions.md")
