@@ -48,7 +48,7 @@ class FlapActuator(FoilSlave):
     def build(self):
         self._live_key = self._held = None
         self.core = FlapServo(ActuatorParameters(**declared_values(self, ActuatorParameters)))
-        self._publish(self.core.evaluate(self._cmd()))
+        self._publish(self.core.evaluate_values(self._cmd()))
 
     def _cmd(self):
         return (self.cmd_fore, self.cmd_aft)
@@ -64,11 +64,10 @@ class FlapActuator(FoilSlave):
         # outputs are those of the held command (its key is made at the next refresh)
         self._held, self._live_key = cmd, None
 
-    def _publish(self, out):
-        self.flap_fore, self.flap_aft = (float(v) for v in out.flap)
-        self.excess_fore, self.excess_aft = (float(v) for v in out.excess)
-        self.limit_excess_fore, self.limit_excess_aft = (float(v) for v in out.limit_excess)
-        self.saturated_fore, self.saturated_aft = out.saturated
+    def _publish(self, values):
+        """The outputs from the core's ``evaluate_values`` (floats and flags, in LIVE order)."""
+        (self.flap_fore, self.flap_aft, self.excess_fore, self.excess_aft, self.limit_excess_fore,
+         self.limit_excess_aft, self.saturated_fore, self.saturated_aft) = values
 
     def refresh_outputs(self):
         # Ideal servo: outputs follow the current command, re-evaluated only when it changed
@@ -81,7 +80,7 @@ class FlapActuator(FoilSlave):
             if self._live_key is None and self._held is not None:
                 self._live_key = struct.pack("<2d", *self._held)
             if key != self._live_key and all(map(math.isfinite, cmd)):
-                self._publish(self.core.evaluate(cmd))
+                self._publish(self.core.evaluate_values(cmd))
                 self._live_key = key
 
     def core_state(self):

@@ -293,6 +293,19 @@ class FlapServo:
             return self._outputs(flap, c, pos, (False, False))
         return self._outputs(self._flap, c, self._pos, self._rate)
 
+    def evaluate_values(self, cmd) -> tuple:
+        """:meth:`evaluate` as Python floats and flags: (flap_fore, flap_aft, excess_fore,
+        excess_aft, limit_excess_fore, limit_excess_aft, saturated_fore, saturated_aft), the
+        same operations (the FMU's live outputs, without arrays)."""
+        c0, c1 = _cmd_pair(cmd)
+        l0, l1 = self._lim
+        s0, s1 = _clip(c0, l0), _clip(c1, l1)
+        if self._feedthrough:
+            f0, f1, sat0, sat1 = s0, s1, abs(c0) > l0, abs(c1) > l1
+        else:
+            (f0, f1), (sat0, sat1) = self._flap, self.saturated
+        return f0, f1, f0 - c0, f1 - c1, s0 - c0, s1 - c1, sat0, sat1
+
     def step(self, cmd, h: float) -> ActuatorOutputs:
         """Advance over a macro step of length h [s] with ``cmd`` held; return the new outputs.
 

@@ -225,3 +225,17 @@ def test_step_values_and_saturated_equal_step(rate_limit, time_constant):
         f0, f1, e0, e1 = b.step_values(cmd, 0.005)
         assert (f0, f1) == tuple(out.flap.tolist()) and (e0, e1) == tuple(out.excess.tolist())
         assert b.saturated == out.saturated
+
+
+@pytest.mark.parametrize("params", [ActuatorParameters(limit_fore=0.1, limit_aft=0.2),
+                                    ActuatorParameters(limit_fore=0.1, rate_limit=1.0,
+                                                       time_constant=0.05)])
+def test_evaluate_values_are_the_evaluate_outputs(params):
+    """The float form (the FMU's live outputs) gives the same numbers and flags as evaluate."""
+    servo = FlapServo(params)
+    for cmd in ((0.05, -0.3), (0.3, 0.1), (-0.5, 0.25)):
+        servo.step(cmd, 0.005)
+        out = servo.evaluate(cmd)
+        expected = (*out.flap.tolist(), *out.excess.tolist(), *out.limit_excess.tolist(),
+                    *out.saturated)
+        assert servo.evaluate_values(cmd) == expected
