@@ -4,6 +4,7 @@ import importlib
 
 import numpy as np
 import pytest
+from slave_factory import initialized
 
 from foilsim.controllers import Afontsmc, AntiWindupGains, Fotsmc, FotsmcGains, Tsmc, TsmcGains
 
@@ -11,12 +12,7 @@ H = 0.005
 
 
 def make(module, cls, **params):
-    slave = getattr(importlib.import_module(module), cls)(instance_name="c")
-    slave.setup_experiment(0.0)
-    for name, value in params.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(getattr(importlib.import_module(module), cls), "c", **params)
 
 
 def units(cls):

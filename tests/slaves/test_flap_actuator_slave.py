@@ -4,18 +4,14 @@ import math
 
 import pytest
 from flap_actuator import FlapActuator
+from slave_factory import initialized
 
 H = 0.005
 DEG = math.pi / 180.0
 
 
 def make(**params):
-    slave = FlapActuator(instance_name="a")
-    slave.setup_experiment(0.0)
-    for name, value in params.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(FlapActuator, "a", **params)
 
 
 @pytest.mark.parametrize("cmd", [(0.2, -0.3), (1.0, -1.2), (-0.9, 0.5)])

@@ -5,15 +5,11 @@ import math
 import numpy as np
 import pytest
 from hydrofoil_plant import HydrofoilPlant
+from slave_factory import initialized
 
 
 def make(**params):
-    slave = HydrofoilPlant(instance_name="plant")
-    slave.setup_experiment(0.0)
-    for name, value in params.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(HydrofoilPlant, "plant", **params)
 
 
 def error_messages(slave):

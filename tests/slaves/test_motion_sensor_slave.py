@@ -6,6 +6,7 @@ import struct
 
 import pytest
 from motion_sensor import MotionSensor
+from slave_factory import initialized
 
 from foilsim.sensor import CHANNELS, SensorParameters
 from foilsim.sensor import MotionSensor as CoreSensor
@@ -19,12 +20,7 @@ NOISY = {
 
 
 def make(**params):
-    slave = MotionSensor(instance_name="sensor")
-    slave.setup_experiment(0.0)
-    for name, value in params.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(MotionSensor, "sensor", **params)
 
 
 def feed(slave, k):

@@ -4,6 +4,7 @@ import json
 import math
 import struct
 
+from slave_factory import initialized
 from state_estimator import StateEstimator
 
 from foilsim.estimator import EstimatorParameters
@@ -17,12 +18,7 @@ OUTPUTS = ("z", "theta", "z_dot", "theta_dot", "d_z", "d_theta", "innovation_z",
 
 
 def make(**params):
-    slave = StateEstimator(instance_name="estimator")
-    slave.setup_experiment(0.0)
-    for name, value in params.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(StateEstimator, "estimator", **params)
 
 
 def feed(slave, k):
