@@ -102,7 +102,7 @@ def _parts_values(opt, plant, sensor, observer, controller, servo, reference) ->
         t0 = clock()
         plant.advance(flap, n_sub)
         t1 = clock()
-        z, th, z_dot, q, _, _, _, _ = plant.output_values(flap)
+        z, th, z_dot, q, _, _, _, _, _ = plant.output_values(flap)
         t2 = clock()
         ref, ref_dot, ref_ddot = reference.evaluate_values(k * h)
         meas = sensor.step((z, th, z_dot, q))

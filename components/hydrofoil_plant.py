@@ -1,9 +1,10 @@
 """HydrofoilPlant FMU: FSHC heave/pitch dynamics in irregular waves (paper eqs 7-12, Sec. 4.1).
 
 Thin adapter over ``foilsim.plant`` and ``foilsim.waves`` (docs/model.md sections 3-4): flaps in,
-motion and the true lumped disturbance out. Axes: z DOWN, theta BOW UP; flaps positive = more lift.
-The flap inputs are held over each communication step (zero-order hold); the model is integrated
-with fixed-step RK4 at ``internal_step`` inside the step.
+motion, the true vertical acceleration z_ddot and the true lumped disturbance out. Axes: z DOWN,
+theta BOW UP; flaps positive = more lift. The flap inputs are held over each communication step
+(zero-order hold); the model is integrated with fixed-step RK4 at ``internal_step`` inside the
+step.
 """
 
 import math
@@ -25,6 +26,7 @@ OUTPUTS = (
     ("dist_z", "m/s2", "true lumped disturbance, heave channel: x2_dot - f_bar - B u"),
     ("dist_theta", "rad/s2", "true lumped disturbance, pitch channel"),
     ("wave_elevation", "m", "wave elevation at the CG, positive up"),
+    ("z_ddot", "m/s2", "true vertical acceleration d2z/dt2 of the CG, positive down"),
 )
 
 
@@ -100,7 +102,8 @@ class HydrofoilPlant(FoilSlave):
 
     def _publish(self):
         (self.z, self.theta, self.z_dot, self.theta_dot, self.w, self.dist_z, self.dist_theta,
-         self.wave_elevation) = self.core.output_values((self.flap_fore, self.flap_aft))
+         self.wave_elevation, self.z_ddot) = self.core.output_values(
+            (self.flap_fore, self.flap_aft))
         self.q = self.theta_dot  # body pitch rate = dtheta/dt (foilsim.plant.PlantModel.outputs)
 
     def core_state(self):

@@ -25,9 +25,11 @@
  *     envelope (z < -foil_depth, |z| > max_heave, |theta| > max_pitch, w or q not finite), the
  *     tuple (steps done, last valid state, the state that left it).
  * outputs(x, d_f, d_a, coefficients, nominal, b00, b01, b10, b11, dz, dm, off)
- *     (z_dot, dist_z, dist_theta): the lumped disturbance d_w = (true x2_dot with the forcing
- *     dz[off], dm[off]) - f_bar - B u of the nominal model (nominal coefficients, flap matrix
- *     b00 .. b11), B u = (B00 d_f + B01 d_a, B10 d_f + B11 d_a).
+ *     (z_dot, z_ddot, dist_z, dist_theta): z_dot = w cos - U sin; the true vertical
+ *     acceleration z_ddot = w_dot cos - q (w sin + U cos) [m/s^2, down positive] with the
+ *     forcing dz[off], dm[off]; the lumped disturbance d_w = (true x2_dot = (z_ddot, q_dot))
+ *     - f_bar - B u of the nominal model (nominal coefficients, flap matrix b00 .. b11),
+ *     B u = (B00 d_f + B01 d_a, B10 d_f + B11 d_a).
  * nominal_terms(nominal, b00, b01, b10, b11, z, theta, z_dot, q)
  *     (f0, f1, B00, B01, B10, B11) of foilsim.plant.nominal_model (paper eqs 10-12).
  * wave_grid(t0, dt, start, count, omega_e, table_re, table_im, gains, out_dz, out_dm)
@@ -291,7 +293,7 @@ k_outputs(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     double z_ddot = w_dot * ct - q * (w * st + c[C_speed] * ct);
     nominal(n, flap, z, theta, z_dot, q, ct, st, f);
     double bu0 = f[2] * d_f + f[3] * d_a, bu1 = f[4] * d_f + f[5] * d_a;
-    return Py_BuildValue("(ddd)", z_dot, (z_ddot - f[0]) - bu0, (q_dot - f[1]) - bu1);
+    return Py_BuildValue("(dddd)", z_dot, z_ddot, (z_ddot - f[0]) - bu0, (q_dot - f[1]) - bu1);
 }
 
 static PyObject *
@@ -427,7 +429,7 @@ static PyMethodDef kernel_methods[] = {
      "valid, bad)"},
     {"outputs", (PyCFunction)(void (*)(void))k_outputs, METH_FASTCALL,
      "outputs(x, d_f, d_a, coefficients, nominal, b00, b01, b10, b11, dz, dm, off) -> (z_dot, "
-     "dist_z, dist_theta)"},
+     "z_ddot, dist_z, dist_theta)"},
     {"nominal_terms", (PyCFunction)(void (*)(void))k_nominal_terms, METH_FASTCALL,
      "nominal_terms(nominal, b00, b01, b10, b11, z, theta, z_dot, q) -> (f0, f1, B00, B01, "
      "B10, B11)"},

@@ -246,7 +246,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     position = controller.excess_source == "position"
     limit_excess = servo.limit_excess_values
     excess = tuple((act.limit_excess if position else act.excess).tolist())
-    z, th, z_dot, q, _, dist_z, dist_th, eta = plant.output_values(flap)
+    z, th, z_dot, q, _, dist_z, dist_th, eta, _ = plant.output_values(flap)
     (zr, thr), _, _ = reference.evaluate_values(0.0)
     rows.append((0.0, z, th, z_dot, q, zr, thr, dist_z, dist_th, 0.0, 0.0, 0.0, 0.0, f0, f1,
                  0.0, 0.0, 0.0, eta, 0.0, 0.0, 0.0, 0.0))  # sensor outputs' start values
@@ -256,7 +256,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     for k in range(1, n + 1):
         advance(flap, n_sub)
         t = k * h
-        z, th, z_dot, q, _, dist_z, dist_th, eta = outputs(flap)
+        z, th, z_dot, q, _, dist_z, dist_th, eta, _ = outputs(flap)
         ref, ref_dot, ref_ddot = evaluate(t)
         meas = measure((z, th, z_dot, q))
         x1, x2 = (meas[0], meas[1]), (meas[2], meas[3])

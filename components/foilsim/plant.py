@@ -308,6 +308,8 @@ class PlantOutputs:
     dist_z: float
     dist_theta: float
     wave_elevation: float
+    z_ddot: float
+    """True vertical acceleration d2z/dt2 of the CG [m/s^2], positive down (earth frame)."""
 
 
 FORCING_BLOCK = 801
@@ -535,17 +537,21 @@ class PlantModel:
 
         dist = (actual x2_dot with true coefficients and waves) - f_bar - B u (nominal).
         """
-        z, theta, z_dot, q, w, dist_z, dist_theta, eta = self.output_values(u)
+        z, theta, z_dot, q, w, dist_z, dist_theta, eta, z_ddot = self.output_values(u)
         return PlantOutputs(z=z, theta=theta, z_dot=z_dot, theta_dot=q, w=w, q=q,
-                            dist_z=dist_z, dist_theta=dist_theta, wave_elevation=eta)
+                            dist_z=dist_z, dist_theta=dist_theta, wave_elevation=eta,
+                            z_ddot=z_ddot)
 
     def output_values(self, u) -> tuple:
         """:meth:`outputs` as Python floats (z, theta, z_dot, theta_dot, w, dist_z, dist_theta,
-        wave_elevation) (theta_dot = q).
+        wave_elevation, z_ddot) (theta_dot = q).
 
-        The kernel's ``outputs``: z_dot = w cos(theta) - U sin(theta), and d_w = (z_ddot, q_dot)
-        with the true coefficients and the forcing at t0 + k h (half-step index 2k), minus
-        f_bar and B u of the nominal model (:func:`_nominal_terms`), B u = B [d_f, d_a].
+        The kernel's ``outputs``: z_dot = w cos(theta) - U sin(theta), the true vertical
+        acceleration z_ddot = w_dot cos(theta) - q (w sin(theta) + U cos(theta)) [m/s^2, down
+        positive] (the time derivative of z_dot, eq 11's first row with the true coefficients),
+        and d_w = (z_ddot, q_dot) with the true coefficients and the forcing at t0 + k h
+        (half-step index 2k), minus f_bar and B u of the nominal model
+        (:func:`_nominal_terms`), B u = B [d_f, d_a].
         """
         x = self.x
         k = self.k
@@ -557,10 +563,10 @@ class PlantModel:
             self._flap_key, self._flap = nominal, (b00, b01, b10, b11)
         b00, b01, b10, b11 = self._flap
         dz, dm, off = self._forcing_arrays(2 * k, 1)
-        z_dot, dist_z, dist_theta = _KERNEL_OUTPUTS(
+        z_dot, z_ddot, dist_z, dist_theta = _KERNEL_OUTPUTS(
             x, d_f, d_a, self.coeffs.packed, nominal.packed, b00, b01, b10, b11, dz, dm, off)
         z, theta, w, q = x
-        return z, theta, z_dot, q, w, dist_z, dist_theta, self._elevation_at(k)
+        return z, theta, z_dot, q, w, dist_z, dist_theta, self._elevation_at(k), z_ddot
 
 
 def craft_in_sea(

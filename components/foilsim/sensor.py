@@ -36,6 +36,14 @@ State (:meth:`MotionSensor.get_state`): the tick counter, per channel the ring b
 d_i + 1 quantized samples, and the noise generator's bit_generator state (PCG64), all
 JSON-serialisable; set_state restores it bit for bit.
 
+Optional fifth channel ``acc_z`` (:class:`VerticalAccelerometer`, off by default): the measured
+true vertical acceleration z_ddot [m/s^2, positive DOWN, the plant's output ``z_ddot``], with the
+same four stages and its own parameters (``enable_acc_z``, ``noise_acc_z``, ``bias_acc_z``,
+``quant_acc_z``, ``period_acc_z``, ``delay_acc_z``; defaults of noise and bias from the Kongsberg
+MRU data sheet, docs/scenarios.md). It draws from its own generator (spawn key 3), one standard
+normal per sample it takes, so enabling it leaves the four channels above bit-identical. It is
+stepped by :meth:`MotionSensor.step_acc_z`, once per host tick beside :meth:`MotionSensor.step`.
+
 No filter or estimator is modelled before the controller (docs/scenarios.md, "Filtering"): the
 sources found describe the sensor suites of FSHC autopilots but not their filters, and the
 heave-rate channel z_dot stands for the output of whatever fusion the craft uses.
@@ -49,7 +57,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["CHANNELS", "UNITS", "MotionSensor", "SensorParameters"]
+__all__ = ["ACC_Z_ACCURACY", "ACC_Z_BIAS", "ACC_Z_NOISE", "CHANNELS", "UNITS", "MotionSensor",
+           "SensorParameters", "VerticalAccelerometer"]
 
 CHANNELS = ("z", "theta", "z_dot", "theta_dot")
 """Order of the four measured channels in every tuple of this module."""
@@ -66,6 +75,19 @@ MAX_DELAY = 10_000
 
 _FLAT = (("noise", "noise_std"), ("bias", "bias"), ("quant", "quantization"),
          ("period", "sample_period"), ("delay", "delay"))
+
+ACC_Z_ACCURACY = 0.01
+"""Acceleration accuracy of the Kongsberg Seatex MRU 5 / E / H [m/s^2] (docs/scenarios.md [M1])."""
+ACC_Z_NOISE = ACC_Z_ACCURACY / math.sqrt(2.0)
+"""Default white-noise std of acc_z [m/s^2]: the data sheet's one accuracy figure split equally
+into a white and a constant part whose root-sum-square is that figure (docs/scenarios.md)."""
+ACC_Z_BIAS = ACC_Z_ACCURACY / math.sqrt(2.0)
+"""Default constant bias of acc_z [m/s^2] (positive: reads more downward acceleration)."""
+
+_ACC_FLAT = (("enable", "acc_z_enabled"), ("noise", "acc_z_noise_std"), ("bias", "acc_z_bias"),
+             ("quant", "acc_z_quantization"), ("period", "acc_z_sample_period"),
+             ("delay", "acc_z_delay"))
+"""Flat names ``<short>_acc_z`` of the acc_z channel's fields."""
 
 
 def _four(name: str, value, integer: bool = False) -> tuple:
@@ -117,6 +139,12 @@ class SensorParameters:
     seed : int
         Seed of the noise generator (numpy PCG64 of ``SeedSequence(seed, spawn_key=(2,))``,
         independent of the plant's streams of the same seed). Default 0. Allowed [0, 2**63 - 1].
+    acc_z_enabled : bool
+        The optional vertical-acceleration channel acc_z is on. Default False.
+    acc_z_noise_std, acc_z_bias, acc_z_quantization, acc_z_sample_period, acc_z_delay
+        Its sigma [m/s^2] (default :data:`ACC_Z_NOISE`), b [m/s^2] (default :data:`ACC_Z_BIAS`),
+        Q [m/s^2], T [s] and d [samples] (default 0), ranges as the four channels'. Its noise
+        generator is ``SeedSequence(seed, spawn_key=(3,))``.
     """
 
     noise_std: tuple = (0.0, 0.0, 0.0, 0.0)
@@ -125,11 +153,17 @@ class SensorParameters:
     sample_period: tuple = (0.0, 0.0, 0.0, 0.0)
     delay: tuple = (0, 0, 0, 0)
     seed: int = 0
+    acc_z_enabled: bool = False
+    acc_z_noise_std: float = ACC_Z_NOISE
+    acc_z_bias: float = ACC_Z_BIAS
+    acc_z_quantization: float = 0.0
+    acc_z_sample_period: float = 0.0
+    acc_z_delay: int = 0
 
     def __post_init__(self):
         set_ = object.__setattr__
         for f in fields(self):
-            if f.name == "seed":
+            if f.name == "seed" or f.name.startswith("acc_z"):
                 continue
             set_(self, f.name, _four(f.name, getattr(self, f.name), integer=f.name == "delay"))
         for name, low in (("noise_std", 0.0), ("quantization", 0.0), ("sample_period", 0.0)):
@@ -151,6 +185,31 @@ class SensorParameters:
         ):
             raise ValueError(f"{COMPONENT}: seed = {seed!r}: allowed range is [0, 2**63 - 1]")
         set_(self, "seed", int(seed))
+        self._check_acc_z()
+
+    def _check_acc_z(self) -> None:
+        set_ = object.__setattr__
+        on = self.acc_z_enabled
+        if not isinstance(on, (bool, np.bool_)) and on not in (0, 1):
+            raise ValueError(f"{COMPONENT}: enable_acc_z = {on!r}: must be a boolean")
+        set_(self, "acc_z_enabled", bool(on))
+        for short, attr, low in (("noise", "acc_z_noise_std", 0.0), ("bias", "acc_z_bias", None),
+                                 ("quant", "acc_z_quantization", 0.0),
+                                 ("period", "acc_z_sample_period", 0.0)):
+            v = getattr(self, attr)
+            unit = "s" if short == "period" else "m/s^2"
+            what = f"{COMPONENT}: {short}_acc_z = {v!r} {unit}"
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+                raise ValueError(f"{what}: must be a real number")
+            if not math.isfinite(v) or (low is not None and v < low):
+                raise ValueError(f"{what}: allowed range is "
+                                 f"{'(-inf, inf)' if low is None else '[0, inf)'}")
+            set_(self, attr, float(v))
+        d = self.acc_z_delay
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or not 0 <= d <= MAX_DELAY:
+            raise ValueError(f"{COMPONENT}: delay_acc_z = {d!r} samples: allowed range is "
+                             f"[0, {MAX_DELAY}] (whole samples)")
+        set_(self, "acc_z_delay", int(d))
 
     @property
     def ideal(self) -> bool:
@@ -168,6 +227,8 @@ class SensorParameters:
             for channel, v in zip(CHANNELS, getattr(self, attr), strict=True):
                 out[f"{short}_{channel}"] = v
         out["seed"] = self.seed
+        for short, attr in _ACC_FLAT:
+            out[f"{short}_acc_z"] = getattr(self, attr)
         return out
 
     @classmethod
@@ -181,6 +242,7 @@ class SensorParameters:
         kwargs = {
             attr: tuple(merged[f"{short}_{c}"] for c in CHANNELS) for short, attr in _FLAT
         }
+        kwargs.update({attr: merged[f"{short}_acc_z"] for short, attr in _ACC_FLAT})
         return cls(seed=merged["seed"], **kwargs)
 
 
@@ -227,6 +289,7 @@ class MotionSensor:
             and all(m == 1 for m in self._m)
         )
         self._noisy = any(params.noise_std)
+        self._acc = VerticalAccelerometer(params, self.step_size) if params.acc_z_enabled else None
         self.reset()
 
     @property
@@ -246,35 +309,28 @@ class MotionSensor:
         self._lines = [deque(maxlen=d + 1) for d in self.params.delay]
         # spawn key 2: independent of the plant's wave draws (default_rng(seed)) and coefficient
         # perturbation (spawn key 1) when a study gives all three the same seed
-        self._rng = np.random.Generator(np.random.PCG64(
-            np.random.SeedSequence(self.params.seed, spawn_key=(2,))))
+        self._rng = _generator(self.params.seed, 2)
+        if self._acc is not None:
+            self._acc.reset()
 
     def get_state(self) -> dict:
         """Complete evolving state (JSON-serialisable; floats and the generator round-trip)."""
-        bg = self._rng.bit_generator.state
-        return {
+        state = {
             "tick": self._k,
             "buffers": [[float(v) for v in line] for line in self._lines],
-            "rng": {
-                "state": format(bg["state"]["state"], "x"),
-                "inc": format(bg["state"]["inc"], "x"),
-                "has_uint32": int(bg["has_uint32"]),
-                "uinteger": int(bg["uinteger"]),
-            },
+            "rng": _rng_state(self._rng),
         }
+        if self._acc is not None:
+            state["acc_z"] = self._acc.get_state()
+        return state
 
     def set_state(self, state: dict) -> None:
         """Restore a state from :meth:`get_state` bit-exactly."""
         try:
             tick = int(state["tick"])
             buffers = [[float(v) for v in line] for line in state["buffers"]]
-            rng = state["rng"]
-            bg = {
-                "bit_generator": "PCG64",
-                "state": {"state": int(rng["state"], 16), "inc": int(rng["inc"], 16)},
-                "has_uint32": int(rng["has_uint32"]),
-                "uinteger": int(rng["uinteger"]),
-            }
+            bg = _bit_generator(state["rng"])
+            acc = state["acc_z"] if self._acc is not None else None
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{COMPONENT}.set_state: malformed state ({exc!r})") from None
         if tick < 0 or len(buffers) != 4:
@@ -288,6 +344,8 @@ class MotionSensor:
                     f"{COMPONENT}.set_state: buffer of {c} holds {len(line)} samples; allowed "
                     f"1..{d + 1} after the first tick (delay_{c} = {d}; none if ideal)"
                 )
+        if acc is not None:
+            self._acc.set_state(acc)  # validates before anything of this sensor changes
         self._k = tick
         self._lines = [deque(line, maxlen=d + 1) for line, d in
                        zip(buffers, self.params.delay, strict=True)]
@@ -325,24 +383,9 @@ class MotionSensor:
         for i in range(4):
             line = self._lines[i]
             if due[i]:
-                s = values[i]
-                if not math.isfinite(s):
-                    raise ValueError(
-                        f"{COMPONENT}.step: input {CHANNELS[i]} = {s!r} {UNITS[i]}: must be finite"
-                    )
-                if p.bias[i]:
-                    s = s + p.bias[i]
-                if noise is not None and p.noise_std[i]:
-                    s = s + p.noise_std[i] * noise[i]
-                q = p.quantization[i]
-                if q:
-                    r = s / q
-                    if not math.isfinite(r):
-                        raise ValueError(
-                            f"{COMPONENT}.step: {CHANNELS[i]} = {s!r} {UNITS[i]} over the "
-                            f"quantization step quant_{CHANNELS[i]} = {q!r} is not finite"
-                        )
-                    s = round(r) * q
+                s = _sample(values[i], p.bias[i], p.noise_std[i],
+                            None if noise is None else noise[i], p.quantization[i],
+                            CHANNELS[i], UNITS[i])
                 if not line:
                     line.extend([s] * line.maxlen)
                 else:
@@ -350,3 +393,115 @@ class MotionSensor:
             out.append(line[0])
         self._k = k + 1
         return out[0], out[1], out[2], out[3]
+
+    def step_acc_z(self, z_ddot: float) -> float:
+        """One host tick of the acc_z channel: the measured z_ddot [m/s^2, down positive].
+
+        Call once per host tick, beside :meth:`step`. Returns 0.0 (the channel is absent)
+        when ``acc_z_enabled`` is False; see :class:`VerticalAccelerometer`.
+        """
+        return 0.0 if self._acc is None else self._acc.step(z_ddot)
+
+
+def _sample(s, bias, std, n, quant, channel, unit):
+    """Stages 2-3 of the module docstring for one sample s: bias, noise std * n, quantization.
+
+    Stages that are off (0, or n None) are skipped, not evaluated with zero.
+    """
+    if not math.isfinite(s):
+        raise ValueError(f"{COMPONENT}.step: input {channel} = {s!r} {unit}: must be finite")
+    if bias:
+        s = s + bias
+    if n is not None and std:
+        s = s + std * n
+    if quant:
+        r = s / quant
+        if not math.isfinite(r):
+            raise ValueError(
+                f"{COMPONENT}.step: {channel} = {s!r} {unit} over the quantization step "
+                f"quant_{channel} = {quant!r} is not finite"
+            )
+        s = round(r) * quant
+    return s
+
+
+def _generator(seed: int, key: int) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(key,))))
+
+
+def _rng_state(rng: np.random.Generator) -> dict:
+    bg = rng.bit_generator.state
+    return {
+        "state": format(bg["state"]["state"], "x"),
+        "inc": format(bg["state"]["inc"], "x"),
+        "has_uint32": int(bg["has_uint32"]),
+        "uinteger": int(bg["uinteger"]),
+    }
+
+
+def _bit_generator(rng: dict) -> dict:
+    return {
+        "bit_generator": "PCG64",
+        "state": {"state": int(rng["state"], 16), "inc": int(rng["inc"], 16)},
+        "has_uint32": int(rng["has_uint32"]),
+        "uinteger": int(rng["uinteger"]),
+    }
+
+
+class VerticalAccelerometer:
+    """The acc_z channel: the stages 1-4 of the module docstring on the true z_ddot [m/s^2].
+
+    Sample-and-hold at T = m h, s_j = z_ddot(t_k) + b + sigma n_j with n_j ~ N(0, 1) from its
+    own PCG64 generator ``SeedSequence(seed, spawn_key=(3,))`` (one draw per sample taken, none
+    when sigma = 0), quantization Q, delay of d samples (the first sample before d exist).
+    Parameters from ``SensorParameters.acc_z_*``; one :meth:`step` per host tick.
+    """
+
+    def __init__(self, params: SensorParameters, step: float):
+        self.params = params
+        self._m = ticks_per_sample(params.acc_z_sample_period, step, "acc_z")
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the state before the first tick."""
+        self._k = 0
+        self._line = deque(maxlen=self.params.acc_z_delay + 1)
+        self._rng = _generator(self.params.seed, 3)
+
+    def get_state(self) -> dict:
+        """Tick counter, ring buffer and generator state (JSON-serialisable)."""
+        return {"tick": self._k, "buffer": [float(v) for v in self._line],
+                "rng": _rng_state(self._rng)}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` bit-exactly (ValueError if malformed)."""
+        try:
+            tick = int(state["tick"])
+            line = [float(v) for v in state["buffer"]]
+            bg = _bit_generator(state["rng"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{COMPONENT}.set_state: malformed acc_z state ({exc!r})") from None
+        d = self.params.acc_z_delay
+        if tick < 0 or len(line) > d + 1 or (tick > 0) != bool(line):
+            raise ValueError(
+                f"{COMPONENT}.set_state: acc_z tick = {tick!r} with a buffer of {len(line)} "
+                f"samples; allowed tick >= 0 and 1..{d + 1} samples after the first tick "
+                f"(delay_acc_z = {d})"
+            )
+        self._k = tick
+        self._line = deque(line, maxlen=d + 1)
+        self._rng.bit_generator.state = bg
+
+    def step(self, z_ddot: float) -> float:
+        """One host tick: sample z_ddot if due; return the held, delayed measurement."""
+        k, p, line = self._k, self.params, self._line
+        if k % self._m == 0:
+            n = float(self._rng.standard_normal()) if p.acc_z_noise_std else None
+            s = _sample(float(z_ddot), p.acc_z_bias, p.acc_z_noise_std, n,
+                        p.acc_z_quantization, "acc_z", "m/s^2")
+            if not line:
+                line.extend([s] * line.maxlen)
+            else:
+                line.append(s)
+        self._k = k + 1
+        return line[0]

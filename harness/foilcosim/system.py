@@ -12,7 +12,9 @@ Component names (the contract of every study, override and third-party run): ``r
 the Gauss-Seidel order is reference -> plant -> sensor -> observer -> controller -> actuator
 (sampled-data loop without extra delay; see docs/decisions.md). The observer and the controller
 read the sensor's outputs (``sensor.z_meas`` -> ``z`` etc.); the plant's own outputs stay the
-true states, recorded for the metrics. With its defaults the sensor passes the states through
+true states, recorded for the metrics. The plant's true vertical acceleration ``z_ddot`` feeds
+the sensor's optional acc_z channel (off in every scenario: ``sensor.acc_z_meas`` stays 0 and
+nothing reads it). With its defaults the sensor passes the states through
 bit for bit (docs/decisions.md, "Motion sensor"). The three controllers have identical ports, so a
 system differs from another only by the controller component's ``source``.
 
@@ -66,6 +68,7 @@ _MEAS = ("z", "theta", "z_dot", "theta_dot")
 def _connections() -> tuple[Connection, ...]:
     wires = []
     wires += [("plant", v, "sensor", v) for v in _MEAS]
+    wires += [("plant", "z_ddot", "sensor", "z_ddot")]  # the optional acc_z channel's input
     for target in ("controller", "observer"):
         wires += [("reference", v, target, v) for v in _REF]
         wires += [("sensor", f"{v}_meas", target, v) for v in _MEAS]

@@ -42,9 +42,9 @@ def errors(slave):
 def test_no_direct_feedthrough_declared_and_outputs_start_at_zero():
     root = MotionSensor(instance_name="x").to_xml()
     outs = root.find("ModelStructure").find("Outputs")
-    assert len(outs) == 4 and all(u.get("dependencies") == "" for u in outs)
+    assert len(outs) == 5 and all(u.get("dependencies") == "" for u in outs)
     slave = make()
-    assert outputs(slave) == (0.0, 0.0, 0.0, 0.0)
+    assert outputs(slave) == (0.0, 0.0, 0.0, 0.0) and slave.acc_z_meas == 0.0
 
 
 def test_default_sensor_passes_the_inputs_through_bit_for_bit():
@@ -109,6 +109,59 @@ def test_period_not_a_multiple_of_the_step_is_refused_with_a_message():
                                          ("period_z_dot", 11.0), ("bias_theta", 2.0)])
 def test_out_of_range_parameter_is_reported_at_initialization(name, value):
     slave = make(**{name: value})
+    text = errors(slave)[-1]
+    assert name in text and "allowed range" in text
+    assert slave.do_step(0.0, H) is False
+
+
+ACC = {"enable_acc_z": True, "noise_acc_z": 0.02, "bias_acc_z": 0.005, "quant_acc_z": 1e-3,
+       "period_acc_z": 0.01, "delay_acc_z": 1}
+
+
+def feed_acc(slave, k):
+    slave.z_ddot = 0.3 * math.sin(0.05 * k)
+    return slave.z_ddot
+
+
+def test_acc_z_channel_equals_the_core_and_leaves_the_four_channels_unchanged():
+    on, off = make(**NOISY, **ACC), make(**NOISY)
+    core = CoreSensor(SensorParameters.from_flat({**NOISY, **ACC}), H)
+    for k in range(100):
+        values = feed(on, k)
+        feed(off, k)
+        a = feed_acc(on, k)
+        feed_acc(off, k)
+        assert on.do_step(k * H, H) and off.do_step(k * H, H), errors(on)
+        assert outputs(on) == outputs(off) == core.step(values)
+        assert on.acc_z_meas == core.step_acc_z(a)
+        assert off.acc_z_meas == 0.0
+
+
+def test_acc_z_state_round_trip():
+    slave = make(**NOISY, **ACC)
+    for k in range(23):
+        feed(slave, k), feed_acc(slave, k)
+        slave.do_step(k * H, H)
+    state = json.loads(json.dumps(slave._get_fmu_state()))
+    reference = []
+    for k in range(23, 60):
+        feed(slave, k), feed_acc(slave, k)
+        slave.do_step(k * H, H)
+        reference.append((*outputs(slave), slave.acc_z_meas))
+    fresh = MotionSensor(instance_name="y")
+    fresh._set_fmu_state(state)
+    again = []
+    for k in range(23, 60):
+        feed(fresh, k), feed_acc(fresh, k)
+        assert fresh.do_step(k * H, H)
+        again.append((*outputs(fresh), fresh.acc_z_meas))
+    assert again == reference
+
+
+@pytest.mark.parametrize("name, value", [("noise_acc_z", -1.0), ("delay_acc_z", 20_000),
+                                         ("bias_acc_z", 200.0)])
+def test_out_of_range_acc_z_parameter_is_reported_at_initialization(name, value):
+    slave = make(**{name: value, "enable_acc_z": True})
     text = errors(slave)[-1]
     assert name in text and "allowed range" in text
     assert slave.do_step(0.0, H) is False

@@ -12,6 +12,7 @@ from foilsim.plant import (
     Coefficients,
     PlantDiverged,
     PlantModel,
+    craft_in_sea,
     linearize,
     nominal_model,
     paper_literal_state_matrix,
@@ -221,3 +222,49 @@ def test_forcing_is_evaluated_once_per_block():
     # 100 steps of 10 half steps: the first block starts at 0, each block holds
     # (FORCING_BLOCK - 1) / 10 steps
     assert calls == [FORCING_BLOCK] * math.ceil(100 * 10 / (FORCING_BLOCK - 1))
+
+
+def _craft_in_waves():
+    from foilsim.waves import SeaState
+
+    sea = SeaState(significant_wave_height=1.5, encounter_angle=math.radians(60.0), seed=3)
+    return craft_in_sea(sea, perturbation=0.1, internal_step=1e-3, z0=0.01, theta0=0.002)
+
+
+def test_z_ddot_is_the_time_derivative_of_z_dot():
+    """Central difference of z_dot over one 1 ms RK4 step, flaps held, in waves.
+
+    Its truncation error is h^2/6 |d^3 z_dot/dt^3| (1.7e-7 s^2 x at most 26 m/s^5 on this run:
+    4e-6 m/s^2) plus the RK4 error (h^4) and the rounding of z_dot (1e-16 m/s / 1e-3 s):
+    1e-4 m/s^2 absolute bounds them with a margin of 20, 4e-5 of the largest |z_ddot| (2.6 m/s^2).
+    """
+    plant = _craft_in_waves()
+    u = (0.01, -0.005)
+    out = [plant.outputs(u)]
+    for _ in range(2000):
+        plant.advance(u, 1)
+        out.append(plant.outputs(u))
+    z_dot = np.array([o.z_dot for o in out])
+    z_ddot = np.array([o.z_ddot for o in out])
+    assert np.max(np.abs(z_ddot)) > 0.1  # the waves do accelerate the craft
+    np.testing.assert_allclose(z_ddot[1:-1], (z_dot[2:] - z_dot[:-2]) / 2e-3, rtol=0, atol=1e-4)
+
+
+def test_z_ddot_is_the_kernel_value_behind_the_lumped_disturbance():
+    """dist_z = z_ddot - f0 - (B00 u0 + B01 u1) with the nominal model of foilsim.plant.
+
+    The kernel computes dist_z from the same z_ddot in this order, so the identity holds to the
+    rounding of one subtraction of the size of the largest term (4 ulp of it)."""
+    from foilsim.plant import _flap_accelerations, _nominal_terms
+
+    plant = _craft_in_waves()
+    u = (0.02, 0.01)
+    for _ in range(50):
+        plant.advance(u, 5)
+        y = plant.outputs(u)
+        f0, _, b00, b01, _, _ = _nominal_terms(plant.nominal, _flap_accelerations(plant.nominal),
+                                              y.z, y.theta, y.z_dot, y.q)
+        bu = b00 * u[0] + b01 * u[1]
+        scale = max(abs(y.z_ddot), abs(f0), abs(bu))
+        assert y.dist_z == pytest.approx(y.z_ddot - f0 - bu, rel=0, abs=4 * np.spacing(scale))
+        assert plant.output_values(u)[8] == y.z_ddot

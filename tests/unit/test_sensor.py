@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from foilsim.closed_loop import LoopOptions, run_closed_loop
-from foilsim.sensor import CHANNELS, MotionSensor, SensorParameters
+from foilsim.sensor import (
+    ACC_Z_ACCURACY,
+    ACC_Z_BIAS,
+    ACC_Z_NOISE,
+    CHANNELS,
+    MotionSensor,
+    SensorParameters,
+)
 
 H = 0.005
 
@@ -243,3 +250,108 @@ def test_ideal_sensor_in_the_loop_measures_the_true_states():
     res = run_closed_loop(LoopOptions(stop_time=1.0))
     for c in CHANNELS:
         np.testing.assert_array_equal(res[f"{c}_meas"][1:], res[c][1:])
+
+
+# -- the optional vertical-acceleration channel acc_z ------------------------------------------
+def acc(**kwargs):
+    """Parameters with the acc_z channel on and the data-sheet defaults unless given."""
+    return SensorParameters(acc_z_enabled=True, **kwargs)
+
+
+def run_acc(sensor, values):
+    return np.array([sensor.step_acc_z(float(v)) for v in values])
+
+
+def test_acc_z_is_off_by_default_with_data_sheet_noise_and_bias():
+    p = SensorParameters()
+    assert not p.acc_z_enabled and p.ideal
+    # Kongsberg MRU acceleration accuracy 0.01 m/s^2 split into equal white and constant parts
+    assert math.hypot(p.acc_z_noise_std, p.acc_z_bias) == pytest.approx(ACC_Z_ACCURACY, rel=1e-15)
+    sensor = MotionSensor(p, H)
+    assert [sensor.step_acc_z(1.5) for _ in range(5)] == [0.0] * 5
+    assert "acc_z" not in sensor.get_state()
+
+
+def test_acc_z_noise_std_and_bias_match_over_many_samples():
+    n = 200_000
+    sensor = MotionSensor(acc(seed=11), H)
+    p = sensor.params
+    err = run_acc(sensor, np.full(n, -0.7)) + 0.7
+    # 5 standard errors: of the mean std/sqrt(n), of the std std/sqrt(2 n) (Gaussian); the
+    # subtraction of 0.7 adds at most 1e-16 m/s^2, far inside both
+    assert abs(err.mean() - p.acc_z_bias) < 5 * p.acc_z_noise_std / math.sqrt(n)
+    assert abs(err.std() / p.acc_z_noise_std - 1.0) < 5 / math.sqrt(2 * n)
+    e = (err - err.mean()) / err.std()
+    assert abs(np.mean(e[1:] * e[:-1])) < 5 / math.sqrt(n)  # white: lag-1 correlation
+
+
+def test_acc_z_sample_hold_delay_and_quantization_like_the_other_channels():
+    n, m, d, q = 60, 4, 2, 0.05
+    values = np.arange(n) * 0.013 - 0.2
+    p = acc(acc_z_noise_std=0.0, acc_z_bias=0.0, acc_z_quantization=q,
+            acc_z_sample_period=m * H, acc_z_delay=d)
+    out = run_acc(MotionSensor(p, H), values)
+    j = np.maximum(np.arange(n) // m - d, 0)
+    np.testing.assert_array_equal(out, np.round(values[j * m] / q) * q)
+    # the same stages on a four-channel sensor give the same numbers (one implementation)
+    four = MotionSensor(SensorParameters(quantization=(q,) * 4, sample_period=(m * H,) * 4,
+                                         delay=(d,) * 4), H)
+    np.testing.assert_array_equal(out, run(four, np.repeat(values[:, None], 4, 1))[:, 0])
+
+
+def test_acc_z_leaves_the_four_channels_bit_identical():
+    kw = dict(noise_std=(0.01, 1e-3, 0.02, 2e-3), bias=(0.0, 1e-4, 0.0, 0.0),
+              quantization=(0.01, 0.0, 0.0, 1e-4), sample_period=(10 * H, 2 * H, 2 * H, 2 * H),
+              delay=(1, 0, 0, 2), seed=9)
+    off = MotionSensor(SensorParameters(**kw), H)
+    on = MotionSensor(SensorParameters(acc_z_enabled=True, acc_z_sample_period=3 * H, **kw), H)
+    rows = ramp(200)
+    a = np.array([off.step(tuple(r)) for r in rows])
+    b = []
+    for k, r in enumerate(rows):
+        b.append(on.step(tuple(r)))
+        on.step_acc_z(0.1 * k)
+    assert np.array(b).tobytes() == a.tobytes()
+
+
+def test_acc_z_noise_is_seeded_and_independent_of_the_four_channels():
+    def noise(seed, std4):
+        s = MotionSensor(acc(noise_std=std4, seed=seed), H)
+        out = []
+        for _ in range(100):
+            s.step((0.0,) * 4)
+            out.append(s.step_acc_z(0.0))
+        return np.array(out)
+
+    np.testing.assert_array_equal(noise(4, (0.0,) * 4), noise(4, (0.01,) * 4))
+    assert not np.any(noise(4, (0.0,) * 4) == noise(5, (0.0,) * 4))
+
+
+def test_acc_z_state_round_trip_is_bit_exact():
+    sensor = MotionSensor(acc(acc_z_delay=2, acc_z_sample_period=2 * H, seed=3), H)
+    values = np.sin(np.arange(80) * 0.1)
+    run_acc(sensor, values[:17])
+    state = json.loads(json.dumps(sensor.get_state()))
+    ref = run_acc(sensor, values[17:])
+    fresh = MotionSensor(sensor.params, H)
+    fresh.set_state(state)
+    np.testing.assert_array_equal(run_acc(fresh, values[17:]), ref)
+    with pytest.raises(ValueError, match="MotionSensor.set_state: malformed acc_z"):
+        fresh.set_state({**state, "acc_z": {}})
+
+
+def test_acc_z_flat_names_and_bad_parameters():
+    flat = acc(acc_z_delay=3).flat()
+    assert flat["enable_acc_z"] is True and flat["delay_acc_z"] == 3
+    assert flat["noise_acc_z"] == ACC_Z_NOISE and flat["bias_acc_z"] == ACC_Z_BIAS
+    assert SensorParameters.from_flat(flat) == acc(acc_z_delay=3)
+    for kwargs, pattern in [({"acc_z_noise_std": -1.0}, r"noise_acc_z = -1.0 m/s\^2: allowed"),
+                            ({"acc_z_bias": math.nan}, r"bias_acc_z = nan"),
+                            ({"acc_z_delay": -1}, r"delay_acc_z = -1 samples: allowed"),
+                            ({"acc_z_enabled": "yes"}, r"enable_acc_z = 'yes'")]:
+        with pytest.raises(ValueError, match="MotionSensor: " + pattern):
+            SensorParameters(**kwargs)
+    with pytest.raises(ValueError, match="period_acc_z = 0.012 s: must be 0"):
+        MotionSensor(acc(acc_z_sample_period=0.012), H)
+    with pytest.raises(ValueError, match="input acc_z = inf m/s\\^2: must be finite"):
+        MotionSensor(acc(), H).step_acc_z(math.inf)
