@@ -37,6 +37,27 @@ def test_noisy_fmu_equals_the_core_bit_for_bit(fmu_dir):
         inst.close()
 
 
+
+def test_acc_z_channel_of_the_fmu_equals_the_core_and_leaves_the_others_unchanged(fmu_dir):
+    acc = {"enable_acc_z": True, "period_acc_z": 0.01, "delay_acc_z": 1, "quant_acc_z": 1e-3}
+    on = Instance(fmu_dir / "MotionSensor.fmu", parameters={**NOISY, **acc})
+    off = Instance(fmu_dir / "MotionSensor.fmu", parameters=NOISY)
+    core = CoreSensor(SensorParameters.from_flat({**NOISY, **acc}), H)
+    try:
+        for k in range(120):
+            u = inputs(k)
+            a = 0.4 * math.sin(0.07 * k)
+            for inst in (on, off):
+                inst.set(**u, z_ddot=a)
+                inst.step(H)
+            want = core.step(tuple(u[c] for c in CHANNELS))
+            assert tuple(on.get(*OUT)) == tuple(off.get(*OUT)) == want
+            assert on.get("acc_z_meas") == core.step_acc_z(a)
+            assert off.get("acc_z_meas") == 0.0
+    finally:
+        on.close()
+        off.close()
+
 def test_serialized_fmu_state_restores_the_noise_stream(fmu_dir):
     inst = Instance(fmu_dir / "MotionSensor.fmu", parameters=NOISY)
     try:

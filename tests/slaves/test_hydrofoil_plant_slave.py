@@ -112,3 +112,15 @@ def test_moment_scale_multiplies_the_pitch_disturbance_only():
     for k in range(40):
         assert base.do_step(k * 0.005, 0.005) and scaled.do_step(k * 0.005, 0.005)
     assert scaled.dist_theta != base.dist_theta
+
+
+def test_z_ddot_output_is_the_core_value_in_m_per_s2():
+    root = HydrofoilPlant(instance_name="x").to_xml()
+    sv = {s.get("name"): s for s in root.find("ModelVariables")}["z_ddot"]
+    assert sv.get("causality") == "output" and sv.find("Real").get("unit") == "m/s2"
+    slave = make(significant_wave_height=1.5, perturbation=0.1, seed=2)
+    for k in range(40):
+        slave.flap_fore, slave.flap_aft = 0.01, -0.01
+        assert slave.do_step(k * 0.005, 0.005)
+        assert slave.z_ddot == slave.core.outputs((0.01, -0.01)).z_ddot
+    assert slave.z_ddot != 0.0
