@@ -75,12 +75,12 @@ def closed_loop_records(step_size: float = 0.005):
         Component(
             "plant", "resources/HydrofoilPlant.fmu",
             real(flaps, "input", ("rad", "rad")) + real(meas, "output", meas_units)
-            + real(("dist_z", "dist_theta"), "output", ("m/s2", "rad/s2")),
+            + real(("dist_z", "dist_theta", "z_ddot"), "output", ("m/s2", "rad/s2", "m/s2")),
             "resources/plant.ssv",
         ),
         Component(
             "sensor", "resources/MotionSensor.fmu",
-            real(meas, "input", meas_units)
+            real(meas, "input", meas_units) + real(("z_ddot",), "input", ("m/s2",))
             + real(tuple(f"{m}_meas" for m in meas), "output", meas_units),
         ),
         Component(

@@ -70,6 +70,10 @@ def test_closed_loop_takes_the_scenario_and_parameters_win_over_it(fmu_dir):
     assert sensor["period_z"] == ("Real", scenario_parameters("physical")["sensor"]["period_z"])
     assert sensor["delay_z"] == ("Integer", 1)
     paper = closed_loop("afontsmc", fmu_dir).parameter_sets["sensor"].values
-    assert all(v == 0 for _, v in paper.values())  # paper: exact states
+    # paper: exact states; the acc_z channel is off in every scenario (its noise and bias keep
+    # their data-sheet defaults, unused while enable_acc_z is false)
+    assert paper["enable_acc_z"] == ("Boolean", False)
+    assert sensor["enable_acc_z"] == ("Boolean", False)
+    assert all(v == 0 for name, (_, v) in paper.items() if not name.endswith("_acc_z"))
     with pytest.raises(ValueError, match=r"choose one of paper, physical"):
         closed_loop("afontsmc", fmu_dir, scenario="nope")
