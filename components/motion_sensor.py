@@ -35,17 +35,17 @@ ACC_SOURCE = "docs/scenarios.md, Kongsberg Seatex MRU acceleration accuracy [M1]
 def _channel_variables(c, u, noise=0.0, bias=0.0, source=SOURCE):
     top, bias_top = SPANS[c]
     return [
-            Var(f"noise_{c}", "parameter", noise, u, f"std of the white noise on {c}, per sample",
-                low=0.0, high=top, source=source),
-            Var(f"bias_{c}", "parameter", bias, u, f"constant bias of {c}", low=-bias_top,
-                high=bias_top, source=source),
-            Var(f"quant_{c}", "parameter", 0.0, u, f"quantization step of {c}; 0 = none",
-                low=0.0, high=top, source=SOURCE),
-            Var(f"period_{c}", "parameter", 0.0, "s", f"sampling period of {c}; 0 = every "
-                "communication step, else a whole multiple of it", low=0.0, high=10.0,
-                source=SOURCE),
-            Var(f"delay_{c}", "parameter", 0, "1", f"transport delay of {c} in whole samples",
-                low=0, high=10_000, source=SOURCE),
+        Var(f"noise_{c}", "parameter", noise, u, f"std of the white noise on {c}, per sample",
+            low=0.0, high=top, source=source),
+        Var(f"bias_{c}", "parameter", bias, u, f"constant bias of {c}", low=-bias_top,
+            high=bias_top, source=source),
+        Var(f"quant_{c}", "parameter", 0.0, u, f"quantization step of {c}; 0 = none",
+            low=0.0, high=top, source=SOURCE),
+        Var(f"period_{c}", "parameter", 0.0, "s", f"sampling period of {c}; 0 = every "
+            "communication step, else a whole multiple of it", low=0.0, high=10.0,
+            source=SOURCE),
+        Var(f"delay_{c}", "parameter", 0, "1", f"transport delay of {c} in whole samples",
+            low=0, high=10_000, source=SOURCE),
     ]
 
 

@@ -124,7 +124,8 @@ def closed_loop_records(step_size: float = 0.005):
 # dependencies of the closed loop: only the actuator has direct feedthrough (cmd -> flap, excesses)
 CLOSED_LOOP_DEPS = {
     "reference": {},
-    "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta")},
+    "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta",
+                              "z_ddot")},
     "sensor": {f"{v}_meas": [] for v in ("z", "theta", "z_dot", "theta_dot")},
     "observer": {"dhat_z": [], "dhat_theta": []},
     "controller": {v: [] for v in ("cmd_fore", "cmd_aft", "s_z", "s_theta", "gain_hat")},
