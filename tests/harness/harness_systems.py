@@ -75,12 +75,12 @@ def closed_loop_records(step_size: float = 0.005):
         Component(
             "plant", "resources/HydrofoilPlant.fmu",
             real(flaps, "input", ("rad", "rad")) + real(meas, "output", meas_units)
-            + real(("dist_z", "dist_theta"), "output", ("m/s2", "rad/s2")),
+            + real(("dist_z", "dist_theta", "z_ddot"), "output", ("m/s2", "rad/s2", "m/s2")),
             "resources/plant.ssv",
         ),
         Component(
             "sensor", "resources/MotionSensor.fmu",
-            real(meas, "input", meas_units)
+            real(meas, "input", meas_units) + real(("z_ddot",), "input", ("m/s2",))
             + real(tuple(f"{m}_meas" for m in meas), "output", meas_units),
         ),
         Component(
@@ -124,7 +124,8 @@ def closed_loop_records(step_size: float = 0.005):
 # dependencies of the closed loop: only the actuator has direct feedthrough (cmd -> flap, excesses)
 CLOSED_LOOP_DEPS = {
     "reference": {},
-    "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta")},
+    "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta",
+                              "z_ddot")},
     "sensor": {f"{v}_meas": [] for v in ("z", "theta", "z_dot", "theta_dot")},
     "observer": {"dhat_z": [], "dhat_theta": []},
     "controller": {v: [] for v in ("cmd_fore", "cmd_aft", "s_z", "s_theta", "gain_hat")},
