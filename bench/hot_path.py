@@ -177,11 +177,12 @@ def kernels() -> list[str]:
     from foilsim.kernel import KERNEL
 
     simd = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    library, reason = build_round_library()
     return [
         f"plant, waves: foilsim._kernel (C, -ffp-contract=off) {KERNEL.__file__}",
         "observer, controllers, actuator, GL operators: Python floats, numpy elementwise ops "
         "and numpy's pairwise sum",
-        f"master round: C {build_round_library()[0] or build_round_library()[1]}",
+        f"master round: C {library or reason}",
         f"FMU {selected_layer().describe()}",
         f"numpy {np.__version__}, SIMD dispatch {','.join(simd) or 'baseline'}; OpenBLAS "
         f"{_openblas_core()} (neither is on a path that changes results: "

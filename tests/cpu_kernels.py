@@ -56,6 +56,11 @@ def environments() -> dict[str, dict[str, str]]:
     return out
 
 
+def other_environments() -> dict[str, dict[str, str]]:
+    """:func:`environments` without the default one (the ones to compare against it)."""
+    return {k: v for k, v in environments().items() if k != "default"}
+
+
 def run_under(script: str, extra: dict[str, str], timeout: float = 300.0) -> str:
     """stdout of ``python -c script`` (in the project root) with ``extra`` in its environment."""
     env = {**os.environ, **extra, "PYTHONHASHSEED": "0"}

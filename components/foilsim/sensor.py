@@ -383,13 +383,9 @@ class MotionSensor:
         for i in range(4):
             line = self._lines[i]
             if due[i]:
-                s = _sample(values[i], p.bias[i], p.noise_std[i],
-                            None if noise is None else noise[i], p.quantization[i],
-                            CHANNELS[i], UNITS[i])
-                if not line:
-                    line.extend([s] * line.maxlen)
-                else:
-                    line.append(s)
+                _push(line, _sample(values[i], p.bias[i], p.noise_std[i],
+                                    None if noise is None else noise[i], p.quantization[i],
+                                    CHANNELS[i], UNITS[i]))
             out.append(line[0])
         self._k = k + 1
         return out[0], out[1], out[2], out[3]
@@ -423,6 +419,15 @@ def _sample(s, bias, std, n, quant, channel, unit):
             )
         s = round(r) * quant
     return s
+
+
+def _push(line: deque, s: float) -> None:
+    """Stage 4: sample s into the delay line (the first sample fills it: the output before d
+    samples exist is the first one)."""
+    if not line:
+        line.extend([s] * line.maxlen)
+    else:
+        line.append(s)
 
 
 def _generator(seed: int, key: int) -> np.random.Generator:
@@ -497,11 +502,7 @@ class VerticalAccelerometer:
         k, p, line = self._k, self.params, self._line
         if k % self._m == 0:
             n = float(self._rng.standard_normal()) if p.acc_z_noise_std else None
-            s = _sample(float(z_ddot), p.acc_z_bias, p.acc_z_noise_std, n,
-                        p.acc_z_quantization, "acc_z", "m/s^2")
-            if not line:
-                line.extend([s] * line.maxlen)
-            else:
-                line.append(s)
+            _push(line, _sample(float(z_ddot), p.acc_z_bias, p.acc_z_noise_std, n,
+                                p.acc_z_quantization, "acc_z", "m/s^2"))
         self._k = k + 1
         return line[0]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from cpu_kernels import environments, run_under
+from cpu_kernels import other_environments, run_under
 
 SCRIPT = r'''
 import hashlib, json, sys
@@ -96,9 +96,9 @@ def reference():
     return _digests({})
 
 
-@pytest.mark.parametrize("name", [n for n in environments() if n != "default"])
+@pytest.mark.parametrize("name", other_environments())
 def test_same_bits_under_other_numpy_and_openblas_kernels(reference, name):
-    got = _digests(environments()[name])
+    got = _digests(other_environments()[name])
     differ = sorted(k for k in reference if got.get(k) != reference[k])
     assert not differ, f"{name}: {len(differ)} of {len(reference)} cases differ: {differ}"
 

@@ -12,7 +12,7 @@ are hashed in subprocesses under each setting and compared with the default run.
 from __future__ import annotations
 
 import pytest
-from cpu_kernels import environments, run_under
+from cpu_kernels import other_environments, run_under
 
 _PROBE = """
 import hashlib
@@ -46,9 +46,9 @@ def default_digest() -> str:
     return run_under(_PROBE, {})
 
 
-@pytest.mark.parametrize("label", [k for k in environments() if k != "default"])
+@pytest.mark.parametrize("label", other_environments())
 def test_same_sha256_under_other_cpu_dispatch(default_digest, label):
-    assert run_under(_PROBE, environments()[label]) == default_digest, label
+    assert run_under(_PROBE, other_environments()[label]) == default_digest, label
 
 
 def test_same_sha256_twice(default_digest):

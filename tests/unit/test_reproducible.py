@@ -11,7 +11,7 @@ any difference is ours: an order of operations left to a library.
 from __future__ import annotations
 
 import pytest
-from cpu_kernels import environments, run_under
+from cpu_kernels import other_environments, run_under
 
 SCRIPT = """
 import hashlib, sys
@@ -34,6 +34,6 @@ def default_digest() -> str:
     return run_under(SCRIPT, {})
 
 
-@pytest.mark.parametrize("label", [k for k in environments() if k != "default"])
+@pytest.mark.parametrize("label", other_environments())
 def test_closed_loop_bytes_do_not_depend_on_cpu_kernels(label, default_digest):
-    assert run_under(SCRIPT, environments()[label]) == default_digest, label
+    assert run_under(SCRIPT, other_environments()[label]) == default_digest, label
