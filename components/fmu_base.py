@@ -787,16 +787,7 @@ def declared_variables(cls, where: str, only=None) -> tuple[Var, ...]:
 
 def declared_values(slave, cls, only=None) -> dict:
     """The keyword arguments of ``cls`` read back from the slave's parameters (the inverse of
-    :func:`declared_variables`)."""
-    from foilsim.declarations import declared_parameters
+    :func:`declared_variables`, :func:`foilsim.declarations.from_external`)."""
+    from foilsim.declarations import external_names, from_external
 
-    values = {}
-    for f, info in declared_parameters(cls, only):
-        name = info.name or f.name
-        if info.choices is not None:
-            values[f.name] = info.choices[getattr(slave, name)]
-        elif isinstance(f.default, tuple):
-            values[f.name] = (getattr(slave, f"{name}_z"), getattr(slave, f"{name}_theta"))
-        else:
-            values[f.name] = getattr(slave, name)
-    return values
+    return from_external(cls, {n: getattr(slave, n) for n in external_names(cls, only)}, only)

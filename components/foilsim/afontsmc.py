@@ -187,9 +187,9 @@ class AntiWindupGains:
         [1e-150, inf): the denominator is never zero.
     excess : str
         Which excess delta_u the compensator gets (the caller passes it as ``excess``, read from
-        :attr:`Afontsmc.excess_source`): 'servo' (applied - commanded of the servo: its lag and
-        rate limit count as saturation; default) or 'position' (sat(commanded) - commanded, the
-        position saturation of eqs 17-18 only). Equal with the ideal servo.
+        :attr:`Afontsmc.excess_source`): 'position' (default: sat(commanded) - commanded, the
+        position saturation of eqs 17-18 only) or 'servo' (applied - commanded of the servo:
+        its lag and rate limit count as saturation too). Equal with the ideal servo.
     """
 
     enabled: bool = parameter(True, "1", None, "false removes the compensator (phi = 0, the "
@@ -209,8 +209,9 @@ class AntiWindupGains:
                                     "docs/decisions.md")
     eps_phi: float = parameter(1e-3, "rad", (1e-9, 1.0), "regularisation of 1/|phi|^2 -> "
                                "1/(|phi|^2 + eps_phi^2)", "docs/decisions.md")
-    excess: str = parameter("servo", "1", None, "excess fed to the compensator: servo (applied "
-                            "- commanded) or position (sat(commanded) - commanded, eqs 17-18)",
+    excess: str = parameter("position", "1", None, "excess fed to the compensator: position "
+                            "(default: sat(commanded) - commanded, eqs 17-18) or servo (applied "
+                            "- commanded, also the servo's lag and rate-limit error)",
                             "eqs 17-18; docs/decisions.md", choices=EXCESS_SOURCES,
                             name="antiwindup_excess")
 

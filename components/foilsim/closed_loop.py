@@ -1,4 +1,5 @@
-"""In-process closed loop (no FMI): reference, plant, sensor, observer, controller, actuator.
+"""In-process closed loop (no FMI): reference, plant, sensor, estimator, observer, controller,
+servo.
 
 The same sequence and semantics as the FMI master in Gauss-Seidel order, on the core objects, so
 it is the reference result for the co-simulation and the baseline of its overhead. Macro step h
@@ -13,16 +14,21 @@ Macro step k = 0 .. N-1 (values at t_{k+1}):
     plant.advance(flap_k, n_sub)                       -> y_{k+1} (outputs with flap_k applied)
     ref_{k+1}   = reference(t_{k+1})
     m_{k+1}     = sensor.step(y_{k+1})                 (measured y; ideal sensor: m = y exactly)
-    d_hat_{k+1} = observer(m_{k+1}, flap_k, ref_{k+1})            (applied flaps of the step)
-    cmd_{k+1}   = controller(m_{k+1}, ref_{k+1}, d_hat_{k+1}, excess_k)
+    a_{k+1}     = sensor.step_acc_z(z_ddot_{k+1})      (measured z_ddot; 0 when the channel is off)
+    x_{k+1}     = estimator.step(m_{k+1}, flap_k, a_{k+1})  (estimate; disabled: x = m exactly)
+    d_hat_{k+1} = observer(x_{k+1}, flap_k, ref_{k+1})            (applied flaps of the step)
+    cmd_{k+1}   = controller(x_{k+1}, ref_{k+1}, d_hat_{k+1}, excess_k)
     flap_{k+1}, excess_{k+1} = actuator.step(cmd_{k+1}, h)        (ideal: sat(cmd_{k+1}))
 
 excess is the one the controller names (``excess_source``, AFONTSMC's ``AntiWindupGains.excess``):
 the servo's applied - commanded, or the position saturation sat(cmd_{k+1}) - cmd_{k+1}.
 
 The motion sensor (:mod:`foilsim.sensor`, the MotionSensor FMU) samples once per macro step, from
-t_1 on, like the observer; its recorded outputs at t0 are 0 (the FMU's start values). Metrics are
-computed from the TRUE states (keys z, theta, ...), never from the measured ones (z_meas, ...).
+t_1 on, like the observer; its recorded outputs at t0 are 0 (the FMU's start values). The state
+estimator (:mod:`foilsim.estimator`, the StateEstimator FMU, off by default) ticks with it, in
+the same macro step (its tick 0 is the sensor's tick 0); its recorded outputs at t0 are 0 too.
+Metrics are computed from the TRUE states (keys z, theta, ...), never from the measured or
+estimated ones (z_meas, z_est, ...), except the estimation-error metrics (est_*_rmse).
 
 The plant is built by :func:`foilsim.plant.craft_in_sea`, the construction the HydrofoilPlant
 FMU uses too: true coefficients perturbed from one seed, waves from the same seed with the
@@ -52,6 +58,7 @@ from foilsim.controllers import (
     TsmcGains,
     make_controller,
 )
+from foilsim.estimator import EstimatorParameters, StateEstimator
 from foilsim.metrics import IN_PROCESS, TIME_TOL, MetricSettings, batch_metrics, convergence_time
 from foilsim.observer import DisturbanceObserver, ObserverParameters
 from foilsim.plant import NOMINAL, PlantDiverged, craft_in_sea
@@ -67,6 +74,7 @@ RESULT_KEYS = (
     "time", "z", "theta", "z_dot", "theta_dot", "z_ref", "theta_ref", "dist_z", "dist_theta",
     "dhat_z", "dhat_theta", "cmd_fore", "cmd_aft", "flap_fore", "flap_aft", "s_z", "s_theta",
     "gain_hat", "wave_elevation", "z_meas", "theta_meas", "z_dot_meas", "theta_dot_meas",
+    "acc_z_meas", "z_est", "theta_est", "z_dot_est", "theta_dot_est",
 )
 
 
@@ -120,6 +128,9 @@ class LoopOptions:
     sensor : SensorParameters
         Motion sensor between plant and observer/controller (``foilsim.sensor``). Default: ideal
         (exact states, the paper's setting).
+    estimator : EstimatorParameters
+        State estimator between the sensor and the observer/controller (``foilsim.estimator``).
+        Default: off (exact pass-through of the measurements).
     """
 
     controller: str = "afontsmc"
@@ -148,6 +159,7 @@ class LoopOptions:
     moment_scale: float = 1.0
     observer: ObserverParameters = field(default_factory=ObserverParameters)
     sensor: SensorParameters = field(default_factory=SensorParameters)
+    estimator: EstimatorParameters = field(default_factory=EstimatorParameters)
 
     def __post_init__(self):
         if self.controller not in CONTROLLER_KINDS:
@@ -169,6 +181,8 @@ class LoopOptions:
             raise ValueError(f"LoopOptions.reference = {self.reference!r}: ReferenceParameters")
         if not isinstance(self.sensor, SensorParameters):
             raise ValueError(f"LoopOptions.sensor = {self.sensor!r}: SensorParameters")
+        if not isinstance(self.estimator, EstimatorParameters):
+            raise ValueError(f"LoopOptions.estimator = {self.estimator!r}: EstimatorParameters")
 
     @property
     def n_steps(self) -> int:
@@ -208,7 +222,8 @@ def _build(opt: LoopOptions):
         )
     )
     sensor = MotionSensor(opt.sensor, opt.step)
-    return plant, sensor, observer, controller, servo, HeightReference(opt.reference)
+    estimator = StateEstimator(opt.estimator, opt.step, nominal)
+    return plant, sensor, estimator, observer, controller, servo, HeightReference(opt.reference)
 
 
 def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
@@ -232,7 +247,7 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     if not isinstance(options, LoopOptions):
         raise ValueError(f"run_closed_loop: options must be LoopOptions, got {options!r}")
     opt = options
-    plant, sensor, observer, controller, servo, reference = _build(opt)
+    plant, sensor, estimator, observer, controller, servo, reference = _build(opt)
     n, h, n_sub = opt.n_steps, opt.step, opt.n_sub
     # one tuple per sample, in RESULT_KEYS order (arrays built at the end); every component is
     # called through its Python-float form (step_values, output_values, evaluate_values: the
@@ -249,23 +264,26 @@ def run_closed_loop(options: LoopOptions = LoopOptions()) -> dict:
     z, th, z_dot, q, _, dist_z, dist_th, eta, _ = plant.output_values(flap)
     (zr, thr), _, _ = reference.evaluate_values(0.0)
     rows.append((0.0, z, th, z_dot, q, zr, thr, dist_z, dist_th, 0.0, 0.0, 0.0, 0.0, f0, f1,
-                 0.0, 0.0, 0.0, eta, 0.0, 0.0, 0.0, 0.0))  # sensor outputs' start values
+                 0.0, 0.0, 0.0, eta, *(0.0,) * 9))  # sensor and estimator start values
     advance, outputs, evaluate = plant.advance, plant.output_values, reference.evaluate_values
-    measure, observe = sensor.step, observer.step_values
+    measure, measure_acc, observe = sensor.step, sensor.step_acc_z, observer.step_values
+    estimate = estimator.step
     control, actuate, append = controller.step_values, servo.step_values, rows.append
     for k in range(1, n + 1):
         advance(flap, n_sub)
         t = k * h
-        z, th, z_dot, q, _, dist_z, dist_th, eta, _ = outputs(flap)
+        z, th, z_dot, q, _, dist_z, dist_th, eta, z_ddot = outputs(flap)
         ref, ref_dot, ref_ddot = evaluate(t)
         meas = measure((z, th, z_dot, q))
-        x1, x2 = (meas[0], meas[1]), (meas[2], meas[3])
+        acc = measure_acc(z_ddot)
+        e_z, e_th, e_zd, e_q, _, _ = estimate(meas, flap, acc)
+        x1, x2 = (e_z, e_th), (e_zd, e_q)
         d_hat = observe(x1, x2, flap, ref, ref_dot, ref_ddot)
         c0, c1, s0, s1, gain = control(x1, x2, ref, ref_dot, ref_ddot, d_hat, excess)
         f0, f1, e0, e1 = actuate((c0, c1), h)
         flap, excess = (f0, f1), (limit_excess((c0, c1)) if position else (e0, e1))
         append((t, z, th, z_dot, q, ref[0], ref[1], dist_z, dist_th, d_hat[0], d_hat[1], c0, c1,
-                f0, f1, s0, s1, gain, eta, *meas))
+                f0, f1, s0, s1, gain, eta, *meas, acc, e_z, e_th, e_zd, e_q))
     table = np.array(rows, dtype=float)
     return {key: np.ascontiguousarray(table[:, i]) for i, key in enumerate(RESULT_KEYS)}
 

@@ -23,7 +23,10 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ParameterInfo", "declared_parameters", "parameter", "parameter_info"]
+__all__ = [
+    "ParameterInfo", "declared_parameters", "external_names", "from_external", "parameter",
+    "parameter_info", "to_external",
+]
 
 _KEY = "foilsim.parameter"
 
@@ -75,3 +78,51 @@ def declared_parameters(cls, only=None) -> list[tuple[dataclasses.Field, Paramet
             raise ValueError(f"{cls.__name__}: no fields {sorted(unknown)}")
         fields = [f for f in fields if f.name in only]
     return [(f, parameter_info(f)) for f in fields]
+
+
+def external_names(cls, only=None) -> list[str]:
+    """The external (FMU) names of the fields of ``cls``: ``name`` or the field's own, a pair
+    field as ``<name>_z`` and ``<name>_theta``."""
+    out = []
+    for f, info in declared_parameters(cls, only):
+        name = info.name or f.name
+        out += [f"{name}_z", f"{name}_theta"] if isinstance(f.default, tuple) else [name]
+    return out
+
+
+def to_external(obj, only=None) -> dict[str, Any]:
+    """External name -> value of the declared fields of dataclass instance ``obj`` (a choice
+    as its index, a pair as two entries): the values an FMU's parameters hold for ``obj``."""
+    out: dict[str, Any] = {}
+    for f, info in declared_parameters(type(obj), only):
+        name, value = info.name or f.name, getattr(obj, f.name)
+        if info.choices is not None:
+            out[name] = info.choices.index(value)
+        elif isinstance(f.default, tuple):
+            out[f"{name}_z"], out[f"{name}_theta"] = value
+        else:
+            out[name] = value
+    return out
+
+
+def from_external(cls, values, only=None) -> dict[str, Any]:
+    """The keyword arguments of ``cls`` from external name -> value (the inverse of
+    :func:`to_external`; a choice index out of range is a ValueError naming the parameter)."""
+    kwargs: dict[str, Any] = {}
+    for f, info in declared_parameters(cls, only):
+        name = info.name or f.name
+        if info.choices is not None:
+            index = values[name]
+            if isinstance(index, str) and index in info.choices:
+                kwargs[f.name] = index
+                continue
+            if isinstance(index, bool) or not isinstance(index, int) or not (
+                    0 <= index < len(info.choices)):
+                raise ValueError(f"{cls.__name__}: {name} = {index!r}: allowed values are 0.."
+                                 f"{len(info.choices) - 1} ({', '.join(info.choices)})")
+            kwargs[f.name] = info.choices[index]
+        elif isinstance(f.default, tuple):
+            kwargs[f.name] = (values[f"{name}_z"], values[f"{name}_theta"])
+        else:
+            kwargs[f.name] = values[name]
+    return kwargs

@@ -81,10 +81,12 @@ _TUNE = "docs/decisions.md, 'State estimator' (tuned on estimation error)"
 
 @dataclass(frozen=True)
 class EstimatorParameters:
-    """Parameters of the estimator (module docstring). Defaults: the ``physical`` sensor."""
+    """Parameters of the estimator (module docstring). Default: off (pass-through, as the ideal
+    sensor); the noise defaults are the ``physical`` sensor's."""
 
-    enabled: bool = parameter(True, "1", None, "true = Kalman filter, false = exact "
-                              "pass-through of the measured inputs", "docs/decisions.md")
+    enabled: bool = parameter(False, "1", None, "true = Kalman filter, false (default, the "
+                              "paper's exact states) = exact pass-through of the measured inputs",
+                              "docs/decisions.md, 'State estimator'")
     noise_z: float = parameter(0.01, "m", (0.0, 10.0), "noise std of the z samples", _SRC)
     quant_z: float = parameter(0.01, "m", (0.0, 10.0), "quantization step of z", _SRC)
     period_z: float = parameter(0.05, "s", (0.0, 10.0), "sampling period of z (0 = every "
@@ -378,8 +380,9 @@ class StateEstimator:
         if not (_real(step) and step > 0):
             raise ValueError(f"{COMPONENT}: host step h = {step!r} s: must be finite and > 0")
         self.params, self.step_size = params, float(step)
-        self.schedule = sched = Schedule.of(params, self.step_size)
-        self.n = sched.n
+        # disabled: a pass-through, no schedule (its periods need not fit the host step)
+        self.schedule = sched = Schedule.of(params, self.step_size) if params.enabled else None
+        self.n = sched.n if params.enabled else N_BASE
         if params.enabled:
             self.a, self.b = linear_model(coeffs)
             self.f, self.g = discretize(self.a, self.b, self.step_size)

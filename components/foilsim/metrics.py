@@ -69,6 +69,11 @@ METRICS: dict[str, tuple[str, str]] = {
     "obs_force_mean_abs": ("m/s2", "mean(|dist_z - dhat_z|) of the in-loop observer"),
     "obs_moment_rmse": ("rad/s2", "sqrt(mean((dist_theta - dhat_theta)^2)), in-loop observer"),
     "obs_moment_mean_abs": ("rad/s2", "mean(|dist_theta - dhat_theta|), in-loop observer"),
+    "est_z_rmse": ("m", "sqrt(mean((z_seen - z)^2)): error of the heave the observer and the "
+                   "controller read (estimate, measurement or, ideal, the true state)"),
+    "est_theta_rmse": ("deg", "as est_z_rmse, pitch"),
+    "est_z_dot_rmse": ("m/s", "as est_z_rmse, heave rate z_dot"),
+    "est_theta_dot_rmse": ("deg/s", "as est_z_rmse, pitch rate"),
     "zone_ec_z": ("1", "fraction of window samples with |e1_z| < terminal_eps (e1 = what the "
                   "controller sees - reference): the terminal term acts linearly"),
     "zone_ec_theta": ("1", "as zone_ec_z, pitch channel"),
@@ -87,6 +92,8 @@ METRICS: dict[str, tuple[str, str]] = {
 """name -> (unit, definition) of every metric."""
 _OBSERVER_METRICS = ("force_rmse", "force_mean_abs", "moment_rmse", "moment_mean_abs")
 _TRACKING_METRICS = ("reach_time", "track_rmse", "peak_error")
+_ESTIMATED = ("z", "theta", "z_dot", "theta_dot")
+"""The states whose estimation error est_<state>_rmse is (angles in deg)."""
 _REQUIRED = ("time", "z", "z_ref", "theta", "theta_ref", "flap_fore", "flap_aft")
 
 
@@ -96,7 +103,9 @@ class Signals:
 
     ``observers``: (metric prefix, dhat_z column, dhat_theta column) per disturbance observer;
     prefix 'obs' is the in-loop one. ``seen_z``, ``seen_theta``: what the controller sees (the
-    zone fractions); ``s_z``, ``s_theta``: its sliding variables.
+    zone fractions); ``s_z``, ``s_theta``: its sliding variables; ``est_*``: the four states the
+    observer and the controller read, against the true ``z``, ``theta``, ``z_dot``,
+    ``theta_dot`` (the est_*_rmse metrics).
     """
 
     time: str = "time"
@@ -117,13 +126,20 @@ class Signals:
     seen_theta: str | None = None
     s_z: str | None = "s_z"
     s_theta: str | None = "s_theta"
+    z_dot: str | None = "z_dot"
+    theta_dot: str | None = "theta_dot"
+    est_z: str | None = "z_est"
+    est_theta: str | None = "theta_est"
+    est_z_dot: str | None = "z_dot_est"
+    est_theta_dot: str | None = "theta_dot_est"
 
     def columns(self) -> dict[str, str | None]:
         """role -> column name of every role (observer roles are '<prefix>.dhat_z', ...)."""
         out = {k: getattr(self, k) for k in (
             "time", "z", "z_ref", "theta", "theta_ref", "flap_fore", "flap_aft", "cmd_fore",
             "cmd_aft", "saturated_fore", "saturated_aft", "dist_z", "dist_theta", "seen_z",
-            "seen_theta", "s_z", "s_theta")}
+            "seen_theta", "s_z", "s_theta", "z_dot", "theta_dot",
+            *(f"est_{c}" for c in _ESTIMATED))}
         for prefix, dz, dt in self.observers:
             out[f"{prefix}.dhat_z"], out[f"{prefix}.dhat_theta"] = dz, dt
         return out
@@ -274,6 +290,7 @@ class MetricAccumulator:
             self._sum(f"{key}1", np.abs(e))
         self._flaps(block, w)
         self._observers(block, w)
+        self._estimates(block, w)
         if self.settings.zone_thresholds is not None:
             self._zones(block, w)
 
@@ -308,6 +325,14 @@ class MetricAccumulator:
                 e = block[f"dist_{dist}"][w] - block[f"{p}.dhat_{dist}"][w]
                 self._sum(f"{p}.{label}2", e * e)
                 self._sum(f"{p}.{label}1", np.abs(e))
+
+    def _estimates(self, block, w) -> None:
+        for c in _ESTIMATED:
+            if {c, f"est_{c}"} <= self.roles:
+                e = block[f"est_{c}"][w] - block[c][w]
+                if c.startswith("theta"):
+                    e = e * RAD2DEG
+                self._sum(f"est_{c}2", e * e)
 
     def _zones(self, block, w) -> None:
         ec, eps = self.settings.zone_thresholds
@@ -365,6 +390,9 @@ class MetricAccumulator:
                     math.nan)
                 m[f"{p}_{label}_mean_abs"] = (_ratio(s.get(f"{p}.{label}1", 0.0), n) if found
                                               else math.nan)
+        for state in _ESTIMATED:
+            m[f"est_{state}_rmse"] = (_root(s.get(f"est_{state}2", 0.0), n)
+                                      if {state, f"est_{state}"} <= self.roles else math.nan)
         if self.settings.zone_thresholds is not None:
             for zone in ("ec", "eps"):
                 for chan in ("z", "theta"):

@@ -454,6 +454,8 @@ SYSTEM_SIGNALS = Signals(
     dist_z="plant.dist_z", dist_theta="plant.dist_theta",
     observers=(("obs", "observer.dhat_z", "observer.dhat_theta"),),
     s_z="controller.s_z", s_theta="controller.s_theta",
+    z_dot="plant.z_dot", theta_dot="plant.theta_dot", est_z="estimator.z",
+    est_theta="estimator.theta", est_z_dot="estimator.z_dot", est_theta_dot="estimator.theta_dot",
 )
 """The columns of the closed-loop system (:mod:`foilcosim.system`) the metrics read."""
 

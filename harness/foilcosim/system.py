@@ -1,22 +1,27 @@
 """The closed-loop FSHC system of the paper (Fig. 2) as typed SSP records, and its SSP files.
 
     HeightReference -> controller -> FlapActuator -> HydrofoilPlant
-                        ^  ^   ^          |  excess        |  z, theta, z_dot, theta_dot (true)
-                        |  |   +----------+                v
-                        |  +----- measured z, ... ---- MotionSensor
-                        |                                  |  z_meas, ... -> z, theta, ...
+                        ^  ^   ^          |  excess        |  z, theta, z_dot, theta_dot,
+                        |  |   +----------+                v  z_ddot (true)
+                        |  |                          MotionSensor
+                        |  |                               |  z_meas, ..., acc_z_meas
+                        |  +---- z, theta, ... ---- StateEstimator <- applied flaps
+                        |                                  |
                         +----- dhat ----- DisturbanceObserver <- applied flaps, reference
 
 Component names (the contract of every study, override and third-party run): ``reference``,
-``plant``, ``sensor``, ``observer``, ``controller``, ``actuator``, declared in that order so that
-the Gauss-Seidel order is reference -> plant -> sensor -> observer -> controller -> actuator
-(sampled-data loop without extra delay; see docs/decisions.md). The observer and the controller
-read the sensor's outputs (``sensor.z_meas`` -> ``z`` etc.); the plant's own outputs stay the
-true states, recorded for the metrics. The plant's true vertical acceleration ``z_ddot`` feeds
-the sensor's optional acc_z channel (off in every scenario: ``sensor.acc_z_meas`` stays 0 and
-nothing reads it). With its defaults the sensor passes the states through
-bit for bit (docs/decisions.md, "Motion sensor"). The three controllers have identical ports, so a
-system differs from another only by the controller component's ``source``.
+``plant``, ``sensor``, ``estimator``, ``observer``, ``controller``, ``actuator``, declared in that
+order so that the Gauss-Seidel order is reference -> plant -> sensor -> estimator -> observer ->
+controller -> actuator (sampled-data loop without extra delay; the estimator ticks in the same
+macro step as the sensor; see docs/decisions.md). The observer and the controller read the
+estimator's outputs (``estimator.z`` -> ``z`` etc.), the estimator the sensor's
+(``sensor.z_meas`` -> ``z_meas``) and the applied flaps; the plant's own outputs stay the true
+states, recorded for the metrics. The plant's true vertical acceleration ``z_ddot`` feeds the
+sensor's optional acc_z channel, read by the estimator only with ``use_acc_z``. With their
+defaults the sensor and the estimator pass the states through bit for bit (docs/decisions.md,
+"Motion sensor", "State estimator"), so the archives' defaults are the paper's loop. The three
+controllers have identical ports, so a system differs from another only by the controller
+component's ``source``.
 
 Connectors and parameter sets are derived from the FMUs' model descriptions (names, causality,
 types, units and start values are declared once, in the FMU scripts); the .ssv of each component
@@ -52,10 +57,11 @@ FIXED_COMPONENTS = {
     "reference": "HeightReference",
     "plant": "HydrofoilPlant",
     "sensor": "MotionSensor",
+    "estimator": "StateEstimator",
     "observer": "DisturbanceObserver",
     "actuator": "FlapActuator",
 }
-ORDER = ("reference", "plant", "sensor", "observer", "controller", "actuator")
+ORDER = ("reference", "plant", "sensor", "estimator", "observer", "controller", "actuator")
 SSP_SOURCES = ROOT / "ssp" / "ClosedLoop"
 SYSTEM_NAME = "FshcClosedLoop"
 DEFAULT_STEP = 0.005  # macro step [s] (docs/model.md section 8)
@@ -69,13 +75,14 @@ def _connections() -> tuple[Connection, ...]:
     wires = []
     wires += [("plant", v, "sensor", v) for v in _MEAS]
     wires += [("plant", "z_ddot", "sensor", "z_ddot")]  # the optional acc_z channel's input
+    wires += [("sensor", f"{v}_meas", "estimator", f"{v}_meas") for v in (*_MEAS, "acc_z")]
     for target in ("controller", "observer"):
         wires += [("reference", v, target, v) for v in _REF]
-        wires += [("sensor", f"{v}_meas", target, v) for v in _MEAS]
+        wires += [("estimator", v, target, v) for v in _MEAS]
     wires += [("observer", v, "controller", v) for v in ("dhat_z", "dhat_theta")]
     wires += [("controller", v, "actuator", v) for v in ("cmd_fore", "cmd_aft")]
     for v in ("flap_fore", "flap_aft"):
-        wires += [("actuator", v, "plant", v), ("actuator", v, "observer", v)]
+        wires += [("actuator", v, target, v) for target in ("plant", "estimator", "observer")]
     wires += [("actuator", v, "controller", v) for v in ("excess_fore", "excess_aft",
                                                          "limit_excess_fore", "limit_excess_aft")]
     return tuple(Connection(*w) for w in wires)

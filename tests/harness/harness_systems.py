@@ -58,8 +58,8 @@ def mock_system(components, connections, step_size=0.125, stop_time=1.0, paramet
 def closed_loop_records(step_size: float = 0.005):
     """The paper's closed loop (issues 3-5 port names) as records, for FMU-free tests.
 
-    Declared reference, plant, sensor, observer, controller, actuator; parameter sets for plant
-    and controller.
+    Declared reference, plant, sensor, estimator, observer, controller, actuator; parameter sets
+    for plant and controller.
     """
     ref = ("z_ref", "z_ref_dot", "z_ref_ddot", "theta_ref", "theta_ref_dot", "theta_ref_ddot")
     ref_units = ("m", "m/s", "m/s2", "rad", "rad/s", "rad/s2")
@@ -81,7 +81,14 @@ def closed_loop_records(step_size: float = 0.005):
         Component(
             "sensor", "resources/MotionSensor.fmu",
             real(meas, "input", meas_units) + real(("z_ddot",), "input", ("m/s2",))
-            + real(tuple(f"{m}_meas" for m in meas), "output", meas_units),
+            + real(tuple(f"{m}_meas" for m in meas), "output", meas_units)
+            + real(("acc_z_meas",), "output", ("m/s2",)),
+        ),
+        Component(
+            "estimator", "resources/StateEstimator.fmu",
+            real(tuple(f"{m}_meas" for m in meas), "input", meas_units)
+            + real(("acc_z_meas",), "input", ("m/s2",)) + real(flaps, "input", ("rad", "rad"))
+            + real(meas, "output", meas_units),
         ),
         Component(
             "observer", "resources/DisturbanceObserver.fmu",
@@ -126,7 +133,8 @@ CLOSED_LOOP_DEPS = {
     "reference": {},
     "plant": {v: [] for v in ("z", "theta", "z_dot", "theta_dot", "dist_z", "dist_theta",
                               "z_ddot")},
-    "sensor": {f"{v}_meas": [] for v in ("z", "theta", "z_dot", "theta_dot")},
+    "sensor": {f"{v}_meas": [] for v in ("z", "theta", "z_dot", "theta_dot", "acc_z")},
+    "estimator": {v: [] for v in ("z", "theta", "z_dot", "theta_dot")},
     "observer": {"dhat_z": [], "dhat_theta": []},
     "controller": {v: [] for v in ("cmd_fore", "cmd_aft", "s_z", "s_theta", "gain_hat")},
     "actuator": {

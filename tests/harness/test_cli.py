@@ -73,7 +73,7 @@ def test_bad_option_values_exit_2_naming_the_option(capsys, argv, words):
 @pytest.mark.fmu
 @pytest.mark.parametrize("assignment, words", [
     ("actuator.limit_forx=0.1", ["actuator.limit_forx", "limit_fore"]),  # close name offered
-    ("nope.x=1", ["nope", "reference, plant, sensor, observer, controller, actuator"]),
+    ("nope.x=1", ["nope", "reference, plant, sensor, estimator, observer, controller, actuator"]),
     ("actuator.limit_fore=abc", ["actuator.limit_fore", "abc", "not a number"]),
     ("plant.z=1", ["plant.z", "causality output"]),
 ])

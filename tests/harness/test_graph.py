@@ -32,7 +32,8 @@ def test_closed_loop_gauss_seidel_order_is_the_physical_one():
     system = closed_loop_records()
     assert feedthrough_components(system, CLOSED_LOOP_DEPS) == ["actuator"]
     order = gauss_seidel_order(system, CLOSED_LOOP_DEPS)
-    assert order == ["reference", "plant", "sensor", "observer", "controller", "actuator"]
+    assert order == ["reference", "plant", "sensor", "estimator", "observer", "controller",
+                     "actuator"]
 
 
 def test_closed_loop_order_also_with_feedthrough_observer_and_controller():
@@ -45,19 +46,20 @@ def test_closed_loop_order_also_with_feedthrough_observer_and_controller():
     system = closed_loop_records()
     feedthrough_order(system, deps)  # no algebraic loop
     assert gauss_seidel_order(system, deps) == [
-        "reference", "plant", "sensor", "observer", "controller", "actuator",
+        "reference", "plant", "sensor", "estimator", "observer", "controller", "actuator",
     ]
 
 
 def test_cycle_breaking_rule_follows_declaration_order():
     # declared backwards: reference (no inputs) is ready first; then the loop is blocked and the
     # earliest-declared state component (controller) is placed, after which Kahn continues:
-    # actuator (driven by controller only), plant (by actuator), sensor (by plant), observer (by
-    # sensor, actuator).
+    # actuator (driven by controller only), plant (by actuator), sensor (by plant), estimator
+    # (by sensor, actuator), observer (by estimator, actuator).
     system = _reordered(closed_loop_records(),
-                        ["actuator", "controller", "observer", "sensor", "plant", "reference"])
+                        ["actuator", "controller", "observer", "estimator", "sensor", "plant",
+                         "reference"])
     assert gauss_seidel_order(system, CLOSED_LOOP_DEPS) == [
-        "reference", "controller", "actuator", "plant", "sensor", "observer",
+        "reference", "controller", "actuator", "plant", "sensor", "estimator", "observer",
     ]
 
 
@@ -119,15 +121,16 @@ def test_loop_through_state_components_is_not_algebraic():
 
 def test_explicit_order_must_be_a_permutation():
     system = closed_loop_records()
-    good = ["actuator", "plant", "sensor", "reference", "observer", "controller"]
+    good = ["actuator", "plant", "sensor", "estimator", "reference", "observer", "controller"]
     assert gauss_seidel_order(system, CLOSED_LOOP_DEPS, good) == good
     with pytest.raises(ValueError, match=r"missing \['controller'\].*unknown \['ctrl'\]"):
         gauss_seidel_order(system, CLOSED_LOOP_DEPS,
-                           ["reference", "plant", "sensor", "observer", "ctrl", "actuator"])
+                           ["reference", "plant", "sensor", "estimator", "observer", "ctrl",
+                            "actuator"])
     with pytest.raises(ValueError, match=r"repeated \['plant'\]"):
         gauss_seidel_order(system, CLOSED_LOOP_DEPS,
-                           ["reference", "plant", "plant", "sensor", "observer", "controller",
-                            "actuator"])
+                           ["reference", "plant", "plant", "sensor", "estimator", "observer",
+                            "controller", "actuator"])
 
 
 def test_output_dependencies_from_model_structure():

@@ -3,7 +3,10 @@
 import math
 
 import pytest
+from afontsmc_controller import AfontsmcController as AfontsmcSlave
+from flap_actuator import FlapActuator as ActuatorSlave
 from motion_sensor import MotionSensor as SensorSlave
+from state_estimator import StateEstimator as EstimatorSlave
 
 from foilcosim.scenarios import (
     SCENARIOS,
@@ -16,31 +19,49 @@ from foilsim.closed_loop import LoopOptions
 from foilsim.sensor import SensorParameters
 
 
-def test_the_two_scenarios_paper_first():
-    assert scenario_names() == ("paper", "physical")
+PHYSICAL = ("physical", "physical-unfiltered", "physical-accel")
+SLAVES = {"sensor": SensorSlave, "estimator": EstimatorSlave, "actuator": ActuatorSlave,
+          "controller": AfontsmcSlave}
+
+
+def test_the_scenarios_paper_first():
+    assert scenario_names() == ("paper", *PHYSICAL)
     assert scenario_parameters("paper") == {}  # the paper is the FMUs' defaults
 
 
 def test_unknown_scenario_names_the_allowed_ones():
     with pytest.raises(ValueError, match=r"scenario 'real' is unknown: choose one of paper, "
-                                         r"physical"):
+                                         r"physical, physical-unfiltered, physical-accel"):
         scenario_parameters("real")
 
 
-def test_every_physical_value_has_a_source_and_is_inside_the_fmu_range():
-    sensor_vars = {v.name: v for v in SensorSlave.VARIABLES}
-    physical = SCENARIOS["physical"]
-    assert set(physical.settings) == {"actuator", "sensor"}
-    for comp, settings in physical.settings.items():
-        for name, setting in settings.items():
-            assert setting.source.strip(), (comp, name)
-            assert "docs/scenarios.md" in setting.source
-            if comp == "sensor":
-                sensor_vars[name].check(setting.value, "MotionSensor")  # raises if outside
+@pytest.mark.parametrize("name", PHYSICAL)
+def test_every_physical_value_has_a_source_and_is_inside_the_fmu_range(name):
+    scenario = SCENARIOS[name]
+    expected = {"actuator", "sensor", "controller"} | (
+        set() if name == "physical-unfiltered" else {"estimator"})
+    assert set(scenario.settings) == expected
+    for comp, settings in scenario.settings.items():
+        variables = {v.name: v for v in SLAVES[comp].VARIABLES}
+        for pname, setting in settings.items():
+            assert "docs/" in setting.source or "= sensor." in setting.source, (comp, pname)
+            variables[pname].check(setting.value, comp)  # raises if unknown or outside
     # a servo slower than ideal, and a sensor that is not exact
-    act = physical.parameters()["actuator"]
+    act = scenario.parameters()["actuator"]
     assert act["rate_limit"] > 0 and act["time_constant"] > 0
-    assert not SensorParameters.from_flat(physical.parameters()["sensor"]).ideal
+    assert not SensorParameters.from_flat(scenario.parameters()["sensor"]).ideal
+
+
+@pytest.mark.parametrize("name", ["physical", "physical-accel"])
+def test_the_estimator_is_told_the_sensors_noise_and_schedule(name):
+    p = scenario_parameters(name)
+    sensor = SensorParameters.from_flat(p["sensor"]).flat()
+    est = p["estimator"]
+    shared = [n for n in est if n in sensor]
+    assert len(shared) == 18  # four channels x (noise, quant, period, delay), acc noise, period
+    assert all(est[n] == sensor[n] for n in shared)
+    assert est["enabled"] is True
+    assert est.get("use_acc_z", False) == sensor["enable_acc_z"] == (name == "physical-accel")
 
 
 def test_scenario_parameters_returns_a_fresh_copy():
@@ -57,7 +78,10 @@ def test_loop_options_apply_the_scenario_to_the_in_process_loop():
     assert opt.rate_limit == p["actuator"]["rate_limit"]
     assert opt.time_constant == p["actuator"]["time_constant"]
     assert opt.sensor == SensorParameters.from_flat(p["sensor"])
+    assert opt.estimator.enabled and opt.estimator.noise_z == p["sensor"]["noise_z"]
+    assert opt.common.zone_rule == "terminal"
     assert (opt.controller, opt.stop_time) == ("tsmc", 3.0)
+    assert not loop_options("physical-unfiltered", base).estimator.enabled
     assert math.isclose(math.degrees(opt.rate_limit), 30.0, rel_tol=1e-12)
 
 
@@ -70,10 +94,13 @@ def test_closed_loop_takes_the_scenario_and_parameters_win_over_it(fmu_dir):
     assert sensor["period_z"] == ("Real", scenario_parameters("physical")["sensor"]["period_z"])
     assert sensor["delay_z"] == ("Integer", 1)
     paper = closed_loop("afontsmc", fmu_dir).parameter_sets["sensor"].values
-    # paper: exact states; the acc_z channel is off in every scenario (its noise and bias keep
-    # their data-sheet defaults, unused while enable_acc_z is false)
+    # paper: exact states; the acc_z channel is on only in 'physical-accel' (its noise and
+    # bias keep their data-sheet defaults, unused while enable_acc_z is false)
     assert paper["enable_acc_z"] == ("Boolean", False)
     assert sensor["enable_acc_z"] == ("Boolean", False)
+    accel = closed_loop("afontsmc", fmu_dir, scenario="physical-accel").parameter_sets
+    assert accel["sensor"].values["enable_acc_z"] == ("Boolean", True)
+    assert accel["estimator"].values["use_acc_z"] == ("Boolean", True)
     assert all(v == 0 for name, (_, v) in paper.items() if not name.endswith("_acc_z"))
-    with pytest.raises(ValueError, match=r"choose one of paper, physical"):
+    with pytest.raises(ValueError, match=r"choose one of paper, physical, "):
         closed_loop("afontsmc", fmu_dir, scenario="nope")

@@ -36,7 +36,7 @@ def test_every_archive_runs_through_the_master(fmu_dir, tmp_path):
     for archive in archives:
         system = read_ssp(archive)
         assert [c.name for c in system.components] == [
-            "reference", "plant", "sensor", "observer", "controller", "actuator"
+            "reference", "plant", "sensor", "estimator", "observer", "controller", "actuator"
         ]
         assert system.experiment.step_size == 0.005
         result = simulate(system, None, MasterOptions(), stop_time=0.5)

@@ -171,8 +171,8 @@ def test_case_system_wires_the_extra_observers_like_the_loop_observer(fmu_dir):
     case = studies.observer_cases(StudySettings.quick_settings("/tmp", fmu_dir))[0]
     system, options = studies.case_system(case, fmu_dir)
     names = system.component_names
-    assert names[:4] == ["reference", "plant", "sensor", "observer"]
-    assert names[4:13] == [n for n, _ in case.extra_observers]  # right after 'observer'
+    assert names[:5] == ["reference", "plant", "sensor", "estimator", "observer"]
+    assert names[5:14] == [n for n, _ in case.extra_observers]  # right after 'observer'
     loop_inputs = sorted((c.start_element, c.start_connector, c.end_connector)
                          for c in system.connections if c.end_element == "observer")
     for name, params in case.extra_observers:

@@ -18,7 +18,8 @@ OUTPUTS = ("z", "theta", "z_dot", "theta_dot", "d_z", "d_theta", "innovation_z",
 
 
 def make(**params):
-    return initialized(StateEstimator, "estimator", **params)
+    """An initialized slave, the filter on unless ``enabled`` says otherwise."""
+    return initialized(StateEstimator, "estimator", **{"enabled": True, **params})
 
 
 def feed(slave, k):
@@ -54,7 +55,7 @@ def test_no_direct_feedthrough_and_outputs_start_at_zero():
 
 def test_slave_equals_the_core_sample_for_sample_with_the_accelerometer():
     slave = make(use_acc_z=True, noise_acc_z=0.05)
-    core = CoreEstimator(EstimatorParameters(use_acc_z=True, noise_acc_z=0.05), H)
+    core = CoreEstimator(EstimatorParameters(enabled=True, use_acc_z=True, noise_acc_z=0.05), H)
     for k in range(100):
         args = feed(slave, k)
         assert slave.do_step(k * H, H), errors(slave)
@@ -71,7 +72,7 @@ def test_disabled_passes_the_measurements_through_bit_for_bit():
 
 def test_a_longer_communication_step_is_several_ticks_with_the_inputs_held():
     slave = make()
-    core = CoreEstimator(EstimatorParameters(), H)
+    core = CoreEstimator(EstimatorParameters(enabled=True), H)
     args = feed(slave, 0)
     assert slave.do_step(0.0, H)
     core_outputs(core, *args)

@@ -1,7 +1,7 @@
 """The full system through the real FMUs and our master equals the in-process loop, bit for bit.
 
 Both run the same core objects in the same sequence (Gauss-Seidel order reference -> plant ->
-sensor -> observer -> controller -> actuator, docs/decisions.md), so any difference would be an
+sensor -> estimator -> observer -> controller -> actuator, docs/decisions.md), so any difference would be an
 adapter bug: a parameter mapped wrongly, a lost digit in a start value, a time computed
 differently. With the sensor's defaults (exact pass-through) this is today's loop; with noise,
 bias, sampling, delay and quantization on, the sensor FMU and the in-process sensor must draw the
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from foilcosim.master import MasterOptions, simulate
-from foilcosim.scenarios import loop_options, scenario_parameters
+from foilcosim.scenarios import SCENARIOS, loop_options, scenario_parameters
 from foilcosim.system import CONTROLLERS, ORDER, closed_loop
 from foilsim.closed_loop import LoopOptions, run_closed_loop
 from foilsim.sensor import SensorParameters
@@ -28,6 +28,8 @@ SIGNALS = {
     "actuator.flap_fore": "flap_fore", "actuator.flap_aft": "flap_aft",
     "sensor.z_meas": "z_meas", "sensor.theta_meas": "theta_meas",
     "sensor.z_dot_meas": "z_dot_meas", "sensor.theta_dot_meas": "theta_dot_meas",
+    "sensor.acc_z_meas": "acc_z_meas", "estimator.z": "z_est", "estimator.theta": "theta_est",
+    "estimator.z_dot": "z_dot_est", "estimator.theta_dot": "theta_dot_est",
 }
 # Every stage of the sensor on, on every channel (different periods and delays per channel).
 NOISY = {
@@ -67,8 +69,9 @@ def test_every_fmu_runs_at_a_1ms_macro_step(fmu_dir, kind):
             np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)
 
 
-def test_the_sensor_sits_between_plant_and_observer():
-    assert ORDER.index("plant") < ORDER.index("sensor") < ORDER.index("observer")
+def test_the_sensor_and_the_estimator_sit_between_plant_and_observer():
+    assert (ORDER.index("plant") < ORDER.index("sensor") < ORDER.index("estimator")
+            < ORDER.index("observer"))
 
 
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
@@ -86,16 +89,19 @@ def test_fmi_run_equals_in_process_loop_with_a_noisy_sensor(fmu_dir, kind):
         np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)
 
 
+@pytest.mark.parametrize("scenario", [s for s in SCENARIOS if s != "paper"])
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
-def test_fmi_run_equals_in_process_loop_in_the_physical_scenario(fmu_dir, kind):
-    # the 'physical' scenario (servo lag and rate limit, sensor) through both paths
+def test_fmi_run_equals_in_process_loop_in_every_physical_scenario(fmu_dir, kind, scenario):
+    # servo lag and rate limit, sensor, estimator (and accelerometer) through both paths
     stop = 1.0
-    system = closed_loop(kind, fmu_dir, scenario="physical")
+    system = closed_loop(kind, fmu_dir, scenario=scenario)
     assert system.parameter_sets["actuator"].values["rate_limit"][1] == pytest.approx(
-        scenario_parameters("physical")["actuator"]["rate_limit"], rel=0, abs=0)
+        scenario_parameters(scenario)["actuator"]["rate_limit"], rel=0, abs=0)
     fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
-    fmi = simulate(system, fmus, MasterOptions(), stop_time=stop)
-    ref = run_closed_loop(loop_options("physical", LoopOptions(controller=kind, stop_time=stop)))
+    fmi = simulate(system, fmus, MasterOptions(record=tuple(SIGNALS)), stop_time=stop)
+    ref = run_closed_loop(loop_options(scenario, LoopOptions(controller=kind, stop_time=stop)))
+    filtered = "estimator" in scenario_parameters(scenario)
+    # the estimator acts only where the scenario turns it on
+    assert np.array_equal(ref["z_est"], ref["z_meas"]) != filtered
     for fmi_name, ref_name in SIGNALS.items():
-        if fmi_name in fmi:
-            np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)
+        np.testing.assert_array_equal(fmi[fmi_name], ref[ref_name], err_msg=fmi_name)

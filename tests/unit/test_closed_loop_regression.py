@@ -3,9 +3,10 @@
 Each case runs :func:`foilsim.closed_loop.run_closed_loop` for 1.5 s (300 macro steps) and
 compares every recorded signal, sampled every :data:`STRIDE` steps, with the values stored in
 ``tests/data/closed_loop_regression.json``. The cases: the three controllers and their variants
-in the 'paper' scenario (ideal servo and sensor) and the 'physical' one (rate-limited lagging
-servo, noisy sampled sensor; its values are written here so that the pin does not move with
-``foilcosim.scenarios``), a tracking step with a full-memory DOB loop, a low flap limit
+in the 'paper' scenario (ideal servo and sensor), the unfiltered physical loop (rate-limited
+lagging servo, noisy sampled sensor) and the filtered one (plus the state estimator and the
+per-channel terminal zone; with an accelerometer for AFONTSMC); their values are written here
+so that the pin does not move with ``foilcosim.scenarios``; a tracking step with a full-memory DOB loop, a low flap limit
 (saturation: the anti-windup path) and eq 18's normalisation term.
 
 Tolerance: |got - stored| <= RTOL * max|stored signal|, RTOL = 1e-9. The arithmetic is IEEE in our
@@ -35,6 +36,7 @@ import pytest
 
 from foilsim.closed_loop import RESULT_KEYS, LoopOptions, metrics, run_closed_loop
 from foilsim.controllers import AntiWindupGains, FotsmcGains, TsmcGains
+from foilsim.estimator import EstimatorParameters
 from foilsim.reference import ReferenceParameters
 from foilsim.sensor import SensorParameters
 
@@ -62,6 +64,18 @@ def _physical(opt: LoopOptions) -> LoopOptions:
     return replace(opt, rate_limit=30.0 * DEG, time_constant=0.05, sensor=sensor)
 
 
+def _filtered(opt: LoopOptions, accel: bool = False) -> LoopOptions:
+    """The physical loop with the estimator (its defaults are the physical sensor's noise and
+    schedule) and the terminal zone rule; ``accel``: the acc_z channel at 100 Hz too."""
+    opt = _physical(opt)
+    if accel:
+        opt = replace(opt, sensor=SensorParameters.from_flat(
+            {**opt.sensor.flat(), "enable_acc_z": True, "period_acc_z": 0.01}))
+    common = replace(opt.common, zone_rule="terminal")
+    return replace(opt, common=common, estimator=EstimatorParameters(
+        enabled=True, use_acc_z=accel, noise_acc_z=opt.sensor.acc_z_noise_std))
+
+
 def cases() -> dict[str, LoopOptions]:
     """name -> LoopOptions of every pinned run."""
     base = LoopOptions(stop_time=STOP)
@@ -76,6 +90,8 @@ def cases() -> dict[str, LoopOptions]:
     for name, opt in controllers.items():
         out[f"paper/{name}"] = opt
         out[f"physical/{name}"] = _physical(opt)
+        out[f"filtered/{name}"] = _filtered(opt)
+    out["filtered_accel/afontsmc"] = _filtered(controllers["afontsmc"], accel=True)
     step = ReferenceParameters(mode="tanh_step", z_step_time=0.5, theta_amplitude=0.01,
                                theta_step_time=0.7)
     for kind in ("tsmc", "fotsmc", "afontsmc"):

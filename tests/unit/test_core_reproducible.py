@@ -70,7 +70,7 @@ def run_estimator():
     physical sensor's schedule: its estimates and innovations."""
     from foilsim.estimator import EstimatorParameters, StateEstimator
 
-    est = StateEstimator(EstimatorParameters(), H)
+    est = StateEstimator(EstimatorParameters(enabled=True), H)
     out = []
     for x1, x2, xd, _, xd_ddot in inputs():
         out.extend(est.step((*x1, *x2), xd_ddot))

@@ -78,7 +78,7 @@ def test_matmul_is_the_matrix_product():
 
 # -- Riccati ------------------------------------------------------------------------------------
 def test_single_rate_gains_equal_the_discrete_riccati_solution():
-    p = EstimatorParameters(**SINGLE_RATE)
+    p = EstimatorParameters(enabled=True, **SINGLE_RATE)
     est = StateEstimator(p, H)
     assert est.schedule.period == 1 and est.n == 6
     hm = np.zeros((4, 6))
@@ -99,7 +99,7 @@ def test_single_rate_gains_equal_the_discrete_riccati_solution():
 def test_riccati_not_converging_is_a_named_error(monkeypatch):
     monkeypatch.setattr(est_mod, "MAX_RICCATI_STEPS", 20)
     with pytest.raises(ValueError, match="StateEstimator: the Riccati recursion did not converge"):
-        StateEstimator(EstimatorParameters(), H)
+        StateEstimator(EstimatorParameters(enabled=True), H)
 
 
 # -- tracking on the linear model ------------------------------------------------------------------
@@ -132,7 +132,7 @@ def simulate(est, n, sensor, d=(0.3, -0.05), acc=None):
 
 
 def test_noise_free_linear_plant_is_tracked_exactly_with_the_sensor_schedule():
-    est = StateEstimator(EstimatorParameters(**SCHEDULE), H)
+    est = StateEstimator(EstimatorParameters(enabled=True, **SCHEDULE), H)
     err = simulate(est, 6000, MotionSensor(sensor_params(**SCHEDULE), H))
     # after 30 s the initial error (d starts at 0) has decayed through the filter's poles: what
     # remains is rounding (the states are O(0.1))
@@ -141,13 +141,13 @@ def test_noise_free_linear_plant_is_tracked_exactly_with_the_sensor_schedule():
 
 
 def test_ignoring_the_height_latency_leaves_an_error():
-    wrong = StateEstimator(EstimatorParameters(**{**SCHEDULE, "delay_z": 0}), H)
+    wrong = StateEstimator(EstimatorParameters(enabled=True, **{**SCHEDULE, "delay_z": 0}), H)
     err = simulate(wrong, 6000, MotionSensor(sensor_params(**SCHEDULE), H))
     assert np.abs(err[-200:, 0]).max() > 1e-5
 
 
 def test_held_values_between_samples_are_not_used():
-    p = EstimatorParameters()
+    p = EstimatorParameters(enabled=True)
     sensor = MotionSensor(sensor_params(**SCHEDULE), H)
     a, b = StateEstimator(p, H), StateEstimator(p, H)
     periods = a.schedule.ticks
@@ -161,7 +161,7 @@ def test_held_values_between_samples_are_not_used():
 
 def test_accelerometer_channel_tracks_a_synthetic_signal_and_its_sign_matters():
     kw = {**SCHEDULE, "use_acc_z": True}
-    est = StateEstimator(EstimatorParameters(**kw), H)
+    est = StateEstimator(EstimatorParameters(enabled=True, **kw), H)
     a, b = est.a[2].tolist(), est.b[2].tolist()
 
     def acc(s, u):  # z_ddot, down positive: the z_ddot row of the model
@@ -170,7 +170,7 @@ def test_accelerometer_channel_tracks_a_synthetic_signal_and_its_sign_matters():
     err = simulate(est, 8000, MotionSensor(sensor_params(**SCHEDULE), H), acc=acc)
     assert np.abs(err[-200:]).max() < 1e-9  # 40 s: the slowest error mode has decayed
     assert abs(est.innovations[4]) < 1e-9
-    flipped = StateEstimator(EstimatorParameters(**kw), H)
+    flipped = StateEstimator(EstimatorParameters(enabled=True, **kw), H)
     err = simulate(flipped, 6000, MotionSensor(sensor_params(**SCHEDULE), H),
                    acc=lambda s, u: -acc(s, u))
     assert np.abs(err[-200:, 0]).max() > 1e-4
@@ -204,15 +204,15 @@ def test_bad_parameters_are_named_errors(kwargs, match):
 
 def test_bad_schedule_and_step_are_named_errors():
     with pytest.raises(ValueError, match="StateEstimator: period_z = 0.012 s: must be 0"):
-        StateEstimator(EstimatorParameters(period_z=0.012), H)
+        StateEstimator(EstimatorParameters(enabled=True, period_z=0.012), H)
     with pytest.raises(ValueError, match="StateEstimator: host step h = 0.0 s"):
-        StateEstimator(EstimatorParameters(), 0.0)
+        StateEstimator(EstimatorParameters(enabled=True), 0.0)
     with pytest.raises(ValueError, match="repeat every"):
-        StateEstimator(EstimatorParameters(period_z=9.995, period_theta=9.99), H)
+        StateEstimator(EstimatorParameters(enabled=True, period_z=9.995, period_theta=9.99), H)
 
 
 def test_non_finite_input_is_a_named_error():
-    est = StateEstimator(EstimatorParameters(), H)
+    est = StateEstimator(EstimatorParameters(enabled=True), H)
     with pytest.raises(ValueError, match="StateEstimator.step: input theta_dot_meas = inf"):
         est.step((0.0, 0.0, 0.0, math.inf), (0.0, 0.0))
     with pytest.raises(ValueError, match="input flap_aft = nan"):
@@ -230,11 +230,11 @@ def drive(est, k0, n):
 
 
 def test_state_round_trip_is_bit_exact_through_json():
-    est = StateEstimator(EstimatorParameters(), H)
+    est = StateEstimator(EstimatorParameters(enabled=True), H)
     drive(est, 0, 37)
     state = json.loads(json.dumps(est.get_state()))
     ref = drive(est, 37, 50)
-    other = StateEstimator(EstimatorParameters(), H)
+    other = StateEstimator(EstimatorParameters(enabled=True), H)
     other.set_state(state)
     assert struct.pack(f"<{12 * 50}d", *sum(drive(other, 37, 50), ())) == struct.pack(
         f"<{12 * 50}d", *sum(ref, ()))
@@ -247,7 +247,7 @@ def test_state_round_trip_is_bit_exact_through_json():
     ({"tick": 2, "x": [0.0] * 7, "innovations": [math.nan] * 5}, "innovations = "),
 ])
 def test_bad_state_is_a_named_error_and_changes_nothing(state, match):
-    est = StateEstimator(EstimatorParameters(), H)
+    est = StateEstimator(EstimatorParameters(enabled=True), H)
     drive(est, 0, 5)
     before = est.get_state()
     with pytest.raises(ValueError, match="StateEstimator.set_state: " + match):
@@ -256,7 +256,7 @@ def test_bad_state_is_a_named_error_and_changes_nothing(state, match):
 
 
 def test_two_runs_give_identical_bytes():
-    runs = [drive(StateEstimator(EstimatorParameters(), H), 0, 300) for _ in range(2)]
+    runs = [drive(StateEstimator(EstimatorParameters(enabled=True), H), 0, 300) for _ in range(2)]
     assert runs[0] == runs[1]
 
 
@@ -270,7 +270,7 @@ def estimation_rms(seed, stop=20.0, skip=1.0):
                                       rate_limit=phys.rate_limit,
                                       time_constant=phys.time_constant))
     sensor = MotionSensor(replace(phys.sensor, seed=seed), H)
-    est = StateEstimator(EstimatorParameters(), H)
+    est = StateEstimator(EstimatorParameters(enabled=True), H)
     keys = ("z", "theta", "z_dot", "theta_dot")
     err, raw = [], []
     for k in range(1, res["time"].size):  # tick k - 1 at t_k; flaps applied over [t_k-1, t_k]

@@ -93,7 +93,9 @@ def test_excess_option_is_validated_and_exposed():
         AntiWindupGains(excess="stop")
     assert Afontsmc(antiwindup=AntiWindupGains(excess="position"), step=H).excess_source == \
         "position"
-    assert Afontsmc(step=H).excess_source == Tsmc(step=H).excess_source == "servo"
+    # the default is the paper's eqs 17-18; the controllers without a compensator read the servo's
+    assert Afontsmc(step=H).excess_source == "position"
+    assert Tsmc(step=H).excess_source == "servo"
 
 
 # -- per-channel zones ----------------------------------------------------------------------------
