@@ -18,7 +18,6 @@ from foilcosim.system import closed_loop
 from foilsim.closed_loop import LoopOptions
 from foilsim.sensor import SensorParameters
 
-
 PHYSICAL = ("physical", "physical-unfiltered", "physical-accel")
 SLAVES = {"sensor": SensorSlave, "estimator": EstimatorSlave, "actuator": ActuatorSlave,
           "controller": AfontsmcSlave}

@@ -1,11 +1,12 @@
 """The full system through the real FMUs and our master equals the in-process loop, bit for bit.
 
 Both run the same core objects in the same sequence (Gauss-Seidel order reference -> plant ->
-sensor -> estimator -> observer -> controller -> actuator, docs/decisions.md), so any difference would be an
-adapter bug: a parameter mapped wrongly, a lost digit in a start value, a time computed
-differently. With the sensor's defaults (exact pass-through) this is today's loop; with noise,
-bias, sampling, delay and quantization on, the sensor FMU and the in-process sensor must draw the
-same noise and hold and delay the same samples.
+sensor -> estimator -> observer -> controller -> actuator, docs/decisions.md), so any difference
+would be an adapter bug: a parameter mapped wrongly, a lost digit in a start value, a time
+computed differently. With the sensor's and the estimator's defaults (exact pass-through) this is
+the paper's loop; with noise, bias, sampling, delay and quantization on, the sensor FMU and the
+in-process sensor must draw the same noise and hold and delay the same samples, and the two
+estimators give the same estimates.
 """
 
 from pathlib import Path

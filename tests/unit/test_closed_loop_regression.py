@@ -6,8 +6,8 @@ compares every recorded signal, sampled every :data:`STRIDE` steps, with the val
 in the 'paper' scenario (ideal servo and sensor), the unfiltered physical loop (rate-limited
 lagging servo, noisy sampled sensor) and the filtered one (plus the state estimator and the
 per-channel terminal zone; with an accelerometer for AFONTSMC); their values are written here
-so that the pin does not move with ``foilcosim.scenarios``; a tracking step with a full-memory DOB loop, a low flap limit
-(saturation: the anti-windup path) and eq 18's normalisation term.
+so that the pin does not move with ``foilcosim.scenarios``; a tracking step with a full-memory
+DOB loop, a low flap limit (saturation: the anti-windup path) and eq 18's normalisation term.
 
 Tolerance: |got - stored| <= RTOL * max|stored signal|, RTOL = 1e-9. The arithmetic is IEEE in our
 order on every machine (docs/decisions.md, "Reproducibility"); only the C library's
