@@ -74,10 +74,11 @@ METRICS: dict[str, tuple[str, str]] = {
     "est_theta_rmse": ("deg", "as est_z_rmse, pitch"),
     "est_z_dot_rmse": ("m/s", "as est_z_rmse, heave rate z_dot"),
     "est_theta_dot_rmse": ("deg/s", "as est_z_rmse, pitch rate"),
-    "zone_ec_z": ("1", "fraction of window samples with |e1_z| < terminal_eps (e1 = what the "
-                  "controller sees - reference): the terminal term acts linearly"),
+    "zone_ec_z": ("1", "fraction of window samples with |e1_z| < e_c of the heave channel (e1 = "
+                  "what the controller sees - reference): the terminal term acts linearly"),
     "zone_ec_theta": ("1", "as zone_ec_z, pitch channel"),
-    "zone_eps_z": ("1", "fraction of window samples with |s_z| < eps (reaching law linear)"),
+    "zone_eps_z": ("1", "fraction of window samples with |s_z| < the heave eps (reaching law "
+                   "linear)"),
     "zone_eps_theta": ("1", "as zone_eps_z, pitch channel"),
     "settle_time": ("s", "tracking: time after t_s from which |e_z| <= 5 % of the step height "
                     "holds to the end (NaN: outside at the end; 0: never outside)"),
@@ -168,8 +169,9 @@ class MetricSettings:
     track_delay : float
         [s] ``track_rmse`` is over t >= t_s + track_delay.
     zone_thresholds : tuple or None
-        (terminal_eps [m or rad], eps [units of S]) of the controller: the zone fractions;
-        None = not computed.
+        ((e_c heave [m], e_c pitch [rad]), (eps heave, eps pitch) [units of S]) of the
+        controller, per channel (``ControllerGains.terminal_eps_pair``, ``eps_pair``): the zone
+        fractions; None = not computed.
     """
 
     window_start: float = 0.0
@@ -336,12 +338,12 @@ class MetricAccumulator:
 
     def _zones(self, block, w) -> None:
         ec, eps = self.settings.zone_thresholds
-        for chan, ref in (("z", "z_ref"), ("theta", "theta_ref")):
+        for i, (chan, ref) in enumerate((("z", "z_ref"), ("theta", "theta_ref"))):
             if f"seen_{chan}" in self.roles:
                 e = block[f"seen_{chan}"][w] - block[ref][w]
-                self._count(f"zone_ec_{chan}", np.abs(e) < ec)
+                self._count(f"zone_ec_{chan}", np.abs(e) < ec[i])
             if f"s_{chan}" in self.roles:
-                self._count(f"zone_eps_{chan}", np.abs(block[f"s_{chan}"][w]) < eps)
+                self._count(f"zone_eps_{chan}", np.abs(block[f"s_{chan}"][w]) < eps[i])
 
     def _tracking(self, t: np.ndarray, ez: np.ndarray) -> None:
         s = self.settings

@@ -10,13 +10,15 @@ Subcommands (``foilcosim <command> --help`` for the options of each):
     tracking             paper Figs 15-16 (tanh steps, convergence times at 2 % and 5 %)
     saturation           tight flap limit and rate limit (anti-windup; beyond the paper)
     sensitivity          wave pitch moment scaled x1, x5, x25 (a sensitivity; beyond the paper)
-    attribution          the 'physical' servo alone and sensor alone (why results change)
+    attribution          the 'physical' servo, sensor and estimator alone (why results change)
     report               write <out>/report.md from the study results
-    compare              every study in both scenarios, then the report (``make compare``)
+    compare              every study in its scenarios, then the report (``make compare``)
 
 Scenarios (``--scenario``, docs/scenarios.md): 'paper' = the paper's literal settings (ideal
-servo, +-45 deg, exact states); 'physical' = a rate-limited, lagging flap servo and a motion
-sensor with noise, sampling and delay, the same for every controller. A study writes
+servo, +-45 deg, exact states); 'physical' = an autopilot's loop: a rate-limited, lagging flap
+servo, a motion sensor with noise, sampling and delay, and a Kalman state estimator, the same for
+every controller; 'physical-unfiltered' = the same without the estimator; 'physical-accel' = with
+a vertical accelerometer too. A study writes
 OUT/<scenario>/<study>/.
 
 Exit codes: 0 success; 1 a run failed (the message names the component, the time and the FMU's

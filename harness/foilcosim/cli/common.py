@@ -111,11 +111,13 @@ def common_fmu(p: argparse.ArgumentParser) -> None:
                    help="do not rebuild stale FMUs first")
 
 
-def scenario_option(p: argparse.ArgumentParser, both: bool = False) -> None:
+def scenario_option(p: argparse.ArgumentParser, every: bool = False) -> None:
+    """``--scenario``; ``every``: 'all' (each study in its scenarios) is a choice and the
+    default."""
     from foilcosim.scenarios import SCENARIOS
 
-    choices = [*SCENARIOS, "both"] if both else list(SCENARIOS)
-    p.add_argument("--scenario", choices=choices, default="both" if both else "paper",
+    choices = [*SCENARIOS, "all"] if every else list(SCENARIOS)
+    p.add_argument("--scenario", choices=choices, default="all" if every else "paper",
                    help="servo and sensor parameter set (docs/scenarios.md; default "
                         "%(default)s)")
 

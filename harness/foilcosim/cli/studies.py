@@ -1,5 +1,5 @@
 """The study commands (``observer-study``, ``compare-controllers``, ``tracking``, ``saturation``,
-``sensitivity``, ``attribution``), ``compare`` (every study in both scenarios, then the report)
+``sensitivity``, ``attribution``), ``compare`` (every study in its scenarios, then the report)
 and ``report``."""
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def add_study_parsers(sub, fmt) -> None:
          f"run length [s] (default {DEFAULT_STOP:g})"),
         ("attribution", "the physical scenario's servo alone and sensor alone",
          f"run length [s] (default {DEFAULT_STOP:g})"),
-        ("compare", "every study in both scenarios and the report (make compare)",
+        ("compare", "every study in its scenarios and the report (make compare)",
          f"run length [s] of the observer and comparison runs (default {DEFAULT_STOP:g}); "
          "tracking and saturation keep their 15 s after the step"),
     ):
@@ -71,7 +71,7 @@ def add_study_parsers(sub, fmt) -> None:
                            epilog=f"examples:\n  foilcosim {name}\n  foilcosim {name} --quick "
                                   f"--out /tmp/res\n  foilcosim {name} --seeds 3 --jobs 2\n")
         study_options(p, stop_help)
-        scenario_option(p, both=(name == "compare"))
+        scenario_option(p, every=(name == "compare"))
         if name in ("compare-controllers", "compare"):
             p.add_argument("--angles", type=angle_list, default=None,
                            help="encounter angles [deg], comma-separated "
@@ -138,7 +138,7 @@ def _check_cases(settings, study: str) -> None:
 def _scenarios(args) -> tuple[str, ...]:
     from foilcosim.studies import SCENARIO_ORDER
 
-    return SCENARIO_ORDER if args.scenario == "both" else (args.scenario,)
+    return SCENARIO_ORDER if args.scenario == "all" else (args.scenario,)
 
 
 def _run_studies(args, studies: list[str]) -> tuple[int, float]:

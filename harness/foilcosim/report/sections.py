@@ -20,6 +20,7 @@ from foilcosim.report.markdown import (
     run_info,
 )
 from foilcosim.report.paper import PAPER
+from foilcosim.studies.attribution import PARTS
 
 __all__ = ["SECTIONS", "settings_section"]
 
@@ -262,30 +263,30 @@ def _attribution(out: Path, scenario: str) -> str:
     info = run_info(folder) or {}
     angle = float(info.get("angle_deg", 60.0))
     parts = {(r["part"], r["controller"]): r for r in rows}
-    ends = {"neither (paper)": _summary_at(out, "paper", angle),
-            "both (physical)": _summary_at(out, "physical", angle)}
+    ends = {"none (paper)": _summary_at(out, "paper", angle),
+            "all (physical)": _summary_at(out, "physical", angle)}
     keys = {"TSMC": "tsmc", "FOTSMC": "fotsmc", "AFONTSMC": "afontsmc"}
     metrics = (("heave_rmse", "heave RMSE [mm]", 1e3, 2), ("pitch_rmse", "pitch RMSE [deg]",
                1.0, 4), ("flap_aft_rate_rms", "RMS aft flap rate [deg/s]", 1.0, 1))
     body = []
     for label, key in keys.items():
         for metric, what, scale, digits in metrics:
-            cells = [fmt(ends["neither (paper)"].get((key, metric), float("nan")) * scale,
+            cells = [fmt(ends["none (paper)"].get((key, metric), float("nan")) * scale,
                          digits)]
-            for part in ("servo only", "sensor only"):
+            for part in PARTS:
                 r = parts.get((part, label))
                 cells.append(pm(r, metric, digits, scale) if r else "n/a")
-            cells.append(fmt(ends["both (physical)"].get((key, metric), float("nan")) * scale,
+            cells.append(fmt(ends["all (physical)"].get((key, metric), float("nan")) * scale,
                              digits))
             body.append([label, what, *cells])
     text = [
         f"What in the 'physical' scenario changes the results: the 'paper' loop at chi "
-        f"{angle:g} deg, Hs 1.5 m, regulation, with the 'physical' flap servo alone (rate limit "
-        "and lag), the 'physical' motion sensor alone (noise, resolution, sampling, delay), "
-        "neither (the 'paper' comparison) and both (the 'physical' comparison); mean (± std) "
-        "over the same seeds.", "",
-        md_table(["controller", "metric", "neither (paper)", "servo only", "sensor only",
-                  "both (physical)"], body),
+        f"{angle:g} deg, Hs 1.5 m, regulation, with one part of 'physical' alone: the flap "
+        "servo (rate limit and lag), the motion sensor with raw samples to the controllers "
+        "(noise, resolution, sampling, delay), the sensor with the state estimator, the pitch "
+        "terminal zone in pitch units; none (the 'paper' comparison) and all (the 'physical' "
+        "comparison); mean (± std) over the same seeds.", "",
+        md_table(["controller", "metric", "none (paper)", *PARTS, "all (physical)"], body),
     ]
     return "\n".join(text)
 
@@ -296,5 +297,6 @@ SECTIONS = (  # study, heading, section function
     ("tracking", "Tracking (Figs 15-16)", _tracking),
     ("saturation", "Saturation-active tasks (beyond the paper)", _saturation),
     ("sensitivity", "Pitch-disturbance sensitivity (beyond the paper)", _sensitivity),
-    ("attribution", "Attribution: the servo or the sensor (beyond the paper)", _attribution),
+    ("attribution", "Attribution: servo, sensor, estimator, zones (beyond the paper)",
+     _attribution),
 )

@@ -1,13 +1,15 @@
-"""Attribution: which part of the 'physical' scenario changes the results, the servo or the sensor.
+"""Attribution: which part of the 'physical' scenario changes the results.
 
-The 'physical' scenario (:mod:`foilcosim.scenarios`) adds two things to the paper's loop: a
-rate-limited, lagging flap servo (the ``actuator`` settings) and the MotionSensor's noise,
-resolution, sampling and delay (the ``sensor`` settings). This study runs the three controllers at
-:data:`ATTRIBUTION_ANGLE_DEG`, Hs 1.5 m, regulation, with each part alone on top of the 'paper'
-scenario; with neither and with both, the runs are the comparison's at that angle in the two
-scenarios (the report puts the four side by side), so a change of ordering between the scenarios
-can be traced to its cause. Same seeds, horizons and metrics as the comparison. It belongs to the
-'physical' scenario's results (it explains them) whatever ``settings.scenario`` says.
+The 'physical' scenario (:mod:`foilcosim.scenarios`) adds to the paper's loop a rate-limited,
+lagging flap servo (the ``actuator`` settings), the MotionSensor's noise, resolution, sampling and
+delay (``sensor``), the StateEstimator told that sensor (``estimator``) and the pitch terminal
+zone in pitch units (``controller``). This study runs the three controllers at
+:data:`ATTRIBUTION_ANGLE_DEG`, Hs 1.5 m, regulation, with each part of :data:`PARTS` alone on top
+of the 'paper' scenario (the sensor without and with its estimator); with none and with all, the
+runs are the comparison's at that angle in 'paper' and 'physical' (the report puts them side by
+side), so a change of ordering between the scenarios can be traced to its cause. Same seeds,
+horizons and metrics as the comparison. It belongs to the 'physical' scenario's results (it
+explains them) whatever ``settings.scenario`` says.
 """
 
 from __future__ import annotations
@@ -25,7 +27,9 @@ from foilcosim.studies.tables import Table, _long_table, mean_std
 ATTRIBUTION_ANGLE_DEG = 60.0  # [deg], the paper's Sec. 4.1 sea
 PARTS = {  # part -> components of the 'physical' scenario applied on top of 'paper'
     "servo only": ("actuator",),
-    "sensor only": ("sensor",),
+    "raw sensor only": ("sensor",),
+    "sensor + estimator only": ("sensor", "estimator"),
+    "pitch zone only": ("controller",),
 }
 METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
            "obs_force_rmse")
@@ -59,7 +63,8 @@ def attribution_study(settings: StudySettings) -> StudyOutput:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
     table = Table(
         f"Attribution at chi {ATTRIBUTION_ANGLE_DEG:g} deg, Hs {HS:g} m: the 'paper' loop with "
-        "the 'physical' servo, sensor or both; mean and std over "
+        "one part of 'physical' (servo, raw sensor, sensor + estimator, pitch zone); mean and "
+        "std over "
         f"{len(settings.seeds)} seed(s)",
         ["part", "controller", "n", "lost",
          *(f"{m}_{s}" for m in METRICS for s in ("mean", "std"))])

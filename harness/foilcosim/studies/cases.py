@@ -332,26 +332,30 @@ class ControllerView:
     """What the controller of a case sees and its regularisation zones.
 
     ``z``, ``theta``: the recorded signals wired to the controller's z and theta inputs (the
-    plant's true states in the 'paper' scenario, the sensor's measurements otherwise);
-    ``terminal_eps`` = e_c [m or rad] and ``eps`` [units of S]: the half-widths of the zones
-    where sig^(p/q)(e1) and the reaching law's sig^m(S) are replaced by C^1 cubics (regularised,
-    i.e. linear near 0), as set for the run (parameter set, then overrides).
+    estimator's outputs, equal to the sensor's measurements when it is off, and to the plant's
+    true states in the 'paper' scenario); ``terminal_eps`` = e_c (heave [m], pitch [rad]) and
+    ``eps`` (heave, pitch) [units of S]: the half-widths of the zones where sig^(p/q)(e1) and the
+    reaching law's sig^m(S) are replaced by C^1 cubics (regularised, i.e. linear near 0), per
+    channel as the controller's ``zone_rule`` sets them for the run (parameter set, then
+    overrides).
     """
 
     z: str
     theta: str
-    terminal_eps: float
-    eps: float
+    terminal_eps: tuple[float, float]
+    eps: tuple[float, float]
 
 
 def controller_view(system, options) -> ControllerView:
     """The :class:`ControllerView` of a case's system records and master options."""
+    from foilsim.controllers import ControllerGains
+    from foilsim.declarations import external_names, from_external
+
     sources = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
                for c in system.connections}
     values = system.parameter_sets["controller"].values
-
-    def param(name: str) -> float:
-        return float(options.overrides.get(f"controller.{name}", values[name][1]))
-
+    given = {name: options.overrides.get(f"controller.{name}", values[name][1])
+             for name in external_names(ControllerGains)}
+    gains = ControllerGains(**from_external(ControllerGains, given))
     return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
-                          param("terminal_eps"), param("eps"))
+                          gains.terminal_eps_pair, gains.eps_pair)

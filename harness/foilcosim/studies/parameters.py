@@ -9,10 +9,18 @@ from foilcosim.fmubuild import ROOT
 DEG = math.pi / 180.0
 DEFAULT_FMU_DIR = ROOT / "fmus"
 STUDIES = ("observer", "comparison", "tracking", "saturation", "sensitivity", "attribution")
-SCENARIO_ORDER = ("paper", "physical")  # the scenarios `foilcosim compare` runs
+SCENARIO_ORDER = ("paper", "physical", "physical-unfiltered", "physical-accel")  # as SCENARIOS
 # `foilcosim compare` runs each study in these scenarios only (the wall-time budget of
-# `make compare`, docs/decisions.md); every study runs in any scenario with --scenario.
-COMPARE_SCENARIOS = {"sensitivity": ("paper",), "attribution": ("physical",)}
+# `make compare`, docs/decisions.md, "Which study runs in which scenario"): the controller
+# comparison in every scenario, the other studies in 'paper' and in the autopilot loop
+# 'physical'; every study runs in any scenario with --scenario.
+COMPARE_SCENARIOS = {
+    "observer": ("paper", "physical"),
+    "tracking": ("paper", "physical"),
+    "saturation": ("paper", "physical"),
+    "sensitivity": ("paper",),
+    "attribution": ("physical",),
+}
 
 # --- parameters of the studies, each declared once -------------------------------------------
 ANGLES_DEG = (30.0, 60.0, 90.0, 120.0, 150.0)  # encounter angles [deg], paper Tables 3-6
