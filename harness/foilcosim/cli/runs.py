@@ -243,6 +243,9 @@ def cmd_run(args) -> int:
         ("saturated fore/aft", (m["sat_fore"], m["sat_aft"]), "fraction"),
         ("observer RMSE force", m["obs_force_rmse"], "m/s2"),
         ("observer RMSE moment", m["obs_moment_rmse"], "rad/s2"),
+        ("state error z / theta", (m["est_z_rmse"], m["est_theta_rmse"]), "m / deg"),
+        ("state error z_dot/theta_dot", (m["est_z_dot_rmse"], m["est_theta_dot_rmse"]),
+         "m/s / deg/s"),
     ]
     if case.step_time is not None:
         rows += [("settling time (5 % band, 0.01 m)", m["settle_time"], "s"),
