@@ -10,13 +10,15 @@ q] and u = [flap_fore, flap_aft] [rad]. The estimator works in the measured coor
 disturbance accelerations d = [d_z, d_theta] [m/s^2, rad/s^2] are added to the z_ddot and
 theta_ddot rows (the lumped disturbance d_w of paper eq 10 on the linear model):
 
-    xi_dot = A_xi xi + B_xi u + E d,    d_dot = white noise,    s = [xi, d] (6 states).
+    xi_dot = A_xi xi + B_xi u + E d,    d_dot = white noise,    s = [xi, d]
+
+(6 states; 7 with the accelerometer bias b below).
 
 Discretization at the macro step h, flaps held over the step (zero-order hold, the APPLIED flaps
 of the step just ended are the known input): [F G; 0 I] = expm([A_s B_s; 0 0] h), computed by
 :func:`expm` (Taylor + scaling and squaring in our own products, no BLAS). Process noise: only
-the disturbances walk, Q = diag(0, 0, 0, 0, q_z^2 h, q_theta^2 h) per step, q = the std of the
-change of d over 1 s (``disturbance_walk``; the tuning rule in docs/decisions.md, "State
+the disturbances (and b) walk, Q = diag(0, 0, 0, 0, q_z^2 h, q_theta^2 h) per step, q = the std
+of the change of d over 1 s (``disturbance_walk``; the tuning rule in docs/decisions.md, "State
 estimator").
 
 Measurements follow ``foilsim.sensor.MotionSensor`` exactly: channel i (z, theta, z_dot,
@@ -27,13 +29,24 @@ ticks before now (r_i,1 newest): after a sample tick the transition shifts them,
 the published sample is y_i = r_i,d_i + v_i. For d_i = 0, y_i = xi_i + v_i. The measurement
 variance is R_i = sigma_i^2 + Q_i^2 / 12 (white noise plus uniform quantization error). Optional
 vertical accelerometer acc_z = z_ddot [m/s^2], positive DOWN (row 3 of the model plus d_z and
-B u): y_acc = A_xi[2] xi + d_z + B_xi[2] u + v_acc, every m_acc ticks, no delay.
+B u) read with a bias b [m/s^2] (positive: reads more downward acceleration), every m_acc ticks,
+no delay:
+
+    y_acc = A_xi[2] xi + d_z + B_xi[2] u + b + v_acc,    b_dot = white noise,
+
+b one more state (index 6, before the registers; only with ``use_acc_z``), a random walk whose
+change over 1 s has the std ``bias_walk_acc_z`` (Q_bb = bias_walk_acc_z^2 h per step; the value
+and its source in docs/decisions.md, "State estimator"). Its estimate starts at 0 (the data
+sheet gives a magnitude, not a sign). b and d_z are told apart because d_z moves z and z_dot and
+b does not: b is the slow difference between the measured acceleration and the derivative of
+the measured z_dot.
 
 Per host tick k (the k-th call of :meth:`StateEstimator.step`, synchronous with the sensor's tick
-k): k = 0 initializes s = [y_m, 0, 0] and every register to its channel's measurement (the sensor
-assumes the craft in its state at t0 before the first sample); k >= 1 predicts s = F s + G u,
-then for each channel that publishes a NEW sample at tick k (k % m_i == 0), in the order z, theta,
-z_dot, theta_dot, acc_z: s += K_(k mod P),i (y_i - H_i s) (sequential scalar updates). The gains
+k): k = 0 initializes s = [y_m, 0, 0] (and b = 0) and every register to its channel's
+measurement (the sensor assumes the craft in its state at t0 before the first sample); k >= 1
+predicts s = F s + G u, then for each channel that publishes a NEW sample at tick k
+(k % m_i == 0), in the order z, theta, z_dot, theta_dot, acc_z: s += K_(k mod P),i (y_i - H_i s)
+(sequential scalar updates; H_acc s summed left to right in the order of y_acc above). The gains
 K are those of the periodic steady state of the Riccati recursion over the schedule's period P =
 lcm(m_i) host ticks, computed once at construction (:func:`periodic_gains`). Channels that do
 not publish at tick k are not used: their held value carries no new information.
@@ -54,7 +67,7 @@ import numpy as np
 
 from foilsim.declarations import parameter
 from foilsim.plant import NOMINAL, Coefficients, linearize
-from foilsim.sensor import ticks_per_sample
+from foilsim.sensor import ACC_Z_ACCURACY, ticks_per_sample
 
 __all__ = [
     "CHANNELS", "EstimatorParameters", "StateEstimator", "expm", "linear_model", "matmul",
@@ -66,7 +79,12 @@ CHANNELS = ("z", "theta", "z_dot", "theta_dot", "acc_z")
 """Measurement channels, in the order of the sequential updates and of the innovations."""
 UNITS = ("m", "rad", "m/s", "rad/s", "m/s2")
 N_BASE = 6
-"""xi (4) and d (2): the states without the delay registers."""
+"""xi (4) and d (2): the states without the accelerometer bias and the delay registers."""
+BIAS = N_BASE
+"""Index of the accelerometer bias b in the state (with ``use_acc_z``; the registers follow)."""
+BIAS_PRIOR_STD = ACC_Z_ACCURACY
+"""Std of b [m/s^2] at the start of the Riccati recursion: the data sheet's whole acceleration
+accuracy (foilsim.sensor.ACC_Z_ACCURACY); the other states start at variance 1."""
 PERIOD_TOLERANCE = 1e-9
 """Relative tolerance of T_i / h being a whole number (as ``foilsim.sensor``)."""
 MAX_SCHEDULE = 10_000
@@ -113,6 +131,9 @@ class EstimatorParameters:
                                    "docs/scenarios.md: MRU acceleration accuracy 0.01 m/s2")
     period_acc_z: float = parameter(0.01, "s", (0.0, 10.0), "sampling period of acc_z",
                                     "docs/scenarios.md: 100 Hz MRU output")
+    bias_walk_acc_z: float = parameter(2e-3, "m/s2", (1e-9, 1.0), "std of the random-walk "
+                                       "change of the accelerometer bias over 1 s (with "
+                                       "use_acc_z)", _TUNE)
     disturbance_walk: tuple = parameter((0.5, 0.05), ("m/s2", "rad/s2"), (1e-6, 1e4),
                                         "std of the random-walk change of the disturbance "
                                         "over 1 s", _TUNE)
@@ -134,6 +155,9 @@ class EstimatorParameters:
                 if len(v) != 2 or not all(_real(x) and 1e-6 <= x <= 1e4 for x in v):
                     raise ValueError(f"{what}: needs (heave [m/s2], pitch [rad/s2]) in "
                                      "[1e-6, 1e4]")
+            elif f.name == "bias_walk_acc_z":
+                if not _real(v) or not 1e-9 <= v <= 1.0:
+                    raise ValueError(f"{what} m/s2: allowed range is [1e-9, 1]")
             elif not _real(v) or v < 0.0:
                 raise ValueError(f"{what}: must be a finite number >= 0")
         if not 1e-15 <= self.riccati_tolerance <= 1e-3:
@@ -230,7 +254,8 @@ def discretize(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.n
 @dataclass(frozen=True)
 class Schedule:
     """Which channel publishes when: m_i [ticks], d_i [samples], the register index of each
-    channel's published value, the period P = lcm(m_i) [ticks]."""
+    channel's published value, the period P = lcm(m_i) [ticks], the number of states before
+    the registers (N_BASE, + 1 for the accelerometer bias)."""
 
     ticks: tuple[int, ...]
     delays: tuple[int, ...]
@@ -238,13 +263,15 @@ class Schedule:
     registers: tuple[int, ...]  # first register state of channel i (-1: none)
     n: int
     period: int
+    base: int
 
     @classmethod
     def of(cls, p: EstimatorParameters, step: float) -> Schedule:
         ticks = tuple(ticks_per_sample(p.period(c), step, c, COMPONENT) for c in CHANNELS)
         delays = tuple(p.delay(c) for c in CHANNELS)
         used = (True, True, True, True, bool(p.use_acc_z))
-        regs, n = [], N_BASE
+        base = N_BASE + 1 if p.use_acc_z else N_BASE
+        regs, n = [], base
         for d in delays:
             regs.append(n if d else -1)
             n += d
@@ -255,7 +282,7 @@ class Schedule:
         if period > MAX_SCHEDULE:
             raise ValueError(f"{COMPONENT}: the sampling periods {ticks} (host ticks) repeat "
                              f"every {period} ticks; at most {MAX_SCHEDULE} are allowed")
-        return cls(ticks, delays, used, tuple(regs), n, period)
+        return cls(ticks, delays, used, tuple(regs), n, period, base)
 
     def publishes(self, k: int) -> tuple[int, ...]:
         """Channels with a new sample at tick k >= 1."""
@@ -270,6 +297,8 @@ def _transition(f6: np.ndarray, sched: Schedule, k: int) -> np.ndarray:
     n = sched.n
     f = np.zeros((n, n))
     f[:N_BASE, :N_BASE] = f6
+    if sched.base > N_BASE:
+        f[BIAS, BIAS] = 1.0  # the bias walks
     shifting = sched.shifts(k)
     for i in range(4):
         r, d = sched.registers[i], sched.delays[i]
@@ -286,7 +315,7 @@ def _observation(sched: Schedule, a: np.ndarray, i: int) -> np.ndarray:
     h = np.zeros(sched.n)
     if i == 4:
         h[:4] = a[2]
-        h[4] = 1.0
+        h[4] = h[BIAS] = 1.0
     elif sched.delays[i]:
         h[sched.registers[i] + sched.delays[i] - 1] = 1.0
     else:
@@ -321,12 +350,17 @@ def _update(p: np.ndarray, h: np.ndarray, r: float) -> tuple[np.ndarray, np.ndar
 def periodic_gains(f6: np.ndarray, a: np.ndarray, p: EstimatorParameters, sched: Schedule,
                    step: float) -> tuple[PhaseGains, ...]:
     """Iterate the Riccati recursion over the schedule until the posterior covariance at phase 0
-    changes by <= riccati_tolerance * max|P| over one period; then the gains of one more period.
-    ValueError if not converged within MAX_RICCATI_STEPS steps."""
+    changes by <= riccati_tolerance * max|P| over one period (and, with the accelerometer bias,
+    its variance by <= riccati_tolerance of itself: it is about 1e-6 of max|P| and its mode the
+    slowest); then the gains of one more period. The recursion starts at P = I, the bias's
+    variance at BIAS_PRIOR_STD^2. ValueError if not converged within MAX_RICCATI_STEPS steps."""
     n, period = sched.n, sched.period
     q = np.zeros((n, n))
     q[4, 4] = p.disturbance_walk[0] * p.disturbance_walk[0] * step
     q[5, 5] = p.disturbance_walk[1] * p.disturbance_walk[1] * step
+    bias = sched.base > N_BASE
+    if bias:
+        q[BIAS, BIAS] = p.bias_walk_acc_z * p.bias_walk_acc_z * step
     trans = [_transition(f6, sched, k) for k in range(period)]  # index k mod P
     obs = [_observation(sched, a, i) for i in range(5)]
     var = [p.variance(c) if sched.used[i] else 0.0 for i, c in enumerate(CHANNELS)]
@@ -334,6 +368,8 @@ def periodic_gains(f6: np.ndarray, a: np.ndarray, p: EstimatorParameters, sched:
     cov = np.zeros((n, n))
     for i in range(n):
         cov[i, i] = 1.0
+    if bias:
+        cov[BIAS, BIAS] = BIAS_PRIOR_STD * BIAS_PRIOR_STD
     last, k = None, 0
     while True:
         out = []
@@ -349,7 +385,11 @@ def periodic_gains(f6: np.ndarray, a: np.ndarray, p: EstimatorParameters, sched:
         k += period
         if last is not None:
             scale = float(np.abs(cov).max())
-            if float(np.abs(cov - last).max()) <= p.riccati_tolerance * scale:
+            done = float(np.abs(cov - last).max()) <= p.riccati_tolerance * scale
+            if bias:
+                done = done and (abs(float(cov[BIAS, BIAS] - last[BIAS, BIAS]))
+                                 <= p.riccati_tolerance * float(cov[BIAS, BIAS]))
+            if done:
                 return tuple(g for _, g in sorted(out, key=lambda item: item[0]))
         if k >= MAX_RICCATI_STEPS:
             raise ValueError(f"{COMPONENT}: the Riccati recursion did not converge to "
@@ -383,6 +423,7 @@ class StateEstimator:
         # disabled: a pass-through, no schedule (its periods need not fit the host step)
         self.schedule = sched = Schedule.of(params, self.step_size) if params.enabled else None
         self.n = sched.n if params.enabled else N_BASE
+        self._bias = params.enabled and params.use_acc_z
         if params.enabled:
             self.a, self.b = linear_model(coeffs)
             self.f, self.g = discretize(self.a, self.b, self.step_size)
@@ -422,6 +463,11 @@ class StateEstimator:
     def estimate(self) -> tuple[float, ...]:
         """(z, theta, z_dot, theta_dot, d_z, d_theta) of the last tick."""
         return tuple(self._x[:N_BASE])
+
+    @property
+    def acc_bias(self) -> float:
+        """Estimated accelerometer bias b [m/s^2] of the last tick (0 without ``use_acc_z``)."""
+        return self._x[BIAS] if self._bias else 0.0
 
     # -- state -------------------------------------------------------------------------------------
     def get_state(self) -> dict:
@@ -490,7 +536,7 @@ class StateEstimator:
             if i == 4:
                 c = self._acc
                 pred = (c[0] * new[0] + c[1] * new[1] + c[2] * new[2] + c[3] * new[3] + new[4]
-                        + c[4] * u0 + c[5] * u1)
+                        + c[4] * u0 + c[5] * u1 + new[BIAS])
             elif sched.delays[i]:
                 pred = new[sched.registers[i] + sched.delays[i] - 1]
             else:

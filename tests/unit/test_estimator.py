@@ -261,31 +261,40 @@ def test_two_runs_give_identical_bytes():
 
 
 # -- closed loop in-process: TSMC on exact states, physical servo and sensor ---------------------
-def estimation_rms(seed, stop=20.0, skip=1.0):
-    """RMS error (estimate - true state) and (measurement - true state) per channel, t >= skip."""
-    from foilcosim.scenarios import loop_options  # the physical scenario's values
+KEYS = ("z", "theta", "z_dot", "theta_dot")
 
-    phys = loop_options("physical")
+
+def estimation_run(seed, scenario="physical", stop=20.0, skip=1.0, **changes):
+    """The tuning set-up of docs/decisions.md, "State estimator": TSMC on EXACT states with the
+    scenario's servo (the filter does not act on the loop); the scenario's sensor (noise seed
+    ``seed``) and estimator (``changes`` replace its parameters) run beside it on the recorded
+    true states, z_ddot and applied flaps. Returns the RMS error (estimate - true) and
+    (measurement - true) per channel over t >= skip, and the bias estimate per tick."""
+    from foilcosim.scenarios import loop_options  # the scenario's values
+
+    opt = loop_options(scenario)
+    exact = SensorParameters(acc_z_enabled=True, acc_z_noise_std=0.0, acc_z_bias=0.0)
     res = run_closed_loop(LoopOptions(controller="tsmc", seed=seed, stop_time=stop,
-                                      rate_limit=phys.rate_limit,
-                                      time_constant=phys.time_constant))
-    sensor = MotionSensor(replace(phys.sensor, seed=seed), H)
-    est = StateEstimator(EstimatorParameters(enabled=True), H)
-    keys = ("z", "theta", "z_dot", "theta_dot")
-    err, raw = [], []
+                                      rate_limit=opt.rate_limit,
+                                      time_constant=opt.time_constant, sensor=exact))
+    sensor = MotionSensor(replace(opt.sensor, seed=seed), H)
+    est = StateEstimator(replace(opt.estimator, **changes), H)
+    err, raw, bias = [], [], []
     for k in range(1, res["time"].size):  # tick k - 1 at t_k; flaps applied over [t_k-1, t_k]
-        y = tuple(float(res[c][k]) for c in keys)
+        y = tuple(float(res[c][k]) for c in KEYS)
         m = sensor.step(y)
-        x = est.step(m, (float(res["flap_fore"][k - 1]), float(res["flap_aft"][k - 1])))
+        a = sensor.step_acc_z(float(res["acc_z_meas"][k]))  # the exact channel: z_ddot itself
+        x = est.step(m, (float(res["flap_fore"][k - 1]), float(res["flap_aft"][k - 1])), a)
         err.append([x[i] - y[i] for i in range(4)])
         raw.append([m[i] - y[i] for i in range(4)])
+        bias.append(est.acc_bias)
     w = res["time"][1:] >= skip
     return (np.sqrt((np.array(err)[w] ** 2).mean(axis=0)),
-            np.sqrt((np.array(raw)[w] ** 2).mean(axis=0)))
+            np.sqrt((np.array(raw)[w] ** 2).mean(axis=0)), np.array(bias))
 
 
 def test_closed_loop_estimation_error_is_below_the_sensor_noise():
-    err, raw = estimation_rms(seed=12)  # a seed outside the evaluation set 0-9 and the tuning 11
+    err, raw, _ = estimation_run(seed=12)  # outside the evaluation set 0-9 and the tuning 11
     assert (err < raw).all()
     # bounds about 1.5x the values measured on seed 12 (2.29 mm, 0.0052 deg, 4.79 mm/s,
     # 0.028 deg/s; docs/decisions.md, "State estimator"): a regression guard, not a claim
