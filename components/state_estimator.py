@@ -5,8 +5,9 @@ tuning rule in docs/decisions.md, "State estimator"). Inputs: the MotionSensor's
 ``<name>_meas``, the APPLIED flaps held over the step just ended, optionally a measured vertical
 acceleration ``acc_z_meas`` (z_ddot, down positive; used only with ``use_acc_z``). Outputs: the
 estimates ``z``, ``theta``, ``z_dot``, ``theta_dot`` (the base names the observer and the
-controllers read), the disturbance estimates ``d_z``, ``d_theta``, the last innovation of each
-channel and the trace of the steady-state covariance.
+controllers read), the disturbance estimates ``d_z``, ``d_theta``, the accelerometer bias
+estimate ``b_acc_z`` (0 without ``use_acc_z``), the last innovation of each channel and the trace
+of the steady-state covariance.
 
 A sampled component like the sensor: each doStep is one host tick, synchronous with the sensor's
 tick of the same macro step (Gauss-Seidel order sensor -> estimator); no direct feedthrough;
@@ -27,7 +28,8 @@ STATES = CHANNELS[:4]
 class StateEstimator(SampledSlave):
     DESCRIPTION = (
         "Kalman filter of heave, pitch and their rates on the nominal linear FSHC model, with "
-        "two random-walk disturbances, following the motion sensor's sampling and latency."
+        "two random-walk disturbances (and the accelerometer's bias), following the motion "
+        "sensor's sampling and latency."
     )
     DEFAULT_EXPERIMENT = (0.0, 1.0, 0.005)
     VARIABLES = (
@@ -41,6 +43,8 @@ class StateEstimator(SampledSlave):
                                                                       strict=False)),
         Var("d_z", "output", 0.0, "m/s2", "estimated disturbance acceleration, heave"),
         Var("d_theta", "output", 0.0, "rad/s2", "estimated disturbance acceleration, pitch"),
+        Var("b_acc_z", "output", 0.0, "m/s2", "estimated bias of acc_z_meas (0 without "
+            "use_acc_z)"),
         *(Var(f"innovation_{c}", "output", 0.0, u, f"innovation of the last {c} update")
           for c, u in zip(CHANNELS, UNITS, strict=True)),
         Var("covariance_trace", "output", 0.0, "1", "trace of the steady-state posterior "
@@ -63,4 +67,5 @@ class StateEstimator(SampledSlave):
             (v["flap_fore"], v["flap_aft"]), v["acc_z_meas"])
         (self.innovation_z, self.innovation_theta, self.innovation_z_dot,
          self.innovation_theta_dot, self.innovation_acc_z) = core.innovations
+        self.b_acc_z = core.acc_bias
         self.covariance_trace = core.covariance_trace

@@ -315,7 +315,9 @@ def _observation(sched: Schedule, a: np.ndarray, i: int) -> np.ndarray:
     h = np.zeros(sched.n)
     if i == 4:
         h[:4] = a[2]
-        h[4] = h[BIAS] = 1.0
+        h[4] = 1.0
+        if sched.base > N_BASE:
+            h[BIAS] = 1.0
     elif sched.delays[i]:
         h[sched.registers[i] + sched.delays[i] - 1] = 1.0
     else:

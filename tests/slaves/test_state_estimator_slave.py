@@ -4,6 +4,7 @@ import json
 import math
 import struct
 
+import pytest
 from slave_factory import initialized
 from state_estimator import StateEstimator
 
@@ -12,7 +13,7 @@ from foilsim.estimator import StateEstimator as CoreEstimator
 
 H = 0.005
 INPUTS = ("z_meas", "theta_meas", "z_dot_meas", "theta_dot_meas")
-OUTPUTS = ("z", "theta", "z_dot", "theta_dot", "d_z", "d_theta", "innovation_z",
+OUTPUTS = ("z", "theta", "z_dot", "theta_dot", "d_z", "d_theta", "b_acc_z", "innovation_z",
            "innovation_theta", "innovation_z_dot", "innovation_theta_dot", "innovation_acc_z",
            "covariance_trace")
 
@@ -40,7 +41,7 @@ def outputs(slave):
 
 def core_outputs(core, meas, flaps, acc):
     x = core.step(meas, flaps, acc)
-    return (*x, *core.innovations, core.covariance_trace)
+    return (*x, core.acc_bias, *core.innovations, core.covariance_trace)
 
 
 def errors(slave):
@@ -60,6 +61,7 @@ def test_slave_equals_the_core_sample_for_sample_with_the_accelerometer():
         args = feed(slave, k)
         assert slave.do_step(k * H, H), errors(slave)
         assert outputs(slave) == core_outputs(core, *args)
+    assert slave.b_acc_z != 0.0  # the bias estimate is an output
 
 
 def test_disabled_passes_the_measurements_through_bit_for_bit():
@@ -82,8 +84,9 @@ def test_a_longer_communication_step_is_several_ticks_with_the_inputs_held():
     assert outputs(slave) == core_outputs(core, *args)
 
 
-def test_fmu_state_round_trip_through_json_is_bit_exact():
-    slave = make()
+@pytest.mark.parametrize("use_acc_z", [False, True])
+def test_fmu_state_round_trip_through_json_is_bit_exact(use_acc_z):
+    slave = make(use_acc_z=use_acc_z)
     for k in range(23):
         feed(slave, k)
         assert slave.do_step(k * H, H)
@@ -95,6 +98,7 @@ def test_fmu_state_round_trip_through_json_is_bit_exact():
         ref.append(outputs(slave))
     other = StateEstimator(instance_name="y")
     other._set_fmu_state(state)
+    assert other.use_acc_z == use_acc_z
     again = []
     for k in range(23, 60):
         feed(other, k)
@@ -115,3 +119,11 @@ def test_a_period_that_is_not_a_multiple_of_the_step_is_a_named_error():
     feed(slave, 0)
     assert not slave.do_step(0.0, H)
     assert any(m.startswith("StateEstimator") and "period_z = 0.012 s" in m for m in errors(slave))
+
+
+def test_a_bias_walk_out_of_range_refuses_the_first_step_with_a_named_message():
+    slave = make(use_acc_z=True, bias_walk_acc_z=2.0)
+    feed(slave, 0)
+    assert not slave.do_step(0.0, H)
+    assert any(m.startswith("StateEstimator") and "bias_walk_acc_z = 2.0 is outside the "
+               "allowed range [1e-09, 1]" in m for m in errors(slave))

@@ -20,7 +20,7 @@ from foilsim.estimator import (
     matmul,
 )
 from foilsim.plant import NOMINAL, linearize
-from foilsim.sensor import MotionSensor, SensorParameters
+from foilsim.sensor import ACC_Z_BIAS, MotionSensor, SensorParameters
 
 H = 0.005
 DEG = math.pi / 180.0
@@ -96,6 +96,27 @@ def test_single_rate_gains_equal_the_discrete_riccati_solution():
     assert est.covariance_trace == 0.0  # before the first tick
 
 
+def test_single_rate_gains_with_the_accelerometer_bias_equal_the_riccati_solution():
+    p = EstimatorParameters(enabled=True, use_acc_z=True, period_acc_z=0.0, **SINGLE_RATE)
+    est = StateEstimator(p, H)
+    assert est.schedule.period == 1 and est.n == 7
+    f = np.eye(7)
+    f[:6, :6] = est.f
+    hm = np.zeros((5, 7))
+    hm[range(4), range(4)] = 1.0
+    hm[4, :4], hm[4, 4], hm[4, 6] = est.a[2], 1.0, 1.0  # y_acc = A_xi[2] xi + d_z + b
+    r = np.diag([p.variance(c) for c in est_mod.CHANNELS])
+    q = np.diag([0, 0, 0, 0, p.disturbance_walk[0] ** 2 * H, p.disturbance_walk[1] ** 2 * H,
+                 p.bias_walk_acc_z ** 2 * H])
+    prior = scipy.linalg.solve_discrete_are(f.T, hm.T, q, r)
+    phase = est.phases[0]
+    # tolerance: as above (1e-7 of the largest entry); the bias's own entries, about 1e-5 of the
+    # largest, are checked relative to themselves: the recursion also stops on b's variance
+    # changing by <= 1e-12 of itself, and scipy's solver is accurate to about 1e-10 there
+    assert np.abs(phase.prior - prior).max() <= 1e-7 * np.abs(prior).max()
+    assert abs(phase.prior[6, 6] - prior[6, 6]) <= 1e-6 * prior[6, 6]
+
+
 def test_riccati_not_converging_is_a_named_error(monkeypatch):
     monkeypatch.setattr(est_mod, "MAX_RICCATI_STEPS", 20)
     with pytest.raises(ValueError, match="StateEstimator: the Riccati recursion did not converge"):
@@ -159,6 +180,21 @@ def test_held_values_between_samples_are_not_used():
         assert a.step(m, u) == b.step(junk, u)
 
 
+def error_decay_ticks(est, factor):
+    """Host ticks after which the slowest mode of the filter's error dynamics (the spectral
+    radius of prod_p (I - K_p H_p) F_p over one schedule period) has decayed by ``factor``."""
+    sched, phi = est.schedule, np.eye(est.n)
+    obs = [est_mod._observation(sched, est.a, i) for i in range(5)]
+    for k in range(1, sched.period + 1):
+        m = est_mod._transition(est.f, sched, k % sched.period)
+        for i, g in zip(est.phases[k % sched.period].channels,
+                        est.phases[k % sched.period].gains, strict=True):
+            m = (np.eye(est.n) - np.outer(g, obs[i])) @ m
+        phi = m @ phi
+    rho = max(abs(np.linalg.eigvals(phi)))
+    return int(math.ceil(-math.log(factor) / math.log(rho))) * sched.period
+
+
 def test_accelerometer_channel_tracks_a_synthetic_signal_and_its_sign_matters():
     kw = {**SCHEDULE, "use_acc_z": True}
     est = StateEstimator(EstimatorParameters(enabled=True, **kw), H)
@@ -169,11 +205,30 @@ def test_accelerometer_channel_tracks_a_synthetic_signal_and_its_sign_matters():
 
     err = simulate(est, 8000, MotionSensor(sensor_params(**SCHEDULE), H), acc=acc)
     assert np.abs(err[-200:]).max() < 1e-9  # 40 s: the slowest error mode has decayed
-    assert abs(est.innovations[4]) < 1e-9
+    assert abs(est.innovations[4]) < 1e-9 and abs(est.acc_bias) < 1e-9
     flipped = StateEstimator(EstimatorParameters(enabled=True, **kw), H)
     err = simulate(flipped, 6000, MotionSensor(sensor_params(**SCHEDULE), H),
                    acc=lambda s, u: -acc(s, u))
     assert np.abs(err[-200:, 0]).max() > 1e-4
+
+
+def test_a_constant_accelerometer_bias_is_estimated_exactly_on_the_linear_model():
+    bias = ACC_Z_BIAS  # the sensor's default bias (Kongsberg MRU figure), positive
+    kw = {**SCHEDULE, "use_acc_z": True}
+    est = StateEstimator(EstimatorParameters(enabled=True, **kw), H)
+    a, b = est.a[2].tolist(), est.b[2].tolist()
+
+    def acc(s, u):  # z_ddot read with the constant bias
+        return sum(a[j] * s[j] for j in range(4)) + s[4] + b[0] * u[0] + b[1] * u[1] + bias
+
+    # noise free, the filter's model is exact: the error (initially the bias itself and the
+    # disturbances, O(0.3)) decays through the filter's slowest mode; run until that mode has
+    # decayed by 1e12, so what remains is rounding (states O(0.1): 1e-9 is many ulps above it)
+    n = error_decay_ticks(est, 1e12)
+    assert 200 < n < 20000  # the bias is learnt in seconds, not instantly
+    err = simulate(est, n + 200, MotionSensor(sensor_params(**SCHEDULE), H), acc=acc)
+    assert abs(est.acc_bias - bias) < 1e-9
+    assert np.abs(err[-200:]).max() < 1e-9  # z..theta_dot and d: the bias is not lumped into d_z
 
 
 # -- pass-through, errors, state -------------------------------------------------------------
@@ -195,6 +250,8 @@ def test_disabled_is_exact_pass_through():
     ({"use_acc_z": True, "noise_acc_z": 0.0}, "noise_acc_z and quant_acc_z are both 0"),
     ({"disturbance_walk": (0.0, 1.0)}, "disturbance_walk = \\(0.0, 1.0\\)"),
     ({"riccati_tolerance": 0.1}, "riccati_tolerance = 0.1: allowed range"),
+    ({"bias_walk_acc_z": 0.0}, "bias_walk_acc_z = 0.0 m/s2: allowed range is \\[1e-9, 1\\]"),
+    ({"bias_walk_acc_z": math.inf}, "bias_walk_acc_z = inf m/s2"),
     ({"enabled": 1}, "enabled = 1: must be true or false"),
 ])
 def test_bad_parameters_are_named_errors(kwargs, match):
@@ -224,20 +281,24 @@ def drive(est, k0, n):
     for k in range(k0, k0 + n):
         m = (0.01 * math.sin(0.05 * k), 0.002 * math.cos(0.03 * k), 0.01 * math.sin(0.2 * k),
              -0.001 * k)
-        out.append((*est.step(m, (0.01 * math.sin(0.1 * k), 0.0)), *est.innovations,
-                    est.covariance_trace))
+        x = est.step(m, (0.01 * math.sin(0.1 * k), 0.0), 0.2 * math.cos(0.07 * k))
+        out.append((*x, *est.innovations, est.covariance_trace, est.acc_bias))
     return out
 
 
-def test_state_round_trip_is_bit_exact_through_json():
-    est = StateEstimator(EstimatorParameters(enabled=True), H)
+@pytest.mark.parametrize("use_acc_z", [False, True])
+def test_state_round_trip_is_bit_exact_through_json(use_acc_z):
+    p = EstimatorParameters(enabled=True, use_acc_z=use_acc_z)
+    est = StateEstimator(p, H)
     drive(est, 0, 37)
     state = json.loads(json.dumps(est.get_state()))
+    assert len(state["x"]) == (8 if use_acc_z else 7)  # xi, d, (b), the height register
     ref = drive(est, 37, 50)
-    other = StateEstimator(EstimatorParameters(enabled=True), H)
+    assert (ref[-1][-1] != 0.0) == use_acc_z  # the bias estimate moves only with the channel
+    other = StateEstimator(p, H)
     other.set_state(state)
-    assert struct.pack(f"<{12 * 50}d", *sum(drive(other, 37, 50), ())) == struct.pack(
-        f"<{12 * 50}d", *sum(ref, ()))
+    assert struct.pack(f"<{13 * 50}d", *sum(drive(other, 37, 50), ())) == struct.pack(
+        f"<{13 * 50}d", *sum(ref, ()))
 
 
 @pytest.mark.parametrize("state, match", [
@@ -245,9 +306,12 @@ def test_state_round_trip_is_bit_exact_through_json():
     ({"tick": -1, "x": [0.0] * 7, "innovations": [0.0] * 5}, "tick = -1"),
     ({"tick": 2, "x": [0.0] * 6, "innovations": [0.0] * 5}, "x = .*needs 7 finite floats"),
     ({"tick": 2, "x": [0.0] * 7, "innovations": [math.nan] * 5}, "innovations = "),
+    ({"tick": 2, "x": [0.0] * 7, "innovations": [0.0] * 5, "acc": True},
+     "x = .*needs 8 finite floats"),
 ])
 def test_bad_state_is_a_named_error_and_changes_nothing(state, match):
-    est = StateEstimator(EstimatorParameters(enabled=True), H)
+    acc = state.pop("acc", False)
+    est = StateEstimator(EstimatorParameters(enabled=True, use_acc_z=acc), H)
     drive(est, 0, 5)
     before = est.get_state()
     with pytest.raises(ValueError, match="StateEstimator.set_state: " + match):
@@ -300,3 +364,16 @@ def test_closed_loop_estimation_error_is_below_the_sensor_noise():
     # 0.028 deg/s; docs/decisions.md, "State estimator"): a regression guard, not a claim
     assert err[0] < 3.5e-3 and err[1] < 0.008 * DEG
     assert err[2] < 7e-3 and err[3] < 0.042 * DEG
+
+
+def test_with_the_accelerometer_the_bias_is_learnt_and_z_dot_improves():
+    # seed 12: outside the evaluation seeds 0-9 and the tuning seed 11
+    plain, raw, _ = estimation_run(seed=12)
+    acc, _, bias = estimation_run(seed=12, scenario="physical-accel")
+    # measured on seed 12 (docs/decisions.md, "State estimator"): z_dot 1.78 against 4.79 mm/s
+    # without the accelerometer, z 2.23 against 2.29 mm, the bias's RMS error over t >= 10 s
+    # 0.0018 m/s2 (true 0.0071); bounds about 1.5x those: a regression guard, not a claim
+    assert acc[2] < 2.7e-3 < plain[2]
+    assert acc[0] < 1.1 * plain[0] and (acc < raw).all()
+    late = bias[int(10.0 / H):]
+    assert np.sqrt(np.mean((late - ACC_Z_BIAS) ** 2)) < 2.7e-3
