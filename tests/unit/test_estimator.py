@@ -319,6 +319,30 @@ def test_bad_state_is_a_named_error_and_changes_nothing(state, match):
     assert est.get_state() == before
 
 
+ACC_SCRIPT = r"""
+import hashlib, math
+from foilsim.estimator import EstimatorParameters, StateEstimator
+est = StateEstimator(EstimatorParameters(enabled=True, use_acc_z=True), 0.005)
+out = [g for ph in est.phases for gains in ph.gains for g in gains]
+for k in range(400):  # inputs from a logistic map: IEEE products only, no libm
+    v = 0.3 if k == 0 else 3.9 * v * (1.0 - v)
+    out.extend(est.step((0.01 * v, 0.001 * v, 0.02 * v, -0.002 * v), (0.01 * v, -0.01 * v),
+                        0.5 * v - 0.2))
+    out.append(est.acc_bias)
+print(hashlib.sha256(" ".join(float(x).hex() for x in out).encode()).hexdigest())
+"""
+
+
+def test_accelerometer_gains_and_estimates_are_the_same_bits_under_other_cpu_kernels():
+    # the bias state's Riccati recursion and updates, under the numpy / OpenBLAS settings of
+    # tests/cpu_kernels.py (the four-channel filter: tests/unit/test_core_reproducible.py)
+    from cpu_kernels import other_environments, run_under
+
+    reference = run_under(ACC_SCRIPT, {}).strip()
+    for name, env in other_environments().items():
+        assert run_under(ACC_SCRIPT, env).strip() == reference, name
+
+
 def test_two_runs_give_identical_bytes():
     runs = [drive(StateEstimator(EstimatorParameters(enabled=True), H), 0, 300) for _ in range(2)]
     assert runs[0] == runs[1]
