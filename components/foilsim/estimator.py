@@ -354,8 +354,9 @@ def periodic_gains(f6: np.ndarray, a: np.ndarray, p: EstimatorParameters, sched:
     """Iterate the Riccati recursion over the schedule until the posterior covariance at phase 0
     changes by <= riccati_tolerance * max|P| over one period (and, with the accelerometer bias,
     its variance by <= riccati_tolerance of itself: it is about 1e-3 of max|P|, and with a slow
-    bias walk its mode is the slowest); then the gains of one more period. The recursion starts at P = I, the bias's
-    variance at BIAS_PRIOR_STD^2. ValueError if not converged within MAX_RICCATI_STEPS steps."""
+    bias walk its mode is the slowest); then the gains of one more period. The recursion
+    starts at P = I, the bias's variance at BIAS_PRIOR_STD^2. ValueError if not converged
+    within MAX_RICCATI_STEPS steps."""
     n, period = sched.n, sched.period
     q = np.zeros((n, n))
     q[4, 4] = p.disturbance_walk[0] * p.disturbance_walk[0] * step
