@@ -11,6 +11,7 @@ Subcommands (``foilcosim <command> --help`` for the options of each):
     saturation           tight flap limit and rate limit (anti-windup; beyond the paper)
     sensitivity          wave pitch moment scaled x1, x5, x25 (a sensitivity; beyond the paper)
     attribution          the 'physical' servo alone and sensor alone (why results change)
+    perturbation         per-run changes for z0 = 1e-12 m and macro steps 2.5 / 10 ms (chaos)
     report               write <out>/report.md from the study results
     compare              every study in both scenarios, then the report (``make compare``)
 
@@ -99,6 +100,7 @@ COMMANDS = {
     "observer-study": studies.cmd_study, "compare-controllers": studies.cmd_study,
     "tracking": studies.cmd_study, "saturation": studies.cmd_study,
     "sensitivity": studies.cmd_study, "attribution": studies.cmd_study,
+    "perturbation": studies.cmd_study,
     "report": studies.cmd_report, "compare": studies.cmd_compare,
     "campaign": campaign.cmd_campaign,
 }

@@ -1,6 +1,6 @@
 """The study commands (``observer-study``, ``compare-controllers``, ``tracking``, ``saturation``,
-``sensitivity``, ``attribution``), ``compare`` (every study in both scenarios, then the report)
-and ``report``."""
+``sensitivity``, ``attribution``, ``perturbation``), ``compare`` (every study in every scenario,
+then the report) and ``report``."""
 
 from __future__ import annotations
 
@@ -63,6 +63,9 @@ def add_study_parsers(sub, fmt) -> None:
          f"run length [s] (default {DEFAULT_STOP:g})"),
         ("attribution", "the physical scenario's servo alone and sensor alone",
          f"run length [s] (default {DEFAULT_STOP:g})"),
+        ("perturbation", "per-run changes for z0 = 1e-12 m and macro steps 2.5 / 10 ms "
+         "(which loop is chaotic); the first 3 seeds",
+         f"run length [s] (default {DEFAULT_STOP:g})"),
         ("compare", "every study in both scenarios and the report (make compare)",
          f"run length [s] of the observer and comparison runs (default {DEFAULT_STOP:g}); "
          "tracking and saturation keep their 15 s after the step"),
@@ -109,7 +112,8 @@ def _settings(args, study: str, scenario: str):
         out=args.out, fmu_dir=args.fmu_dir, angles=tuple(angles), quick=args.quick,
         scenario=scenario, progress=None if args.quiet else sys.stderr,
     )
-    fixed_length = study in ("observer", "comparison", "sensitivity", "attribution")
+    fixed_length = study in ("observer", "comparison", "sensitivity", "attribution",
+                             "perturbation")
     if fixed_length and settings.window_start >= settings.run_stop():
         raise UsageError(
             f"--window {settings.window_start:g}: must be < the run length "
@@ -173,7 +177,8 @@ def _run_studies(args, studies: list[str]) -> tuple[int, float]:
 
 _STUDY_OF = {"observer-study": "observer", "compare-controllers": "comparison",
              "tracking": "tracking", "saturation": "saturation",
-             "sensitivity": "sensitivity", "attribution": "attribution"}
+             "sensitivity": "sensitivity", "attribution": "attribution",
+             "perturbation": "perturbation"}
 
 
 def cmd_study(args) -> int:

@@ -22,7 +22,12 @@ from foilcosim.report.campaigns import campaigns_section
 from foilcosim.report.claims import CLAIM_CRITERIA, NOT_COMPARABLE, check_claims
 from foilcosim.report.markdown import fmt, md_table, num, read_rows
 from foilcosim.report.paper import PAPER
-from foilcosim.report.sections import SECTIONS, comparison_cells, settings_section
+from foilcosim.report.sections import (
+    SECTIONS,
+    comparison_cells,
+    perturbation_overview,
+    settings_section,
+)
 
 __all__ = ["PAPER", "CLAIM_CRITERIA", "check_claims", "write_report"]
 
@@ -183,6 +188,20 @@ def _scenario_part(out: Path, scenario: str, claims: list[dict]) -> list[str]:
     return parts
 
 
+def _perturbation_part(out: Path, scenarios: list[str]) -> list[str]:
+    """Which scenario is chaotic and which verdicts survive z0 and macro-step perturbations."""
+    table = perturbation_overview(out, scenarios)
+    if table is None:
+        return []
+    return ["## Which loop is chaotic: single runs under perturbations", "",
+            "Per scenario, from its perturbation study (a 1e-12 m initial heave, macro steps "
+            "2.5 and 10 ms against 5 ms; rule fixed in advance, docs/decisions.md): whether "
+            "single runs are reproducible, and which paired verdicts (AFONTSMC - TSMC, "
+            "AFONTSMC - FOTSMC, FOTSMC - TSMC in heave and pitch RMSE) are the same under all "
+            "four variants. Only those are claims the perturbations do not move.", "", table,
+            ""]
+
+
 COMPARE_INFO = "compare_info.json"  # the last `foilcosim compare`'s wall time, for rewrites
 
 
@@ -241,6 +260,7 @@ def write_report(
         "## Scenarios", "", _scenario_section(ROOT / "fmus"), "",
         "## Side by side with the paper", "", _headline(out, scenarios), "",
         "## Claims of the paper, checked", "", _claims_matrix(claims), "",
+        *_perturbation_part(out, scenarios),
         "## Reading the results", "", READING, "",
     ]
     for sc in scenarios:

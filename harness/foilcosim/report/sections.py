@@ -7,6 +7,8 @@ Heave errors are shown in mm, pitch in deg (the studies' CSV files keep SI m and
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from pathlib import Path
 
 from foilcosim.report.markdown import (
@@ -20,8 +22,9 @@ from foilcosim.report.markdown import (
     run_info,
 )
 from foilcosim.report.paper import PAPER
+from foilcosim.statistics import Interval
 
-__all__ = ["SECTIONS", "settings_section"]
+__all__ = ["SECTIONS", "perturbation_overview", "perturbation_sentence", "settings_section"]
 
 
 def _links(out: Path, scenario: str, study: str) -> list[str]:
@@ -290,6 +293,137 @@ def _attribution(out: Path, scenario: str) -> str:
     return "\n".join(text)
 
 
+_PERTURBATION_METRICS = (  # metric, heading, scale to the display unit, digits
+    ("heave_rmse", "heave RMSE [mm]", 1e3, 3), ("pitch_rmse", "pitch RMSE [deg]", 1.0, 3),
+    ("flap_fore_rate_rms", "RMS rate fore [deg/s]", 1.0, 3),
+    ("flap_aft_rate_rms", "RMS rate aft [deg/s]", 1.0, 3),
+)
+
+
+def _rel(x: float) -> str:
+    """A relative change: 2 significant digits; 'lost' for inf (one run lost control)."""
+    if math.isnan(x):
+        return "n/a"
+    return "lost" if math.isinf(x) else ("0" if x == 0.0 else f"{x:.2g}")
+
+
+def _interval(r: Mapping[str, str], mean: str, low: str, high: str, scale: float,
+              digits: int) -> str:
+    return Interval(num(r[mean]), num(r[low]), num(r[high]), int(num(r["n"]) or 0)).text(
+        scale, digits)
+
+
+def _verdict_text(v: str, a: str, b: str) -> str:
+    """A verdict of :func:`foilcosim.statistics.verdict` with the names of a and b."""
+    return {"a < b": f"{a} < {b}", "a > b": f"{a} > {b}"}.get(v, v)
+
+
+_CLAIM_METRIC_NAMES = {"heave_rmse": "heave RMSE", "pitch_rmse": "pitch RMSE"}
+
+
+def _held(wide: list[dict[str, str]]) -> tuple[list[str], list[str]]:
+    """The verdicts that hold across the variants, and the pairs whose verdict changes."""
+    name = _CLAIM_METRIC_NAMES
+    held = [f"{_verdict_text(r['across'].removeprefix('holds: '), r['a'], r['b'])} in "
+            f"{name.get(r['metric'], r['metric'])}" for r in wide
+            if r["across"].startswith("holds")]
+    moved = [f"{r['a']} - {r['b']} in {name.get(r['metric'], r['metric'])}" for r in wide
+             if r["across"] == "changes"]
+    return held, moved
+
+
+def perturbation_sentence(out: Path, scenario: str) -> str | None:
+    """Whether the scenario is chaotic (the rule's numbers) and which verdicts hold across."""
+    folder = out / scenario / "perturbation"
+    info, wide = run_info(folder), read_rows(folder / "claims_across.csv")
+    if info is None or wide is None:
+        return None
+    medians = ", ".join(f"{c} {_rel(m)}" for c, m in info["chaos_medians"].items())
+    what = "**chaotic**" if info["chaotic"] else "**not chaotic**"
+    held, moved = _held(wide)
+    text = (f"'{scenario}' is {what} by the rule (median relative change of heave RMSE for "
+            f"z0 = 1e-12 m: {medians}; threshold {info['chaos_threshold']:g}). Verdicts that "
+            f"hold across the four variants: {'; '.join(held) or 'none'}.")
+    if moved:
+        text += f" Verdicts that change with the variant: {'; '.join(moved)}."
+    return text
+
+
+def perturbation_overview(out: Path, scenarios) -> str | None:
+    """One row per scenario: chaotic or not, the rule's medians, the verdicts that hold."""
+    rows = []
+    for sc in scenarios:
+        folder = out / sc / "perturbation"
+        info, wide = run_info(folder), read_rows(folder / "claims_across.csv")
+        if info is None or wide is None:
+            continue
+        held, moved = _held(wide)
+        rows.append([sc, "yes" if info["chaotic"] else "no",
+                     ", ".join(f"{c} {_rel(m)}" for c, m in info["chaos_medians"].items()),
+                     "; ".join(held) or "none", "; ".join(moved) or "none"])
+    if not rows:
+        return None
+    return md_table(["scenario", "chaotic", "median relative change of heave RMSE, z0 = 1e-12 m",
+                     "verdicts that hold across z0 and h = 2.5 / 5 / 10 ms",
+                     "verdicts that change"], rows)
+
+
+def _perturbation(out: Path, scenario: str) -> str:
+    folder = out / scenario / "perturbation"
+    info = run_info(folder)
+    changes = read_rows(folder / "changes.csv")
+    claims = read_rows(folder / "claims.csv")
+    wide = read_rows(folder / "claims_across.csv")
+    if info is None or changes is None or claims is None or wide is None:
+        return "Not run (`foilcosim perturbation`)."
+    variants = info["variants"]
+    desc = "; ".join(f"{v['label']} (h = {1e3 * v['step_s']:g} ms, plant RK4 step "
+                     f"{1e3 * v['internal_step_s']:.4g} ms)" for v in variants.values())
+    text = [
+        f"Beyond the paper: how far single runs move. The three controllers at chi "
+        f"{info['angle_deg']:g} deg, Hs {info['hs_m']:g} m, regulation, {info['stop_s']:g} s "
+        f"runs, metrics over t >= {info['settings']['window_start_s']:g} s, seeds "
+        f"{info['settings']['seeds']}; variants: {desc}. Per seed, the relative change "
+        "|m' - m| / m against base ('lost': one of the two runs lost control), its median and "
+        "max over seeds; and the paired mean change m' - m with its 95 % interval. Rule: "
+        f"{info['chaos_rule']}. The step variants are another discretisation of the same loop "
+        "(not part of the rule): they move a smooth loop too, by how much its metrics depend "
+        "on h.", "", perturbation_sentence(out, scenario) or "", "",
+        "**Relative change of single runs** (median / max over seeds)", "",
+        md_table(["controller", "variant",
+                  *(h.split(" [")[0] for _, h, _, _ in _PERTURBATION_METRICS)],
+                 [[r[0]["controller"], variants[r[0]["variant"]]["label"],
+                   *(f"{_rel(num(x['median_rel']))} / {_rel(num(x['max_rel']))}" for x in r)]
+                  for r in _chunks(changes, len(_PERTURBATION_METRICS))]),
+        "", "**Paired mean change m' - m** (95 % interval over seeds)", "",
+        md_table(["controller", "variant", *(h for _, h, _, _ in _PERTURBATION_METRICS)],
+                 [[r[0]["controller"], variants[r[0]["variant"]]["label"],
+                   *(_interval(x, "change_mean", "change_low", "change_high", sc, d)
+                     for x, (_, _, sc, d) in zip(r, _PERTURBATION_METRICS, strict=True))]
+                  for r in _chunks(changes, len(_PERTURBATION_METRICS))]),
+    ]
+    cells = {(r["a"], r["b"], r["metric"], r["variant"]): r for r in claims}
+    body = []
+    for w in wide:
+        scale = 1e3 if w["metric"] == "heave_rmse" else 1.0
+        row = [f"{w['a']} - {w['b']}", w["metric"]]
+        for v in variants:
+            c = cells[(w["a"], w["b"], w["metric"], v)]
+            row.append(f"{_interval(c, 'mean', 'low', 'high', scale, 3)}: "
+                       f"{_verdict_text(c['verdict'], 'a', 'b')}")
+        body.append([*row, w["across"]])
+    text += ["", "**Claims across the perturbations**: paired difference a - b over the seeds "
+             "(heave in mm, pitch in deg), 95 % interval, verdict (`foilcosim.statistics`); "
+             "'holds' = the same decided verdict under all four variants.", "",
+             md_table(["a - b", "metric", *(v["label"] for v in variants.values()), "across"],
+                      body)]
+    return "\n".join(text)
+
+
+def _chunks(rows: list, size: int) -> list[list]:
+    return [rows[i:i + size] for i in range(0, len(rows), size)]
+
+
 SECTIONS = (  # study, heading, section function
     ("observer", "Observer study (Table 2, Figs 3-6)", _observer),
     ("comparison", "Controller comparison (Tables 3-6, Figs 7-14)", _comparison),
@@ -297,4 +431,6 @@ SECTIONS = (  # study, heading, section function
     ("saturation", "Saturation-active tasks (beyond the paper)", _saturation),
     ("sensitivity", "Pitch-disturbance sensitivity (beyond the paper)", _sensitivity),
     ("attribution", "Attribution: the servo or the sensor (beyond the paper)", _attribution),
+    ("perturbation", "Perturbations: z0 and macro step, which loop is chaotic (beyond the "
+     "paper)", _perturbation),
 )

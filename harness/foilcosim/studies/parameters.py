@@ -8,7 +8,8 @@ from foilcosim.fmubuild import ROOT
 
 DEG = math.pi / 180.0
 DEFAULT_FMU_DIR = ROOT / "fmus"
-STUDIES = ("observer", "comparison", "tracking", "saturation", "sensitivity", "attribution")
+STUDIES = ("observer", "comparison", "tracking", "saturation", "sensitivity", "attribution",
+           "perturbation")
 SCENARIO_ORDER = ("paper", "physical")  # the scenarios `foilcosim compare` runs
 # `foilcosim compare` runs each study in these scenarios only (the wall-time budget of
 # `make compare`, docs/decisions.md); every study runs in any scenario with --scenario.

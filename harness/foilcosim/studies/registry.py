@@ -8,6 +8,7 @@ from foilcosim.studies.attribution import attribution_cases, attribution_study
 from foilcosim.studies.cases import Case
 from foilcosim.studies.comparison import comparison_cases, comparison_study
 from foilcosim.studies.observer_study import observer_cases, observer_study
+from foilcosim.studies.perturbation import perturbation_cases, perturbation_study
 from foilcosim.studies.saturation import saturation_cases, saturation_study
 from foilcosim.studies.sensitivity import sensitivity_cases, sensitivity_study
 from foilcosim.studies.settings import StudyOutput, StudySettings
@@ -20,6 +21,7 @@ CASE_BUILDERS: dict[str, Callable[[StudySettings], list[Case]]] = {
     "saturation": saturation_cases,
     "sensitivity": sensitivity_cases,
     "attribution": attribution_cases,
+    "perturbation": perturbation_cases,
 }
 
 STUDY_FUNCTIONS: dict[str, Callable[[StudySettings], StudyOutput]] = {
@@ -29,5 +31,6 @@ STUDY_FUNCTIONS: dict[str, Callable[[StudySettings], StudyOutput]] = {
     "saturation": saturation_study,
     "sensitivity": sensitivity_study,
     "attribution": attribution_study,
+    "perturbation": perturbation_study,
 }
 
