@@ -30,6 +30,8 @@ STUDY_COMMANDS = {  # subcommand -> results folder and the files it must write
         "saturation_step.png"]),
     "sensitivity": ("paper/sensitivity", [
         "sensitivity.csv", "metrics.csv", "sensitivity_pitch.png"]),
+    "perturbation": ("paper/perturbation", [
+        "changes.csv", "claims.csv", "claims_across.csv", "metrics.csv", "run_info.json"]),
 }
 
 
