@@ -39,6 +39,10 @@ section 8, paper Sec. 4; choices in docs/decisions.md):
    'regulation' = the comparison's regulation task.
 5. ``sensitivity`` (beyond the paper, never a default): the wave pitch moment scaled by
    ``plant.moment_scale`` in (1, 5, 25), the three controllers at 60 deg.
+6. ``perturbation`` (beyond the paper, every scenario): the three controllers at 60 deg on the
+   first 3 seeds with z0 = 1e-12 m and macro steps 2.5 / 10 ms against the base run: per-run
+   relative changes, the chaos rule, the paired verdicts across the variants
+   (:mod:`.perturbation`).
 
 Metrics (eq 38) over the window t >= ``window_start`` (default 10 s; the tracking and step
 cases: t >= t_s): E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; angles in deg. RMS
@@ -58,8 +62,9 @@ Layout (one concept per module): :mod:`.parameters` (the studies' parameters, de
 :mod:`.cases` (Case, its SSP system, one simulation), :mod:`.ranges` (the case quantities),
 :mod:`.case_metrics`, :mod:`.runner` (one case, a campaign), :mod:`.tables`, :mod:`.settings`,
 :mod:`.figures`, and one module per study
-(:mod:`.observer_study`, :mod:`.comparison`, :mod:`.tracking`, :mod:`.saturation`), registered by
-name in :mod:`.registry`.
+(:mod:`.observer_study`, :mod:`.comparison`, :mod:`.tracking`, :mod:`.saturation`,
+:mod:`.sensitivity`, :mod:`.attribution`, :mod:`.perturbation`), registered by name in
+:mod:`.registry`.
 """
 
 from foilcosim.studies.case_metrics import case_metrics, reaching_time, rms, settling_time
