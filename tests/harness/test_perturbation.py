@@ -19,6 +19,7 @@ from foilcosim.studies.perturbation import (
     Z0_OFFSET,
     across,
     change_table,
+    chaotic_controllers,
     claims_tables,
     is_chaotic,
     median_max,
@@ -98,6 +99,9 @@ def test_chaos_rule_on_constructed_medians():
     assert is_chaotic({**smooth, "tsmc": 0.02})  # one controller is enough
     assert is_chaotic({**smooth, "fotsmc": math.inf})  # a run lost control in one variant only
     assert not is_chaotic({"tsmc": math.nan})  # no pair of runs: no evidence
+    assert chaotic_controllers({**smooth, "tsmc": 0.02, "afontsmc": 0.5}) == ["tsmc",
+                                                                              "afontsmc"]
+    assert chaotic_controllers(smooth) == []
 
 
 def test_across_needs_the_same_decided_verdict_under_every_variant():
@@ -175,7 +179,7 @@ def test_perturbation_study_end_to_end_and_its_report_section(fmu_dir, tmp_path)
     z0 = [float(r["max_rel"]) for r in changes
           if r["variant"] == "z0" and r["metric"] == "heave_rmse"]
     assert len(z0) == 3 and max(z0) < 1e-6
-    assert info["chaotic"] is False
+    assert info["chaotic"] is False and info["chaotic_controllers"] == []
     # and a different step is a different run (the test can see a change)
     h10 = [float(r["max_rel"]) for r in changes
            if r["variant"] == "h10ms" and r["metric"] == "heave_rmse"]

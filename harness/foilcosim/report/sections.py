@@ -332,6 +332,11 @@ def _held(wide: list[dict[str, str]]) -> tuple[list[str], list[str]]:
     return held, moved
 
 
+def _through(info: Mapping) -> str:
+    """'through TSMC, ...': the controllers over the chaos threshold."""
+    return f"through {', '.join(info.get('chaotic_controllers', [])) or 'n/a'}"
+
+
 def perturbation_sentence(out: Path, scenario: str) -> str | None:
     """Whether the scenario is chaotic (the rule's numbers) and which verdicts hold across."""
     folder = out / scenario / "perturbation"
@@ -339,7 +344,7 @@ def perturbation_sentence(out: Path, scenario: str) -> str | None:
     if info is None or wide is None:
         return None
     medians = ", ".join(f"{c} {_rel(m)}" for c, m in info["chaos_medians"].items())
-    what = "**chaotic**" if info["chaotic"] else "**not chaotic**"
+    what = f"**chaotic** ({_through(info)})" if info["chaotic"] else "**not chaotic**"
     held, moved = _held(wide)
     text = (f"'{scenario}' is {what} by the rule (median relative change of heave RMSE for "
             f"z0 = 1e-12 m: {medians}; threshold {info['chaos_threshold']:g}). Verdicts that "
@@ -358,7 +363,7 @@ def perturbation_overview(out: Path, scenarios) -> str | None:
         if info is None or wide is None:
             continue
         held, moved = _held(wide)
-        rows.append([sc, "yes" if info["chaotic"] else "no",
+        rows.append([sc, f"yes ({_through(info)})" if info["chaotic"] else "no",
                      ", ".join(f"{c} {_rel(m)}" for c, m in info["chaos_medians"].items()),
                      "; ".join(held) or "none", "; ".join(moved) or "none"])
     if not rows:

@@ -116,12 +116,18 @@ def median_max(changes: Sequence[float]) -> tuple[float, float]:
     return (_stats.median(x), max(x)) if x else (math.nan, math.nan)
 
 
-def is_chaotic(medians: Mapping[str, float], threshold: float = CHAOS_THRESHOLD) -> bool:
-    """The rule: some controller's median relative change (of heave RMSE under z0) > threshold.
+def chaotic_controllers(medians: Mapping[str, float],
+                        threshold: float = CHAOS_THRESHOLD) -> list[str]:
+    """The controllers whose median relative change (of heave RMSE under z0) > threshold.
 
     ``medians``: controller -> median relative change (NaN: no pair of runs; not counted).
     """
-    return any(m > threshold for m in medians.values() if not math.isnan(m))
+    return [c for c, m in medians.items() if not math.isnan(m) and m > threshold]
+
+
+def is_chaotic(medians: Mapping[str, float], threshold: float = CHAOS_THRESHOLD) -> bool:
+    """The rule: a scenario is chaotic when :func:`chaotic_controllers` is not empty."""
+    return bool(chaotic_controllers(medians, threshold))
 
 
 def across(verdicts: Sequence[str]) -> str:
@@ -221,4 +227,6 @@ def perturbation_study(settings: StudySettings) -> StudyOutput:
                                     for v, (z0, _) in PERTURBATIONS.items()},
                        "chaos_rule": CHAOS_RULE, "chaos_threshold": CHAOS_THRESHOLD,
                        "chaos_medians": {VARIANTS[c][2]: m for c, m in chaos.items()},
-                       "chaotic": is_chaotic(chaos)})
+                       "chaotic": is_chaotic(chaos),
+                       "chaotic_controllers": [VARIANTS[c][2]
+                                               for c in chaotic_controllers(chaos)]})
