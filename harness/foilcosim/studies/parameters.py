@@ -8,12 +8,13 @@ from foilcosim.fmubuild import ROOT
 
 DEG = math.pi / 180.0
 DEFAULT_FMU_DIR = ROOT / "fmus"
-STUDIES = ("observer", "comparison", "tracking", "saturation", "sensitivity", "attribution")
+STUDIES = ("observer", "comparison", "tracking", "saturation", "sensitivity", "attribution",
+           "perturbation")
 SCENARIO_ORDER = ("paper", "physical", "physical-unfiltered", "physical-accel")  # as SCENARIOS
 # `foilcosim compare` runs each study in these scenarios only (the wall-time budget of
-# `make compare`, docs/decisions.md, "Which study runs in which scenario"): the controller
-# comparison in every scenario, the other studies in 'paper' and in the autopilot loop
-# 'physical'; every study runs in any scenario with --scenario.
+# `make compare`, docs/decisions.md, "Four scenarios; which study runs in which"): the
+# comparison and the perturbation study in every scenario, the other studies in 'paper' and in
+# the autopilot loop 'physical'; every study runs in any scenario with --scenario.
 COMPARE_SCENARIOS = {
     "observer": ("paper", "physical"),
     "tracking": ("paper", "physical"),
