@@ -22,8 +22,8 @@ from foilcosim.report.markdown import (
     run_info,
 )
 from foilcosim.report.paper import PAPER
-from foilcosim.studies.attribution import PARTS
 from foilcosim.statistics import Interval
+from foilcosim.studies.attribution import PARTS
 
 __all__ = ["SECTIONS", "perturbation_overview", "perturbation_sentence", "settings_section"]
 
