@@ -52,6 +52,23 @@ def test_help_of_every_subcommand_has_examples(capsys):
         assert "example" in out, command
 
 
+def test_seeds_per_cell_default_per_scenario_and_study_and_seeds_overrides_it():
+    from foilcosim.cli.studies import _settings
+    from foilcosim.studies.parameters import DEFAULT_SEEDS, SCENARIO_SEEDS, seeds_per_cell
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["compare", "--quiet"])
+    for scenario in SCENARIO_SEEDS:
+        for study in ("comparison", "tracking"):
+            n = seeds_per_cell(scenario, study)
+            assert _settings(args, study, scenario).seeds == tuple(range(n))
+    assert seeds_per_cell("paper", "tracking") == DEFAULT_SEEDS  # not named: the default
+    args = parser.parse_args(["compare", "--quiet", "--seeds", "4", "--first-seed", "2"])
+    assert _settings(args, "comparison", "physical").seeds == (2, 3, 4, 5)
+    args = parser.parse_args(["tracking", "--quiet", "--quick"])
+    assert _settings(args, "tracking", "paper").seeds == (0,)
+
+
 @pytest.mark.parametrize("argv, words", [
     (["run", "--angle", "400"], ["--angle", "400", "[0, 360]"]),
     (["run", "--controller", "pid"], ["--controller", "pid"]),

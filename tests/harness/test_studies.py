@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import math
 import pickle
+import re
 
 import numpy as np
 import pytest
@@ -78,7 +79,11 @@ def test_rms_and_summarize_against_hand_values():
     assert s["mean"] == pytest.approx(7.0 / 3.0, rel=1e-15)  # float rounding only
     assert s["std"] == pytest.approx(math.sqrt(7.0 / 3.0), rel=1e-14)  # sample std, ddof 1
     assert (s["min"], s["max"]) == (1.0, 4.0)
+    # Student-t 95 % interval, s = sqrt(7/3); t_{0.975, 2} = 4.30265 (tables, 6 digits)
+    half = 4.30265 * math.sqrt(7.0 / 3.0) / math.sqrt(3.0)
+    assert (s["low"], s["high"]) == pytest.approx((7 / 3 - half, 7 / 3 + half), rel=1e-5)
     assert math.isnan(summarize([1.0])["std"])  # no spread from one seed
+    assert math.isnan(summarize([1.0])["low"]) and math.isnan(summarize([1.0])["high"])
     assert summarize([])["n"] == 0
 
 
@@ -133,24 +138,103 @@ def _write(path, columns, rows):
         w.writerows(rows)
 
 
-@pytest.mark.parametrize("fotsmc_60, holds", [(0.045, True), (0.0302, False), (0.10, False)])
-def test_claims_check_can_come_out_either_way(tmp_path, fotsmc_60, holds):
-    # Synthetic summary: AFONTSMC 0.03 < FOTSMC < TSMC 0.09 at 30 and 60 deg. FOTSMC at 60 deg:
-    # 0.045 keeps the order, 0.0302 is within the 1 % margin of AFONTSMC (a tie), 0.10 > TSMC.
-    rows = []
+SEEDS = range(5)
+
+
+def _metrics_rows(values):
+    """comparison/metrics.csv rows from {(variant, angle): [value per seed]} (every metric)."""
+    from foilcosim.studies.comparison import SUMMARY_METRICS, ZONE_METRICS
+
+    metrics = (*SUMMARY_METRICS, *ZONE_METRICS)
+    rows = [[v, v, angle, seed, "ok", *([x[seed]] * len(metrics))]
+            for (v, angle), x in values.items() for seed in SEEDS]
+    return ["variant", "controller", "angle_deg", "seed", "status", *metrics], rows
+
+
+def _constructed(fotsmc_60, tsmc_factor=lambda s: 2.0 + 0.01 * s):
+    """Per-seed values with a large seed-to-seed spread (a rough sea is rough for everyone):
+    AFONTSMC a_s = 0.02 (1 + 0.5 s); FOTSMC a_s + 0.003 (+-0.0005 by seed) at 30 deg and
+    fotsmc_60(s, a_s) at 60 deg; TSMC a_s * tsmc_factor(s)."""
+    values = {}
     for angle in (30.0, 60.0):
-        for ctrl, v in (("afontsmc", 0.03), ("fotsmc", 0.045), ("tsmc", 0.09)):
-            if ctrl == "fotsmc" and angle == 60.0:
-                v = fotsmc_60
-            for m in studies.SUMMARY_METRICS:
-                rows.append([ctrl, angle, m, 1, v, "nan", v, v])
-    _write(tmp_path / "comparison" / "summary.csv",
-           ["variant", "angle_deg", "metric", "n", "mean", "std", "min", "max"], rows)
+        a = [0.02 * (1.0 + 0.5 * s) for s in SEEDS]
+        f = [x + 0.003 + 0.0005 * (-1) ** s for s, x in zip(SEEDS, a, strict=True)]
+        if angle == 60.0:
+            f = [fotsmc_60(s, x) for s, x in zip(SEEDS, a, strict=True)]
+        values[("afontsmc", angle)] = a
+        values[("fotsmc", angle)] = f
+        values[("tsmc", angle)] = [x * tsmc_factor(s) for s, x in zip(SEEDS, a, strict=True)]
+    return values
+
+
+@pytest.mark.parametrize("fotsmc_60, holds", [
+    (lambda s, a: a + 0.002 + 0.0005 * (-1) ** s, True),  # A - F below 0 on every seed
+    (lambda s, a: a - 0.002 + 0.0005 * (-1) ** s, False),  # A - F above 0: FOTSMC better
+    (lambda s, a: a + 0.004 * (-1) ** s, report.UNDECIDED),  # sign flips by seed: contains 0
+])
+def test_ordering_claim_is_decided_by_the_paired_interval(tmp_path, fotsmc_60, holds):
+    # The seed-to-seed spread of the means (0.02 to 0.06) is far larger than the differences,
+    # so only the pairing over common seeds can decide; the 60 deg cell decides the claim.
+    _write(tmp_path / "comparison" / "metrics.csv", *_metrics_rows(_constructed(fotsmc_60)))
     claims = report.check_claims(tmp_path)
     first = claims[0]
     assert first["claim"].startswith("AFONTSMC < FOTSMC < TSMC in heave RMSE")
     assert first["holds"] is holds
+    header, rows = first["table"]
+    assert header == ["difference", "30 deg", "60 deg"] and rows[0][0] == "AFONTSMC - FOTSMC"
+    assert rows[0][1].endswith("mm (TRUE)")  # 30 deg: A - F = -3 mm +- 0.5 mm over seeds
+    if holds is report.UNDECIDED:
+        assert "undecided: AFONTSMC - FOTSMC at 60 deg" in first["evidence"]
+    assert first["paper"] is True  # the paper's own Table 3 is strictly ordered
     assert any(c["holds"] is None for c in claims)  # the studies not run are 'not measured'
+
+
+@pytest.mark.parametrize("factor, holds", [
+    (lambda s: 3.0 + 0.1 * (-1) ** s, True),  # per-seed ratio 2.9-3.1: inside [2, 4]
+    (lambda s: 1.5 + 0.1 * (-1) ** s, False),  # 1.4-1.6: wholly below 2
+    (lambda s: 2.0 + 1.5 * (-1) ** s, report.UNDECIDED),  # 0.5 or 3.5: the interval spans 2
+])
+def test_ratio_claim_is_decided_by_the_interval_of_the_per_seed_ratio(tmp_path, factor, holds):
+    values = _constructed(lambda s, a: a + 0.003, factor)
+    _write(tmp_path / "comparison" / "metrics.csv", *_metrics_rows(values))
+    ratio = next(c for c in report.check_claims(tmp_path)
+                 if c["claim"].startswith("TSMC/AFONTSMC heave RMSE ratio"))
+    assert ratio["holds"] is holds
+    assert ratio["paper"] is False  # the paper's Table 3 ratios average 1.94
+
+
+def test_verdict_helpers_combine_cells_and_ranges():
+    from foilcosim.report import claims
+    from foilcosim.statistics import mean_interval
+
+    assert claims.combine([True, True]) is True
+    assert claims.combine([True, claims.UNDECIDED]) is claims.UNDECIDED
+    assert claims.combine([claims.UNDECIDED, False, True]) is False
+    assert claims.combine([]) is claims.UNDECIDED
+    v, diff = claims.less({"0": 1.0, "1": 2.0, "2": 3.0}, {"0": 1.5, "1": 2.4, "2": 3.6})
+    assert v is True and diff.n == 3 and diff.high < 0.0
+    v, _ = claims.less({"0": 1.0}, {"0": 2.0})  # one pair: no interval
+    assert v is claims.UNDECIDED
+    assert claims.in_range(mean_interval([2.9, 3.0, 3.1]), 2.0, 4.0) is True
+    assert claims.in_range(mean_interval([4.5, 4.6, 4.7]), 2.0, 4.0) is False
+    assert claims.in_range(mean_interval([1.0, 3.0, 5.0]), 2.0, 4.0) is claims.UNDECIDED
+
+
+def test_settling_claim_of_all_zero_times_is_not_comparable(tmp_path):
+    cols = ["case", "controller", "seed", "status", "settle_time", "settle_time_2pct"]
+    rows = [["case1/waves", c, s, "ok", 0.0, 0.0] for c in ("afontsmc", "fotsmc", "tsmc")
+            for s in SEEDS]
+    rows += [["case1/calm_setpoint", c, s, "ok", t + 0.01 * s, t + 0.01 * s]
+             for c, t in (("afontsmc", 1.0), ("fotsmc", 1.5), ("tsmc", 2.0)) for s in SEEDS]
+    _write(tmp_path / "tracking" / "metrics.csv", cols, rows)
+    got = {c["claim"]: c["holds"] for c in report.check_claims(tmp_path)}
+    assert got["case1, waves: settling time (5 % band) AFONTSMC < FOTSMC < TSMC"] == \
+        report.NOT_COMPARABLE
+    assert got["case1, calm_setpoint: settling time (2 % band) AFONTSMC < FOTSMC < TSMC"] is True
+
+
+def test_no_margin_criterion_remains():
+    assert set(report.CLAIM_CRITERIA) == {"ratio_range"}
 
 
 # ------------------------------------------------------------------------------------------
@@ -158,10 +242,11 @@ def test_claims_check_can_come_out_either_way(tmp_path, fotsmc_60, holds):
 # ------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def short_results(fmu_dir, tmp_path_factory):
-    """All four studies on a 2 s horizon (quick settings, 1 seed, 60 deg), both cores."""
+    """All the studies on a 2 s horizon (quick settings, 2 seeds, 60 deg), both cores."""
     out = tmp_path_factory.mktemp("studies")
     settings = StudySettings.quick_settings(out, fmu_dir, jobs=2)
     settings.stop, settings.window_start = 2.0, 0.5
+    settings.seeds = (0, 1)  # two seeds: the tables' intervals and the paired claims exist
     outputs = {name: fn(settings) for name, fn in studies.STUDY_FUNCTIONS.items()}
     return out, settings, outputs
 
@@ -247,6 +332,19 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
             assert (out / "paper" / study / name).is_file(), f"{study}/{name}"
     table2 = list(csv.DictReader(open(out / "paper" / "observer" / "table2.csv")))
     assert len(table2) == 8  # the eight gains of paper Table 2
+    for study, name, columns in (
+        ("comparison", "table3_heave_rmse.csv", ["60deg_mean", "60deg_low", "60deg_high",
+                                                  "60deg_n"]),
+        ("comparison", "summary.csv", ["n", "mean", "low", "high"]),
+        ("comparison", "flaps.csv", ["seeds", "flap_fore_rate_rms_low"]),
+        ("comparison", "variants.csv", ["heave_rmse_mean", "heave_rmse_high"]),
+        ("observer", "table2.csv", ["force_rmse_low", "moment_rmse_high"]),
+        ("tracking", "convergence.csv", ["settle_time_n", "settle_time_low", "reach_high"]),
+        ("saturation", "saturation.csv", ["n", "heave_rmse_low", "pitch_rmse_high"]),
+    ):
+        rows = list(csv.DictReader(open(out / "paper" / study / name)))
+        for col in columns:  # two seeds: every interval is a number
+            assert col in rows[0] and math.isfinite(float(rows[0][col])), (name, col)
     path = report.write_report(out, compare_wall_time=1.0)
     text = path.read_text()
     for heading in ("Claims of the paper", "Run settings", "**Table 2**", "**Table 3**",
@@ -255,6 +353,9 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
                     "Regularised zones", "Controller variants", "Pitch-disturbance"):
         assert heading in text, heading
     assert "not measured" not in text  # every claim measured on these results
+    assert "**AFONTSMC < FOTSMC < TSMC in heave RMSE at every angle (paired over seeds)**" in text
+    assert "| AFONTSMC - TSMC | " in text  # the paired intervals per angle
+    assert re.search(r"\| AFONTSMC \| ours, paper \| [0-9.]+ \[[0-9.e-]+, [0-9.e-]+\] \|", text)
     assert "paper/observer/fig3_disturbance_force.png" in text
 
 

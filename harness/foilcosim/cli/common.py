@@ -11,10 +11,10 @@ import sys
 from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.studies.parameters import DEFAULT_SEEDS  # noqa: F401  (re-exported)
 
 DEFAULT_OUT = ROOT / "results"
 DEFAULT_FMU_DIR = ROOT / "fmus"
-DEFAULT_SEEDS = 3  # seeds per cell: the wall-time budget of `make compare` (docs/decisions.md)
 
 
 class UsageError(Exception):

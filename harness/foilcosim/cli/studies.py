@@ -28,7 +28,9 @@ from .limits import check_size
 
 def study_options(p: argparse.ArgumentParser, stop_help: str) -> None:
     p.add_argument("--seeds", type=integer("--seeds", 1, 1000), default=None,
-                   help=f"number of wave seeds per cell (default {DEFAULT_SEEDS}; --quick: 1)")
+                   help="number of wave seeds per cell (default: per scenario and study, "
+                        f"foilcosim.studies.parameters.SCENARIO_SEEDS, else {DEFAULT_SEEDS}; "
+                        "--quick: 1)")
     p.add_argument("--first-seed", type=integer("--first-seed", 0, 2**31 - 1001), default=0,
                    help="first seed; the seeds are first-seed .. first-seed + seeds - 1")
     p.add_argument("--stop", type=quantity("--stop", "stop"), default=None,
@@ -90,8 +92,10 @@ def _settings(args, study: str, scenario: str):
     """StudySettings of `study` from the options (tracking: --stop is the time after the step;
     under ``compare`` tracking keeps its own 30 s)."""
     from foilcosim.studies import QUICK, StudySettings
+    from foilcosim.studies.parameters import seeds_per_cell
 
-    seeds_n = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
+    seeds_n = args.seeds if args.seeds is not None else (
+        1 if args.quick else seeds_per_cell(scenario, study))
     seeds = tuple(range(args.first_seed, args.first_seed + seeds_n))
     window = args.window if args.window is not None else (
         QUICK["window_start"] if args.quick else DEFAULT_WINDOW)

@@ -19,15 +19,16 @@ from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
 from foilcosim.report.campaigns import campaigns_section
-from foilcosim.report.claims import CLAIM_CRITERIA, NOT_COMPARABLE, check_claims
-from foilcosim.report.markdown import fmt, md_table, num, read_rows
+from foilcosim.report.claims import CLAIM_CRITERIA, NOT_COMPARABLE, UNDECIDED, check_claims
+from foilcosim.report.markdown import ci, fmt, md_table, read_rows
 from foilcosim.report.paper import PAPER
 from foilcosim.report.sections import SECTIONS, comparison_cells, settings_section
 
-__all__ = ["PAPER", "CLAIM_CRITERIA", "check_claims", "write_report"]
+__all__ = ["PAPER", "CLAIM_CRITERIA", "NOT_COMPARABLE", "UNDECIDED", "check_claims",
+           "write_report"]
 
-VERDICT = {True: "**TRUE**", False: "**FALSE**", NOT_COMPARABLE: "not comparable",
-           None: "not measured"}
+VERDICT = {True: "**TRUE**", False: "**FALSE**", UNDECIDED: "undecided",
+           NOT_COMPARABLE: "not comparable", None: "not measured"}
 STUDIES = tuple(s for s, _, _ in SECTIONS)
 READING = """Where the paper's ordering does not appear, the sections below show why:
 
@@ -125,19 +126,20 @@ def _headline(out: Path, scenarios: list[str]) -> str:
             for sc, rows in cells.items():
                 r = rows.get(label)
                 body.append([label, f"ours, {sc}", *(
-                    fmt(num(r[f"{a}deg_mean"]) * scale, digits) if r else "n/a"
-                    for a in angles)])
+                    ci(r, f"{a}deg", digits, scale) if r else "n/a" for a in angles)])
         what = "heave" if key == "table3" else "pitch"
-        text += [f"**{what} RMSE [{unit}]** (paper Table {key[-1]}; ours: mean over seeds)", "",
+        text += [f"**{what} RMSE [{unit}]** (paper Table {key[-1]}; ours: mean over seeds "
+                 "[95 % interval of the mean]; seeds per scenario in its run settings)", "",
                  md_table(["controller", "source", *(f"{a} deg" for a in angles)], body), ""]
     rates = []
     for sc in scenarios:
         for r in read_rows(out / sc / "comparison" / "flaps.csv") or []:
-            rates.append([r["label"], sc, fmt(num(r["flap_fore_rate_rms"]), 1),
-                          fmt(num(r["flap_aft_rate_rms"]), 1), fmt(num(r["flap_fore_rms"]), 3),
-                          fmt(num(r["flap_aft_rms"]), 3)])
+            rates.append([r["label"], sc, ci(r, "flap_fore_rate_rms", 1),
+                          ci(r, "flap_aft_rate_rms", 1), ci(r, "flap_fore_rms", 3),
+                          ci(r, "flap_aft_rms", 3)])
     if rates:
-        text += ["**Flap activity** (mean over angles and seeds; the paper gives no numbers)",
+        text += ["**Flap activity** (mean over angles and seeds [95 % interval over the seeds' "
+                 "angle means]; the paper gives no numbers)",
                  "", md_table(["controller", "scenario", "RMS rate fore [deg/s]",
                                "RMS rate aft [deg/s]", "RMS fore [deg]", "RMS aft [deg]"],
                               rates)]
@@ -158,21 +160,32 @@ def _claims_matrix(claims: dict[str, list[dict]]) -> str:
                      *(VERDICT[c["holds"]] if c else "not measured" for c in per.values())])
     lo, hi = CLAIM_CRITERIA["ratio_range"]
     return "\n".join([
-        f"Criteria fixed in advance: 'A better (smaller) than B' means A < (1 - "
-        f"{CLAIM_CRITERIA['margin']:g}) B on the means over seeds (closer values are a tie, so "
-        f"the claim is FALSE); 'about 3 times' means a mean ratio over the angles in "
-        f"[{lo:g}, {hi:g}]; 'not comparable' means the quantities are equal by construction "
-        "(e.g. all settling times 0). The column 'paper's numbers' applies the same criterion "
-        "to the paper's own tables. The evidence (numbers, per-seed counts) is listed per "
-        "scenario below.", "",
+        "Criteria fixed in advance, on paired differences over common seeds (the same seed "
+        "gives every controller the same waves, perturbation and sensor noise): 'A better "
+        "(smaller) than B' in a cell is TRUE where the 95 % Student-t interval of the mean of "
+        "A - B over the seeds lies below 0, FALSE where it lies above 0, and undecided where it "
+        "contains 0; a claim over several cells (every pair of the ordering, every angle, both "
+        "channels) is TRUE if every cell is TRUE, FALSE if any is FALSE, else undecided. "
+        f"'About 3 times': the per-seed ratio TSMC/AFONTSMC averaged over the angles, TRUE if "
+        f"the 95 % interval of its mean over seeds lies inside [{lo:g}, {hi:g}], FALSE if "
+        "wholly outside, else undecided. 'Not comparable': the quantities are equal by "
+        "construction (e.g. all settling times 0). The column 'paper's numbers' judges the "
+        "paper's own single numbers by plain strict comparisons (no seeds, no interval). The "
+        "paired intervals of every cell are listed per scenario below.", "",
         md_table(["claim", "paper's numbers", *(f"ours, {sc}" for sc in claims)], rows)])
 
 
 def _scenario_part(out: Path, scenario: str, claims: list[dict]) -> list[str]:
     parts = [f"## Scenario '{scenario}'", "", "### Claims: evidence", "",
+             "Differences are mean [95 % interval] over the seeds both ran, with the cell's "
+             "verdict; heave in mm, pitch in deg.", "",
              md_table(["claim", "measured", "evidence"],
-                      [[c["claim"], VERDICT[c["holds"]], c["evidence"]] for c in claims]),
-             "", "### Run settings", "", settings_section(out, scenario, STUDIES), ""]
+                      [[c["claim"], VERDICT[c["holds"]], c["evidence"]] for c in claims])]
+    for c in claims:
+        if c.get("table"):
+            header, rows = c["table"]
+            parts += ["", f"**{c['claim']}**: {VERDICT[c['holds']]}", "", md_table(header, rows)]
+    parts += ["", "### Run settings", "", settings_section(out, scenario, STUDIES), ""]
     from foilcosim.studies.parameters import COMPARE_SCENARIOS
 
     for study, heading, section in SECTIONS:

@@ -1,226 +1,322 @@
-"""The paper's claims checked against one scenario's study results, by criteria fixed here.
+"""The paper's claims decided on one scenario's per-seed results (docs/decisions.md, "Claims").
 
-Each claim gets a verdict from our numbers and, where the claim is about numbers the paper
-publishes, the same criterion applied to the paper's own tables (so a criterion the paper itself
-does not meet is visible as such). Verdicts: TRUE, FALSE, NOT COMPARABLE (the quantities are
-equal by construction, e.g. settling times that are all 0 because the error never leaves the
-band with the reference's derivatives fed forward: no ordering exists to check), or not measured
-(the study was not run). Nothing is tuned to make a claim hold.
+The seed decides the waves, the coefficient perturbation and the sensor noise, so two controllers
+run on the same seed meet the same sea and noise. A claim "A better (smaller) than B" in one cell
+(a metric at one angle, task or tracking condition) is decided on the paired differences
+A_i - B_i over the seeds i both ran with finite values (:func:`foilcosim.statistics.
+paired_difference`, Student-t 95 % interval of their mean):
+
+- TRUE where the whole interval of A - B is below 0, FALSE where it is above 0, UNDECIDED where
+  it contains 0 (or fewer than 2 pairs exist);
+- a claim over several cells (every pair of an ordering, every angle, both channels or flaps) is
+  TRUE if every cell is TRUE, FALSE if any cell is FALSE, else UNDECIDED (the undecided cells
+  are named in the evidence);
+- "about 3 times": per seed, the ratio TSMC/AFONTSMC averaged over the angles; the 95 % interval
+  of its mean over seeds is TRUE inside [2, 4], FALSE wholly outside, else UNDECIDED.
+
+The paper's own numbers (one realization, no seeds) are judged by plain strict comparisons and a
+mean ratio in [2, 4]. Other verdicts: NOT COMPARABLE (the quantities are equal by construction,
+e.g. settling times all 0 because the error never leaves the band) and None (not measured: the
+study was not run). Nothing is tuned to make a claim hold.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from foilcosim.report.markdown import comparison_means, fmt, num, read_rows
+from foilcosim.report.markdown import num, read_rows
 from foilcosim.report.paper import ANGLES, PAPER, paper_ratios
+from foilcosim.statistics import Interval, mean_interval, paired_difference, verdict
 
-__all__ = ["CLAIM_CRITERIA", "NOT_COMPARABLE", "check_claims"]
+__all__ = ["CLAIM_CRITERIA", "NOT_COMPARABLE", "UNDECIDED", "check_claims"]
 
 CLAIM_CRITERIA = {
     "ratio_range": (2.0, 4.0),  # "approximately threefold": TSMC/AFONTSMC RMSE ratio in [2, 4]
-    "margin": 0.01,  # "a better than b": a < (1 - margin) b; closer values count as a tie
 }
 NOT_COMPARABLE = "not comparable"
+UNDECIDED = "undecided"
 ORDER = ("afontsmc", "fotsmc", "tsmc")  # the paper's claimed order, best first
+PAIRS = (("afontsmc", "fotsmc"), ("fotsmc", "tsmc"), ("afontsmc", "tsmc"))  # every pair of it
 LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
-KEYS = {v: k for k, v in LABELS.items()}
-METRICS = (("heave_rmse", "heave RMSE", "m", "table3"),
-           ("heave_mean_abs", "heave mean abs(e)", "m", "table4"),
-           ("pitch_rmse", "pitch RMSE", "deg", "table5"),
-           ("pitch_mean_abs", "pitch mean abs(e)", "deg", "table6"))
+METRICS = (("heave_rmse", "heave RMSE", "mm", 1e3, "table3"),
+           ("heave_mean_abs", "heave mean abs(e)", "mm", 1e3, "table4"),
+           ("pitch_rmse", "pitch RMSE", "deg", 1.0, "table5"),
+           ("pitch_mean_abs", "pitch mean abs(e)", "deg", 1.0, "table6"))
+MARK = {True: "TRUE", False: "FALSE", UNDECIDED: "undecided"}
+
+Seeds = Mapping[str, float]  # seed (as written in the CSV) -> value
 
 
-def _better(a: float, b: float) -> bool:
-    """a is better (smaller) than b by more than the margin of CLAIM_CRITERIA (NaN: False)."""
-    return math.isfinite(a) and math.isfinite(b) and a < (1.0 - CLAIM_CRITERIA["margin"]) * b
+# --- verdicts ------------------------------------------------------------------------------
+def less(a: Seeds, b: Seeds) -> tuple[Any, Interval]:
+    """Verdict of 'a smaller than b' (True, False or UNDECIDED) and the interval of a - b."""
+    diff = paired_difference(a, b)
+    return {"a < b": True, "a > b": False}.get(verdict(diff), UNDECIDED), diff
 
 
-def _ordered(v: Sequence[float]) -> bool:
-    """v[0] better than v[1] better than v[2] ..."""
-    return all(_better(x, y) for x, y in zip(v, v[1:], strict=False))
+def combine(verdicts: Iterable) -> Any:
+    """TRUE if every cell is TRUE, FALSE if any is FALSE, else UNDECIDED (also when empty)."""
+    vs = list(verdicts)
+    if any(v is False for v in vs):
+        return False
+    return True if vs and all(v is True for v in vs) else UNDECIDED
 
 
-def _in_ratio_range(ratios: Sequence[float]) -> tuple[bool, float]:
-    finite = [r for r in ratios if math.isfinite(r)]
-    mean = sum(finite) / len(finite) if finite else math.nan
-    lo, hi = CLAIM_CRITERIA["ratio_range"]
-    return bool(finite) and lo <= mean <= hi, mean
+def in_range(iv: Interval, lo: float, hi: float) -> Any:
+    """TRUE if [low, high] lies inside [lo, hi], FALSE if wholly outside, else UNDECIDED."""
+    if iv.n >= 2 and lo <= iv.low and iv.high <= hi:
+        return True
+    if iv.n >= 2 and (iv.high < lo or iv.low > hi):
+        return False
+    return UNDECIDED
 
 
-def _seed_orderings(folder: Path, metric: str) -> dict[float, tuple[int, int]]:
-    """Per angle: (seeds where AFONTSMC < FOTSMC < TSMC holds, seeds with all three ok)."""
-    rows = read_rows(folder / "comparison" / "metrics.csv") or []
-    by: dict[tuple[float, str], dict[str, float]] = {}
+def _strictly_ordered(v: Sequence[float]) -> bool:
+    """v[0] < v[1] < ... (the paper's single numbers; NaN: False)."""
+    return all(math.isfinite(x) and math.isfinite(y) and x < y
+               for x, y in zip(v, v[1:], strict=False))
+
+
+def _cell(diff: Interval, v, scale: float, unit: str) -> str:
+    return f"{diff.text(scale)} {unit} ({MARK[v]})".replace(" )", ")")
+
+
+# --- per-seed values from the studies' per-run tables ---------------------------------------
+def _per_seed(rows: Sequence[Mapping[str, str]], key, metric: str) -> dict[Any, dict[str, float]]:
+    """key(row) -> {seed: value of metric} (lost or failed runs have NaN values)."""
+    out: dict[Any, dict[str, float]] = {}
     for r in rows:
-        by.setdefault((num(r["angle_deg"]), r["seed"]), {})[r["variant"]] = num(r[metric])
-    counts: dict[float, list[int]] = {}
-    for (angle, _), vals in by.items():
-        c = counts.setdefault(angle, [0, 0])
-        v = [vals.get(k, math.nan) for k in ORDER]
-        if all(math.isfinite(x) for x in v):
-            c[1] += 1
-            c[0] += int(_ordered(v))
-    return {a: (c[0], c[1]) for a, c in sorted(counts.items())}
+        out.setdefault(key(r), {})[r["seed"]] = num(r.get(metric))
+    return out
 
 
 class _Claims:
     def __init__(self):
         self.items: list[dict[str, Any]] = []
 
-    def add(self, claim: str, holds, evidence: str, paper=None) -> None:
-        """holds / paper: True, False, NOT_COMPARABLE or None (not measured / not applicable)."""
+    def add(self, claim: str, holds, evidence: str, paper=None, table=None) -> None:
+        """holds / paper: True, False, UNDECIDED, NOT_COMPARABLE or None (not measured / not
+        applicable); table: None or (header, rows) of the paired intervals per cell."""
         self.items.append({"claim": claim, "holds": holds, "evidence": evidence,
-                           "paper": paper})
+                           "paper": paper, "table": table})
+
+
+def _counts(cells: Sequence[tuple[str, Any]], what: str, name_false: bool = True) -> str:
+    """'k TRUE, l FALSE, m undecided of n <what>; FALSE: ...; undecided: ...' (the cells named;
+    FALSE ones only with ``name_false``, e.g. when no table lists them)."""
+    vs = [v for _, v in cells]
+    text = (f"{sum(v is True for v in vs)} TRUE, {sum(v is False for v in vs)} FALSE, "
+            f"{vs.count(UNDECIDED)} undecided of {len(vs)} {what}")
+    for v, word in ((False, "FALSE"), (UNDECIDED, "undecided")):
+        names = [name for name, x in cells if x is v]
+        if names and (v is not False or name_false):
+            text += f"; {word}: {', '.join(names)}"
+    return text
+
+
+# --- comparison (Tables 3-6) -----------------------------------------------------------------
+def _ordering_claim(c: _Claims, values, angles, metric) -> None:
+    key, label, unit, scale, table = metric
+    by = _per_seed(values, lambda r: (r["variant"], num(r["angle_deg"])), key)
+    cells, rows = [], []
+    for a, b in PAIRS:
+        row = [f"{LABELS[a]} - {LABELS[b]}"]
+        for ang in angles:
+            v, diff = less(by.get((a, ang), {}), by.get((b, ang), {}))
+            cells.append((f"{LABELS[a]} - {LABELS[b]} at {ang:g} deg", v))
+            row.append(_cell(diff, v, scale, unit))
+        rows.append(row)
+    holds = combine(v for _, v in cells)
+    paper_ok = all(_strictly_ordered([PAPER[table]["rows"][k][a] for k in ORDER])
+                   for a in ANGLES)
+    n = sorted({len(by.get((k, a), {})) for k in ORDER for a in angles})
+    c.add(f"AFONTSMC < FOTSMC < TSMC in {label} at every angle (paired over seeds)", holds,
+          _counts(cells, f"pair-angle cells (seeds per cell: {', '.join(map(str, n))})", False),
+          paper_ok,
+          (["difference", *(f"{a:g} deg" for a in angles)], rows))
+
+
+def _value(by, variant: str, angle: float, seed: str) -> float:
+    return by.get((variant, angle), {}).get(seed, math.nan)
+
+
+def _seed_ratios(by, angles) -> tuple[dict[float, Interval], Interval]:
+    """Per angle, the interval of TSMC/AFONTSMC over seeds; and of each seed's angle mean."""
+    per_angle: dict[float, list[float]] = {a: [] for a in angles}
+    per_seed: list[float] = []
+    seeds = set().union(*(by.get(("afontsmc", a), {}) for a in angles))
+    for s in sorted(seeds):
+        r = [_value(by, "tsmc", a, s) / _value(by, "afontsmc", a, s) for a in angles]
+        for a, x in zip(angles, r, strict=True):
+            per_angle[a].append(x)
+        if all(math.isfinite(x) for x in r):  # a seed lost at some angle has no angle mean
+            per_seed.append(math.fsum(r) / len(r))
+    return {a: mean_interval(v) for a, v in per_angle.items()}, mean_interval(per_seed)
+
+
+def _ratio_claim(c: _Claims, values, angles, metric) -> None:
+    key, label, _unit, _scale, table = metric
+    lo, hi = CLAIM_CRITERIA["ratio_range"]
+    by = _per_seed(values, lambda r: (r["variant"], num(r["angle_deg"])), key)
+    per_angle, overall = _seed_ratios(by, angles)
+    holds = in_range(overall, lo, hi)
+    paper = list(paper_ratios(table).values())
+    paper_mean = sum(paper) / len(paper)
+    c.add(f"TSMC/AFONTSMC {label} ratio about 3 (criterion: the 95 % interval of the per-seed "
+          f"ratio averaged over angles inside [{lo:g}, {hi:g}])", holds,
+          f"mean over angles {overall.text(1.0)} over {overall.n} seeds; the paper's own Table "
+          f"{table[-1]}: {', '.join(f'{r:.2f}' for r in paper)}, mean {paper_mean:.2f}",
+          lo <= paper_mean <= hi,
+          (["ratio", *(f"{a:g} deg" for a in angles), "mean over angles"],
+           [["TSMC/AFONTSMC", *(per_angle[a].text(1.0) for a in angles),
+             f"{overall.text(1.0)} ({MARK[holds]})"]]))
+
+
+def _flap_claim(c: _Claims, values, angles) -> None:
+    cells, rows = [], []
+    for side in ("fore", "aft"):
+        by = _per_seed(values, lambda r: (r["variant"], num(r["angle_deg"])),
+                       f"flap_{side}_rate_rms")
+        row = [f"{side}: AFONTSMC - TSMC"]
+        for ang in angles:
+            v, diff = less(by.get(("afontsmc", ang), {}), by.get(("tsmc", ang), {}))
+            cells.append((f"{side} at {ang:g} deg", v))
+            row.append(_cell(diff, v, 1.0, "deg/s"))
+        rows.append(row)
+    c.add("AFONTSMC flaps smoother than TSMC's (lower RMS flap rate, both flaps, every angle)",
+          combine(v for _, v in cells), _counts(cells, "flap-angle cells", False), None,
+          (["RMS flap rate difference", *(f"{a:g} deg" for a in angles)], rows))
 
 
 def _comparison_claims(c: _Claims, folder: Path) -> None:
-    means = comparison_means(folder)
-    if means is None:
+    rows = read_rows(folder / "comparison" / "metrics.csv")
+    if rows is None:
         c.add("AFONTSMC < FOTSMC < TSMC (Tables 3-6)", None, "comparison study not run")
         return
-    angles = sorted({a for (v, a) in means["heave_rmse"] if v in ORDER})
-    for key, label, unit, table in METRICS:
-        m = means[key]
-        per, ok_all = [], True
-        for a in angles:
-            v = [m.get((k, a), math.nan) for k in ORDER]
-            ok = _ordered(v)
-            ok_all &= ok
-            per.append(f"{a:g} deg: {' / '.join(fmt(x, 4) for x in v)} {'ok' if ok else 'NO'}")
-        seeds = _seed_orderings(folder, key)
-        seed_txt = ", ".join(f"{a:g} deg {k}/{n}" for a, (k, n) in seeds.items())
-        paper_ok = all(_ordered([PAPER[table]["rows"][k][a] for k in ORDER]) for a in ANGLES)
-        c.add(f"AFONTSMC < FOTSMC < TSMC in {label} at every angle (means over seeds)", ok_all,
-              f"AFONTSMC / FOTSMC / TSMC [{unit}]: " + "; ".join(per)
-              + f". Order holds per seed: {seed_txt}", paper_ok)
-    lo, hi = CLAIM_CRITERIA["ratio_range"]
-    for key, label, _unit, table in METRICS[::2]:
-        m = means[key]
-        ratios = [m.get(("tsmc", a), math.nan) / m.get(("afontsmc", a), math.nan)
-                  for a in angles]
-        holds, mean = _in_ratio_range(ratios)
-        paper = list(paper_ratios(table).values())
-        paper_holds, paper_mean = _in_ratio_range(paper)
-        c.add(f"TSMC/AFONTSMC {label} ratio about 3 (criterion: mean over angles in "
-              f"[{lo:g}, {hi:g}])", holds,
-              f"ours per angle: {', '.join(fmt(r, 2) for r in ratios)}, mean {fmt(mean, 2)}; "
-              f"the paper's own Table {table[-1]}: {', '.join(fmt(r, 2) for r in paper)}, "
-              f"mean {fmt(paper_mean, 2)}", paper_holds)
-    rate = {(k, side): [means[f"flap_{side}_rate_rms"].get((k, a), math.nan) for a in angles]
-            for k in ORDER for side in ("fore", "aft")}
-    smoother = all(_better(rate[("afontsmc", s)][i], rate[("tsmc", s)][i])
-                   for s in ("fore", "aft") for i in range(len(angles)))
-    c.add("AFONTSMC flaps smoother than TSMC's (lower RMS flap rate, both flaps, every angle)",
-          smoother, "RMS flap rate fore/aft [deg/s], AFONTSMC vs TSMC: " + "; ".join(
-              f"{a:g} deg: {fmt(rate[('afontsmc', 'fore')][i], 1)}/"
-              f"{fmt(rate[('afontsmc', 'aft')][i], 1)} vs {fmt(rate[('tsmc', 'fore')][i], 1)}/"
-              f"{fmt(rate[('tsmc', 'aft')][i], 1)}" for i, a in enumerate(angles)))
+    angles = sorted({num(r["angle_deg"]) for r in rows if r["variant"] in ORDER})
+    for metric in METRICS:
+        _ordering_claim(c, rows, angles, metric)
+    for metric in METRICS[::2]:
+        _ratio_claim(c, rows, angles, metric)
+    _flap_claim(c, rows, angles)
 
 
-def _settling_verdict(v: Sequence[float]):
-    """Ordering of settling times; NOT_COMPARABLE when all are 0 (never left the band)."""
-    if all(x == 0.0 for x in v):
-        return NOT_COMPARABLE
-    return _ordered(v)
+# --- tracking, observer, saturation ----------------------------------------------------------
+def _pairs_text(by: Mapping[str, Seeds], pairs, scale: float, unit: str):
+    """(verdicts, 'A - B: mean [low, high] unit (verdict); ...') of the pairs of `by`."""
+    vs, parts = [], []
+    for a, b, name in pairs:
+        v, diff = less(by.get(a, {}), by.get(b, {}))
+        vs.append((name, v))
+        parts.append(f"{name}: {_cell(diff, v, scale, unit)}")
+    return vs, "; ".join(parts)
+
+
+def _finite(values: Seeds) -> int:
+    return sum(math.isfinite(x) for x in values.values())
 
 
 def _tracking_claims(c: _Claims, folder: Path) -> None:
-    conv = read_rows(folder / "tracking" / "convergence.csv")
-    if conv is None:
+    rows = read_rows(folder / "tracking" / "metrics.csv")
+    if rows is None:
         c.add("Convergence times AFONTSMC < FOTSMC < TSMC (Figs 15-16)", None,
               "tracking study not run")
         return
-    cells = list(dict.fromkeys((r["case"], r["condition"]) for r in conv))
-    paper_ok = {case: _ordered([PAPER["convergence"][case][k] for k in ORDER])
+    paper_ok = {case: _strictly_ordered([PAPER["convergence"][case][k] for k in ORDER])
                 for case in PAPER["convergence"]}
-    for case, cond in cells:
-        rows = {KEYS[r["controller"]]: r for r in conv
-                if r["case"] == case and r["condition"] == cond}
+    pairs = [(a, b, f"{LABELS[a]} - {LABELS[b]}") for a, b in PAIRS]
+    for tag in dict.fromkeys(r["case"] for r in rows):
+        mine = [r for r in rows if r["case"] == tag]
+        case, cond = tag.split("/")
         for key, band in (("settle_time", "5 %"), ("settle_time_2pct", "2 %")):
-            v = [num(rows[k][f"{key}_mean"]) if k in rows else math.nan for k in ORDER]
-            settled = [f"{rows[k][f'{key}_n']}/{rows[k]['runs']}" if k in rows else "0/0"
-                       for k in ORDER]
+            by = _per_seed(mine, lambda r: r["controller"], key)
+            finite = [x for v in by.values() for x in v.values() if math.isfinite(x)]
+            settled = ", ".join(f"{LABELS[k]} {_finite(by.get(k, {}))}/{len(by.get(k, {}))}"
+                                for k in ORDER)
+            vs, text = _pairs_text(by, pairs, 1.0, "s")
+            holds = (NOT_COMPARABLE if finite and all(x == 0.0 for x in finite)
+                     else combine(v for _, v in vs))
+            paper = " / ".join(f"{PAPER['convergence'][case][k]:.1f}" for k in ORDER)
             c.add(f"{case}, {cond}: settling time ({band} band) AFONTSMC < FOTSMC < TSMC",
-                  _settling_verdict(v),
-                  f"AFONTSMC / FOTSMC / TSMC: {' / '.join(fmt(x, 2) for x in v)} s (settled "
-                  f"{', '.join(settled)} runs); paper "
-                  f"{' / '.join(fmt(PAPER['convergence'][case][k], 1) for k in ORDER)} s",
-                  paper_ok.get(case))
+                  holds, f"{text} (settled: {settled}); paper {paper} s", paper_ok.get(case))
 
 
 def _observer_claims(c: _Claims, folder: Path) -> None:
-    obs = read_rows(folder / "observer" / "fndob_vs_dob.csv")
-    if obs is None:
+    from foilcosim.studies.observer_study import _gain_name
+    from foilcosim.studies.parameters import DOB_NAME, IN_LOOP_GAIN, OBSERVER_GAINS
+
+    rows = read_rows(folder / "observer" / "metrics.csv")
+    if rows is None:
         c.add("FNDOB estimates better than DOB (Figs 4, 6)", None, "observer study not run")
         return
-    by = {r["observer"]: r for r in obs}
-    f = [num(by[k]["force_rmse_mean"]) for k in ("FNDOB", "DOB")]
-    mo = [num(by[k]["moment_rmse_mean"]) for k in ("FNDOB", "DOB")]
+    fn = _gain_name(*IN_LOOP_GAIN)
+    cells, parts = [], []
+    for chan, unit in (("force", "m/s^2"), ("moment", "rad/s^2")):
+        by = _per_seed(rows, lambda r: r["observer"], f"{chan}_rmse")
+        vs, text = _pairs_text(by, [(fn, DOB_NAME, f"{chan}: FNDOB - DOB")], 1.0, unit)
+        cells += vs
+        parts.append(text)
     c.add("FNDOB estimation error below DOB's in both channels (Figs 4, 6)",
-          _better(f[0], f[1]) and _better(mo[0], mo[1]),
-          f"RMSE FNDOB vs DOB: force {fmt(f[0], 5)} vs {fmt(f[1], 5)} m/s^2, moment "
-          f"{fmt(mo[0], 5)} vs {fmt(mo[1], 5)} rad/s^2")
-    t2 = read_rows(folder / "observer" / "table2.csv") or []
-    if t2:
-        def name(r):
-            return f"({num(r['g_z']):g}, {num(r['g_theta']):g})"
-
-        best_f = min(t2, key=lambda r: num(r["force_rmse_mean"]))
-        best_m = min(t2, key=lambda r: num(r["moment_rmse_mean"]))
-        g = PAPER["table2"]["g"]
-        rows = PAPER["table2"]["rows"]
-        paper_best = (g[min(range(len(g)), key=lambda i: rows[i][0])] == (10.0, 12.0)
-                      and g[min(range(len(g)), key=lambda i: rows[i][1])] == (10.0, 12.0))
-        c.add("g = (10, 12) gives the smallest RMSE in both channels (Table 2)",
-              name(best_f) == "(10, 12)" and name(best_m) == "(10, 12)",
-              f"smallest force RMSE at g = {name(best_f)}, smallest moment RMSE at "
-              f"g = {name(best_m)}", paper_best)
+          combine(v for _, v in cells), "RMSE " + "; ".join(parts))
+    cells = []
+    others = [g for g in OBSERVER_GAINS if g != IN_LOOP_GAIN]
+    for chan in ("force", "moment"):
+        by = _per_seed(rows, lambda r: r["observer"], f"{chan}_rmse")
+        for g in others:
+            v, diff = less(by.get(fn, {}), by.get(_gain_name(*g), {}))
+            cells.append((f"{chan} vs ({g[0]:g}, {g[1]:g})", v))
+    g, p = PAPER["table2"]["g"], PAPER["table2"]["rows"]
+    paper_best = all(g[min(range(len(g)), key=lambda i, k=k: p[i][k])] == IN_LOOP_GAIN
+                     for k in (0, 1))
+    c.add("g = (10, 12) gives the smallest RMSE in both channels (Table 2; paired against each "
+          "other gain)", combine(v for _, v in cells),
+          _counts(cells, "gain-channel cells"), paper_best)
 
 
 def _saturation_claims(c: _Claims, folder: Path) -> None:
-    sat = read_rows(folder / "saturation" / "saturation.csv")
-    if sat is None:
+    from foilcosim.studies.parameters import VARIANTS
+
+    rows = read_rows(folder / "saturation" / "metrics.csv")
+    if rows is None:
         c.add("Anti-windup helps under saturation (AFONTSMC better than FOTSMC)", None,
               "saturation study not run")
         return
-    from foilcosim.studies.parameters import VARIANTS
-
-    a, fo, noaw = (VARIANTS[k][2] for k in ("afontsmc", "fotsmc", "fotsmc_nocomp"))
-    for task in dict.fromkeys(r["task"] for r in sat):
-        by = {r["variant"]: r for r in sat if r["task"] == task}
-        h = {k: num(r["heave_rmse_mean"]) for k, r in by.items()}
-        p = {k: num(r["pitch_rmse_mean"]) for k, r in by.items()}
-        nan = math.nan
-        c.add(f"Saturation '{task}': AFONTSMC heave and pitch RMSE below FOTSMC's",
-              _better(h.get(a, nan), h.get(fo, nan)) and _better(p.get(a, nan), p.get(fo, nan)),
-              "heave RMSE [m] / pitch RMSE [deg]: " + "; ".join(
-                  f"{k}: {fmt(h[k], 4)} / {fmt(p[k], 4)}" for k in by))
-        if noaw in by:
-            c.add(f"Saturation '{task}': AFONTSMC with its compensator better than without "
-                  "(heave and pitch RMSE)",
-                  _better(h.get(a, nan), h[noaw]) and _better(p.get(a, nan), p[noaw]),
-                  f"with: {fmt(h.get(a, nan), 4)} m / {fmt(p.get(a, nan), 4)} deg; without: "
-                  f"{fmt(h[noaw], 4)} m / {fmt(p[noaw], 4)} deg")
+    for task in dict.fromkeys(r["case"].split("/")[0] for r in rows):
+        mine = [r for r in rows if r["case"].split("/")[0] == task]
+        for other, what in (("fotsmc", "below FOTSMC's"),
+                            ("fotsmc_nocomp", "with its compensator below without")):
+            if not any(r["case"].endswith(f"/{other}") for r in mine):
+                continue
+            cells, parts = [], []
+            for key, unit, scale in (("heave_rmse", "mm", 1e3), ("pitch_rmse", "deg", 1.0)):
+                by = _per_seed(mine, lambda r: r["case"].split("/")[1], key)
+                vs, text = _pairs_text(by, [("afontsmc", other, key.split("_")[0])], scale,
+                                       unit)
+                cells += vs
+                parts.append(text)
+            c.add(f"Saturation '{task}': AFONTSMC heave and pitch RMSE {what}",
+                  combine(v for _, v in cells),
+                  f"AFONTSMC - {VARIANTS[other][2]}: " + "; ".join(parts))
 
 
 def check_claims(folder: str | Path) -> list[dict[str, Any]]:
-    """Check the paper's claims against the study results of one scenario folder.
+    """Check the paper's claims against the per-seed study results of one scenario folder.
 
     Parameters
     ----------
     folder : path
-        ``<out>/<scenario>``, holding the studies' folders.
+        ``<out>/<scenario>``, holding the studies' folders (their ``metrics.csv``).
 
     Returns
     -------
     list of dict
-        ``claim`` (text), ``holds`` (True, False, :data:`NOT_COMPARABLE` or None when the data
-        are missing), ``evidence`` (the numbers, as text) and ``paper`` (the verdict of the same
-        criterion on the paper's own numbers, or None where it does not apply).
+        ``claim`` (text), ``holds`` (True, False, :data:`UNDECIDED`, :data:`NOT_COMPARABLE` or
+        None when the data are missing), ``evidence`` (the paired intervals, as text), ``paper``
+        (the verdict on the paper's own numbers, or None where it does not apply) and ``table``
+        (None or (header, rows): the paired interval of every cell of a multi-angle claim).
     """
     folder = Path(folder)
     c = _Claims()

@@ -10,7 +10,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["comparison_means", "read_rows", "num", "fmt", "pm", "md_table", "figures", "run_info"]
+__all__ = ["comparison_summary", "read_rows", "num", "fmt", "ci", "md_table", "figures",
+           "run_info"]
 
 
 def read_rows(path: Path) -> list[dict[str, str]] | None:
@@ -38,12 +39,17 @@ def fmt(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}f}"
 
 
-def pm(r: Mapping[str, str], base: str, digits: int, scale: float = 1.0) -> str:
-    """'mean ± std' of the columns ``<base>_mean`` and ``<base>_std`` of a row, times scale."""
-    mean, std = num(r.get(f"{base}_mean")) * scale, num(r.get(f"{base}_std")) * scale
+def ci(r: Mapping[str, str], base: str, digits: int, scale: float = 1.0) -> str:
+    """'mean [low, high]' of the columns ``<base>_mean``, ``_low``, ``_high`` of a row (``mean``,
+    ``low``, ``high`` for an empty base), times scale: the seed mean and its 95 % interval
+    (the mean alone when there is no interval, e.g. one seed)."""
+    pre = f"{base}_" if base else ""
+    mean, low, high = (num(r.get(f"{pre}{c}")) * scale for c in ("mean", "low", "high"))
     if math.isnan(mean):
         return "n/a"
-    return fmt(mean, digits) if math.isnan(std) else f"{fmt(mean, digits)} ± {fmt(std, digits)}"
+    if math.isnan(low) or math.isnan(high):
+        return fmt(mean, digits)
+    return f"{fmt(mean, digits)} [{fmt(low, digits)}, {fmt(high, digits)}]"
 
 
 def _cell(value: Any) -> str:
@@ -75,12 +81,12 @@ def run_info(folder: Path) -> dict | None:
     return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
 
 
-def comparison_means(folder: Path) -> dict[str, dict[tuple[str, float], float]] | None:
-    """metric -> {(variant, angle_deg): mean} from ``folder/comparison/summary.csv`` (or None)."""
+def comparison_summary(folder: Path) -> dict[str, dict[tuple[str, float], dict]] | None:
+    """metric -> {(variant, angle_deg): row of ``folder/comparison/summary.csv``} (or None)."""
     rows = read_rows(folder / "comparison" / "summary.csv")
     if rows is None:
         return None
-    means: dict[str, dict[tuple[str, float], float]] = {}
+    cells: dict[str, dict[tuple[str, float], dict]] = {}
     for r in rows:
-        means.setdefault(r["metric"], {})[(r["variant"], num(r["angle_deg"]))] = num(r["mean"])
-    return means
+        cells.setdefault(r["metric"], {})[(r["variant"], num(r["angle_deg"]))] = r
+    return cells

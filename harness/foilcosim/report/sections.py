@@ -10,12 +10,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from foilcosim.report.markdown import (
-    comparison_means,
+    ci,
+    comparison_summary,
     figures,
     fmt,
     md_table,
     num,
-    pm,
     read_rows,
     run_info,
 )
@@ -61,14 +61,15 @@ def _observer(out: Path, scenario: str) -> str:
     if t2 is None:
         return "Not run (`foilcosim observer-study`)."
     info = run_info(folder) or {}
-    rows = [[f"({num(r['g_z']):g}, {num(r['g_theta']):g})", pm(r, "force_rmse", 4),
-             fmt(num(r["paper_force_rmse"]), 4), pm(r, "moment_rmse", 4),
+    rows = [[f"({num(r['g_z']):g}, {num(r['g_theta']):g})", ci(r, "force_rmse", 4),
+             fmt(num(r["paper_force_rmse"]), 4), ci(r, "moment_rmse", 4),
              fmt(num(r["paper_moment_rmse"]), 4)] for r in t2]
     text = [
         f"AFONTSMC in the loop with FNDOB g = (10, 12); Hs {info.get('hs_m', 1.5)} m, "
         f"chi {info.get('angle_deg', 60)} deg. Extra observers read the same signals and drive "
-        "nothing. Ours: mean ± std over seeds; force channel in m/s^2 and moment channel in "
-        "rad/s^2 (normalized model, docs/model.md section 3).",
+        "nothing. Ours: seed mean [95 % interval] over "
+        f"{len(info.get('settings', {}).get('seeds', []))} seed(s); force channel in m/s^2 and "
+        "moment channel in rad/s^2 (normalized model, docs/model.md section 3).",
         "", "**Table 2** (RMSE of the disturbance estimate)", "",
         md_table(["g", "force RMSE (ours)", "force (paper)", "moment RMSE (ours)",
                   "moment (paper)"], rows),
@@ -77,8 +78,8 @@ def _observer(out: Path, scenario: str) -> str:
     if vs:
         text += ["", "**FNDOB vs DOB** (g = (10, 12))", "", md_table(
             ["observer", "force RMSE", "force mean abs", "moment RMSE", "moment mean abs"],
-            [[r["observer"], pm(r, "force_rmse", 5), fmt(num(r["force_mean_abs_mean"]), 5),
-              pm(r, "moment_rmse", 5), fmt(num(r["moment_mean_abs_mean"]), 5)] for r in vs])]
+            [[r["observer"], ci(r, "force_rmse", 5), ci(r, "force_mean_abs", 5),
+              ci(r, "moment_rmse", 5), ci(r, "moment_mean_abs", 5)] for r in vs])]
     return "\n".join([*text, "", *_links(out, scenario, "observer")])
 
 
@@ -96,9 +97,11 @@ def _lost(row, angle: str) -> str:
 
 
 def _mean_rows(rows, columns, scale=None) -> list[list[str]]:
+    """Rows of a per-variant table: label, runs (lost), seeds, 'mean [low, high]' per column."""
     scale = scale or {}
     return [[r["label"], f"{r['n']}" + (f" ({r['lost']} lost)" if num(r.get("lost")) else ""),
-             *(fmt(num(r[c]) * scale.get(c, 1.0), 3) for c in columns)] for r in rows]
+             r.get("seeds", ""), *(ci(r, c, 3, scale.get(c, 1.0)) for c in columns)]
+            for r in rows]
 
 
 def _comparison(out: Path, scenario: str) -> str:
@@ -106,9 +109,11 @@ def _comparison(out: Path, scenario: str) -> str:
     info = run_info(folder)
     if info is None:
         return "Not run (`foilcosim compare-controllers`)."
+    seeds = info["settings"]["seeds"]
     text = [f"Regulation to zero, Hs {info['hs_m']} m, {info['stop_s']} s runs, metrics eq (38) "
-            f"over t >= {info['settings']['window_start_s']} s; ours mean ± std over seeds "
-            f"{info['settings']['seeds']} (paper in parentheses). Heave in mm, pitch in deg."]
+            f"over t >= {info['settings']['window_start_s']} s; ours: mean [95 % interval] over "
+            f"the n = {len(seeds)} seeds {seeds} (paper in parentheses). Heave in mm, pitch in "
+            "deg."]
     for key in ("table3", "table4", "table5", "table6"):
         cells = comparison_cells(out, scenario, key)
         if not cells:
@@ -117,7 +122,7 @@ def _comparison(out: Path, scenario: str) -> str:
         angles = [c[: -len("deg_mean")] for c in first if c.endswith("deg_mean")]
         heave = key in ("table3", "table4")
         scale, digits = (1e3, 2) if heave else (1.0, 3)
-        body = [[label, *(f"{pm(r, a + 'deg', digits, scale)}{_lost(r, a)} "
+        body = [[label, *(f"{ci(r, a + 'deg', digits, scale)}{_lost(r, a)} "
                           f"({fmt(num(r[a + 'deg_paper']) * scale, digits)})" for a in angles)]
                 for label, r in cells.items()]
         title = PAPER[key]["title"].replace("[m]", "[mm]")
@@ -127,31 +132,34 @@ def _comparison(out: Path, scenario: str) -> str:
     if flaps:
         cols = ["flap_fore_rms", "flap_aft_rms", "flap_fore_rate_rms", "flap_aft_rate_rms",
                 "flap_fore_max", "flap_aft_max", "sat_fore", "sat_aft"]
-        text += ["", "**Flaps (chattering)**: mean over seeds and angles", "", md_table(
-            ["controller", "runs", "RMS fore [deg]", "RMS aft [deg]", "RMS rate fore [deg/s]",
-             "RMS rate aft [deg/s]", "max fore [deg]", "max aft [deg]", "saturated fore",
-             "saturated aft"], _mean_rows(flaps, cols))]
+        text += ["", "**Flaps (chattering)**: mean over seeds and angles [95 % interval over "
+                 "the seeds' angle means]", "", md_table(
+            ["controller", "runs", "seeds", "RMS fore [deg]", "RMS aft [deg]",
+             "RMS rate fore [deg/s]", "RMS rate aft [deg/s]", "max fore [deg]",
+             "max aft [deg]", "saturated fore", "saturated aft"], _mean_rows(flaps, cols))]
     zones = read_rows(folder / "zones.csv") or []
     if zones:
         cols = ["zone_ec_z", "zone_ec_theta", "zone_eps_z", "zone_eps_theta"]
         text += ["", "**Regularised zones**: fraction of the metrics window inside |e1| < e_c "
                  "(the terminal term beta sig^(p/q)(e1) is its linear-cubic regularisation "
                  "there) and |S| < eps (the reaching law's sig^m(S) and tanh(S/eps) act "
-                 "linearly there), e1 from what the controller sees. A fraction near 1 means "
+                 "linearly there), e1 from what the controller sees; mean over seeds and "
+                 "angles [95 % interval over the seeds' angle means]. A fraction near 1 means "
                  "that term acted linearly, not as a terminal/power law, in that channel.", "",
-                 md_table(["controller", "runs", "abs(e_z) < e_c", "abs(e_theta) < e_c",
+                 md_table(["controller", "runs", "seeds", "abs(e_z) < e_c", "abs(e_theta) < e_c",
                            "abs(S_z) < eps", "abs(S_theta) < eps"], _mean_rows(zones, cols))]
     variants = read_rows(folder / "variants.csv") or []
     if variants:
         cols = ["heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
                 "flap_fore_max", "flap_aft_max"]
         text += ["", f"**Controller variants** at chi = {info.get('variant_angle_deg')} deg "
-                 "(mean over seeds; heave in mm). TSMC is the full-order continuous law by "
-                 "default; 'TSMC first-order sign law' is the discontinuous variant. Tables 3-6 "
-                 "use FOTSMC = the plain fractional TSMC (fixed gains, d_hat fed forward); "
+                 "(mean [95 % interval] over seeds; heave in mm). TSMC is the full-order "
+                 "continuous law by default; 'TSMC first-order sign law' is the "
+                 "discontinuous variant. Tables 3-6 use FOTSMC = the plain fractional TSMC "
+                 "(fixed gains, d_hat fed forward); "
                  "'FOTSMC = AFONTSMC w/o compensation' is the other reading of the paper's "
                  "'FOTSMC without saturation compensation'.", "", md_table(
-                     ["variant", "runs", "heave RMSE [mm]", "pitch RMSE [deg]",
+                     ["variant", "runs", "seeds", "heave RMSE [mm]", "pitch RMSE [deg]",
                       "RMS rate fore [deg/s]", "RMS rate aft [deg/s]", "max fore [deg]",
                       "max aft [deg]"], _mean_rows(variants, cols, {"heave_rmse": 1e3}))]
     return "\n".join([*text, "", *_links(out, scenario, "comparison")])
@@ -177,16 +185,17 @@ def _tracking(out: Path, scenario: str) -> str:
         "does not state its band. With feed-forward the error may never leave a band: all "
         "times are then 0 and the ordering is not comparable. Reaching time (5 %): 0 if the "
         "error never leaves the band while the reference moves, else from t_s to the first "
-        "sample in the band at or after t_s + 0.3 s. Mean ± std over seeds.",
+        "sample in the band at or after t_s + 0.3 s. Mean [95 % interval] over seeds "
+        "(settling: over the runs that settled, their count beside).",
         "",
         md_table(["case", "condition", "controller", "settling 5 % [s] (settled)",
                   "settling 2 % [s] (settled)", "reaching [s]", "peak abs(e) [mm]",
                   "RMSE after t_s + 5 s [mm]", "paper [s]"],
                  [[r["case"], r["condition"], r["controller"],
-                   f"{pm(r, 'settle_time', 2)} ({r['settle_time_n']}/{r['runs']})",
-                   f"{pm(r, 'settle_time_2pct', 2)} ({r['settle_time_2pct_n']}/{r['runs']})",
-                   pm(r, "reach", 2), fmt(1e3 * num(r["peak_error_mean"]), 2),
-                   fmt(1e3 * num(r["track_rmse_mean"]), 3), fmt(num(r["paper_time"]), 1)]
+                   f"{ci(r, 'settle_time', 2)} ({r['settle_time_n']}/{r['runs']})",
+                   f"{ci(r, 'settle_time_2pct', 2)} ({r['settle_time_2pct_n']}/{r['runs']})",
+                   ci(r, "reach", 2), ci(r, "peak_error", 2, 1e3),
+                   ci(r, "track_rmse", 3, 1e3), fmt(num(r["paper_time"]), 1)]
                   for r in conv]),
     ]
     return "\n".join([*text, "", *_links(out, scenario, "tracking")])
@@ -207,16 +216,17 @@ def _saturation(out: Path, scenario: str) -> str:
         f"Beyond the paper: flap limit ±{info.get('limit_deg')} deg and rate limit "
         f"{info.get('rate_limit_deg_s')} deg/s on both flaps (on top of the scenario's servo), "
         f"chi {info.get('angle_deg')} deg. Tasks: {desc}. Variants: "
-        f"{', '.join(info.get('variants', {}).values())}. Heave in mm.",
+        f"{', '.join(info.get('variants', {}).values())}. Mean [95 % interval] over seeds; "
+        "heave in mm.",
         "",
         md_table(["task", "variant", "heave RMSE [mm]", "pitch RMSE [deg]",
                   "RMS rate fore [deg/s]", "RMS rate aft [deg/s]", "saturated fore",
                   "saturated aft", "settling 5 % [s]", "peak abs(e) [mm]"],
-                 [[r["task"], r["variant"], pm(r, "heave_rmse", 2, 1e3), pm(r, "pitch_rmse", 4),
-                   pm(r, "flap_fore_rate_rms", 1), pm(r, "flap_aft_rate_rms", 1),
-                   pm(r, "sat_fore", 3), pm(r, "sat_aft", 3),
-                   f"{pm(r, 'settle_time', 2)} ({r.get('settled', '?')}/{r['n']} settled)",
-                   pm(r, "peak_error", 2, 1e3)] for r in sat]),
+                 [[r["task"], r["variant"], ci(r, "heave_rmse", 2, 1e3), ci(r, "pitch_rmse", 4),
+                   ci(r, "flap_fore_rate_rms", 1), ci(r, "flap_aft_rate_rms", 1),
+                   ci(r, "sat_fore", 3), ci(r, "sat_aft", 3),
+                   f"{ci(r, 'settle_time', 2)} ({r.get('settled', '?')}/{r['n']} settled)",
+                   ci(r, "peak_error", 2, 1e3)] for r in sat]),
     ]
     return "\n".join([*text, "", *_links(out, scenario, "saturation")])
 
@@ -233,23 +243,24 @@ def _sensitivity(out: Path, scenario: str) -> str:
         "because the fore and aft foils' wave lift nearly balances about the CG. Here the wave "
         f"moment alone is multiplied by `{info.get('parameter')}` in "
         f"{info.get('moment_scales')} (chi {info.get('angle_deg')} deg, Hs {info.get('hs_m')} "
-        "m, regulation); heave forcing unchanged. Mean ± std over seeds; paper Table 5 beside.",
+        "m, regulation); heave forcing unchanged. Mean [95 % interval] over seeds; paper Table 5 "
+        "beside.",
         "",
         md_table(["moment scale", "controller", "runs", "heave RMSE [mm]", "pitch RMSE [deg]",
                   "moment observer RMSE [rad/s^2]", "RMS rate aft [deg/s]", "max aft [deg]",
                   "paper pitch RMSE [deg]"],
-                 [[r["moment_scale"], r["controller"], r["n"], pm(r, "heave_rmse", 2, 1e3),
-                   pm(r, "pitch_rmse", 4), pm(r, "obs_moment_rmse", 4),
-                   pm(r, "flap_aft_rate_rms", 1), pm(r, "flap_aft_max", 2),
+                 [[r["moment_scale"], r["controller"], r["n"], ci(r, "heave_rmse", 2, 1e3),
+                   ci(r, "pitch_rmse", 4), ci(r, "obs_moment_rmse", 4),
+                   ci(r, "flap_aft_rate_rms", 1), ci(r, "flap_aft_max", 2),
                    fmt(num(r["paper_pitch_rmse"]), 3)] for r in rows]),
     ]
     return "\n".join([*text, "", *_links(out, scenario, "sensitivity")])
 
 
-def _summary_at(out: Path, scenario: str, angle: float) -> dict[tuple[str, str], float]:
-    """(variant, metric) -> mean at `angle` from a scenario's comparison summary."""
-    means = comparison_means(out / scenario) or {}
-    return {(v, metric): x for metric, cells in means.items() for (v, a), x in cells.items()
+def _summary_at(out: Path, scenario: str, angle: float) -> dict[tuple[str, str], dict]:
+    """(variant, metric) -> summary row at `angle` from a scenario's comparison summary."""
+    cells = comparison_summary(out / scenario) or {}
+    return {(v, metric): r for metric, by in cells.items() for (v, a), r in by.items()
             if a == angle}
 
 
@@ -270,20 +281,18 @@ def _attribution(out: Path, scenario: str) -> str:
     body = []
     for label, key in keys.items():
         for metric, what, scale, digits in metrics:
-            cells = [fmt(ends["neither (paper)"].get((key, metric), float("nan")) * scale,
-                         digits)]
+            cells = [ci(ends["neither (paper)"].get((key, metric), {}), "", digits, scale)]
             for part in ("servo only", "sensor only"):
                 r = parts.get((part, label))
-                cells.append(pm(r, metric, digits, scale) if r else "n/a")
-            cells.append(fmt(ends["both (physical)"].get((key, metric), float("nan")) * scale,
-                             digits))
+                cells.append(ci(r, metric, digits, scale) if r else "n/a")
+            cells.append(ci(ends["both (physical)"].get((key, metric), {}), "", digits, scale))
             body.append([label, what, *cells])
     text = [
         f"What in the 'physical' scenario changes the results: the 'paper' loop at chi "
         f"{angle:g} deg, Hs 1.5 m, regulation, with the 'physical' flap servo alone (rate limit "
         "and lag), the 'physical' motion sensor alone (noise, resolution, sampling, delay), "
-        "neither (the 'paper' comparison) and both (the 'physical' comparison); mean (± std) "
-        "over the same seeds.", "",
+        "neither (the 'paper' comparison) and both (the 'physical' comparison); mean [95 % "
+        "interval] over the seeds of each (the comparison's count per scenario).", "",
         md_table(["controller", "metric", "neither (paper)", "servo only", "sensor only",
                   "both (physical)"], body),
     ]

@@ -20,7 +20,7 @@ from foilcosim.studies.cases import Case, CaseResult
 from foilcosim.studies.parameters import CONTROLLER_ORDER, HS, VARIANTS
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
-from foilcosim.studies.tables import Table, _long_table, mean_std
+from foilcosim.studies.tables import Table, _long_table, interval_row, stat_columns
 
 ATTRIBUTION_ANGLE_DEG = 60.0  # [deg], the paper's Sec. 4.1 sea
 PARTS = {  # part -> components of the 'physical' scenario applied on top of 'paper'
@@ -59,14 +59,13 @@ def attribution_study(settings: StudySettings) -> StudyOutput:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
     table = Table(
         f"Attribution at chi {ATTRIBUTION_ANGLE_DEG:g} deg, Hs {HS:g} m: the 'paper' loop with "
-        "the 'physical' servo, sensor or both; mean and std over "
+        "the 'physical' servo, sensor or both; mean, 95 % interval (low, high) and std over "
         f"{len(settings.seeds)} seed(s)",
-        ["part", "controller", "n", "lost",
-         *(f"{m}_{s}" for m in METRICS for s in ("mean", "std"))])
+        ["part", "controller", "n", "lost", *stat_columns(METRICS)])
     for (part, ctrl), rs in groups.items():
         row = [part, VARIANTS[ctrl][2], sum(r.ok for r in rs),
                sum(r.status == "lost_control" for r in rs)]
-        row += mean_std(rs, METRICS)
+        row += interval_row(rs, METRICS)
         table.rows.append(row)
     files: list[Path] = [long.write_csv(out_dir / "metrics.csv"),
                          table.write_csv(out_dir / "attribution.csv")]

@@ -18,6 +18,7 @@ from foilcosim.studies.figures import (
     ZOOM_SPAN,
     _plt,
     _save,
+    interval_errorbar,
     zoom_window,
 )
 from foilcosim.studies.parameters import (
@@ -31,7 +32,16 @@ from foilcosim.studies.parameters import (
 )
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
-from foilcosim.studies.tables import Table, _long_table, _summary_table, _write_series, summarize
+from foilcosim.studies.tables import (
+    STATS,
+    Table,
+    _long_table,
+    _summary_table,
+    _write_series,
+    seed_summary,
+    stat_columns,
+    summarize,
+)
 
 COMPARISON_TABLES = (  # key, metric, title (paper table number)
     ("table3", "heave_rmse", "Table 3: RMSE of heave motion [m]"),
@@ -44,6 +54,7 @@ SUMMARY_METRICS = (
     "flap_aft_rms", "flap_fore_max", "flap_aft_max", "flap_fore_rate_rms", "flap_aft_rate_rms",
     "sat_fore", "sat_aft",
 )
+PAPER_TABLE_STATS = ("mean", "low", "high", "std", "n")  # per angle in Tables 3-6
 ZONE_METRICS = ("zone_ec_z", "zone_ec_theta", "zone_eps_z", "zone_eps_theta")
 VARIANT_METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
                    "flap_fore_max", "flap_aft_max", *ZONE_METRICS)
@@ -73,16 +84,17 @@ def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
     for key, metric, title in COMPARISON_TABLES:
         cols = ["controller"]
         for a in angles:
-            cols += [f"{a:g}deg_mean", f"{a:g}deg_std", f"{a:g}deg_paper", f"{a:g}deg_lost"]
-        t = Table(f"{title}, mean and std over {len(settings.seeds)} seed(s), t >= "
-                  f"{settings.run_window():g} s (runs that lost control counted, not averaged); "
-                  "paper beside", cols)
+            cols += [f"{a:g}deg_{c}" for c in (*PAPER_TABLE_STATS, "paper", "lost")]
+        t = Table(f"{title}, mean, 95 % interval (low, high), std and n over "
+                  f"{len(settings.seeds)} seed(s), t >= {settings.run_window():g} s (runs that "
+                  "lost control counted, not averaged); paper beside", cols)
         for ctrl in CONTROLLER_ORDER:
             row: list[Any] = [VARIANTS[ctrl][2]]
             for a in angles:
                 rs = groups[(ctrl, a)]
                 s = summarize(r.metrics[metric] for r in rs)
-                row += [s["mean"], s["std"], PAPER[key]["rows"][ctrl].get(a, math.nan),
+                row += [*(s[c] for c in PAPER_TABLE_STATS),
+                        PAPER[key]["rows"][ctrl].get(a, math.nan),
                         sum(r.status == "lost_control" for r in rs)]
             t.rows.append(row)
         tables[key] = t
@@ -91,12 +103,15 @@ def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
 
 def _mean_table(title: str, by_variant: dict[str, list[CaseResult]],
                 metrics: tuple[str, ...]) -> Table:
-    """One row per variant: the mean over its runs of each metric (and the run count)."""
-    table = Table(title, ["variant", "label", "n", "lost", *metrics])
+    """One row per variant: runs, lost runs, seeds, and per metric the mean, 95 % interval and
+    std over seeds of each seed's mean over its runs (:func:`seed_summary`)."""
+    table = Table(title, ["variant", "label", "n", "lost", "seeds", *stat_columns(metrics)])
     for variant, rs in by_variant.items():
+        stats = [seed_summary(rs, m) for m in metrics]
         table.rows.append([variant, VARIANTS[variant][2], sum(r.ok for r in rs),
-                           sum(r.status == "lost_control" for r in rs), *(
-            summarize(r.metrics.get(m, math.nan) for r in rs)["mean"] for m in metrics)])
+                           sum(r.status == "lost_control" for r in rs),
+                           stats[0]["n"] if stats else 0,
+                           *(st[c] for st in stats for c in STATS)])
     return table
 
 
@@ -123,19 +138,20 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     main = {c: [r for r in results if r.case.tag == c] for c in CONTROLLER_ORDER}
     tables["flaps"] = _mean_table(
         "Flaps (chattering): RMS angle [deg], RMS rate [deg/s], max [deg], fraction saturated; "
-        "mean over seeds and angles", main,
+        "mean over seeds and angles, 95 % interval over seeds of their angle means", main,
         ("flap_fore_rms", "flap_aft_rms", "flap_fore_rate_rms", "flap_aft_rate_rms",
          "flap_fore_max", "flap_aft_max", "sat_fore", "sat_aft"))
     tables["zones"] = _mean_table(
         "Fraction of time in the regularised zones: |e| < e_c (terminal term linear) and "
-        "|S| < eps (reaching law linear), per channel; mean over seeds and angles", main,
+        "|S| < eps (reaching law linear), per channel; mean over seeds and angles, 95 % "
+        "interval over seeds of their angle means", main,
         ZONE_METRICS)
     angle_v = next((r.case.angle_deg for r in results if r.case.tag in COMPARISON_VARIANTS),
                    None)
     if angle_v is not None:
         tables["variants"] = _mean_table(
             f"Controller variants at chi = {angle_v:g} deg: RMSE [m, deg], RMS flap rate "
-            "[deg/s], max flap [deg], zone fractions; mean over seeds",
+            "[deg/s], max flap [deg], zone fractions; mean and 95 % interval over seeds",
             {v: groups.get((v, angle_v), []) for v in VARIANTS}, VARIANT_METRICS)
     for key in ("flaps", "zones", "variants"):
         if key in tables:
@@ -188,11 +204,10 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
         fig, ax = plt.subplots(figsize=(5, 3))
         for c in CONTROLLER_ORDER:
             st = [summarize(r.metrics[metric] for r in groups[(c, a)]) for a in angles]
-            ax.errorbar(angles, [x["mean"] * scale for x in st],
-                        yerr=[0.0 if math.isnan(x["std"]) else x["std"] * scale for x in st],
-                        fmt="o-", color=COLOURS[c], capsize=3, label=VARIANTS[c][2])
+            interval_errorbar(ax, angles, st, scale, fmt="o-", color=COLOURS[c], capsize=3,
+                              label=VARIANTS[c][2])
         ax.set(xlabel="encounter angle [deg]", ylabel=f"RMSE [{unit}]",
-               title=f"Fig. {num}: {metric.replace('_', ' ')} (mean, std over seeds)")
+               title=f"Fig. {num}: {metric.replace('_', ' ')} (seed mean, 95 % interval)")
         ax.legend()
         _save(fig, out_dir / f"fig{num}_{metric}.png", files)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 
@@ -38,6 +39,19 @@ def zoom_window(case) -> tuple[float, float]:
     """(t0, t1) of a flap zoom: ZOOM_SPAN s from 10 s into the metrics window (or its end)."""
     t0 = min(case.window_start + 10.0, case.stop - ZOOM_SPAN)
     return max(t0, case.start), max(t0, case.start) + ZOOM_SPAN
+
+
+def interval_errorbar(ax, x, stats, scale: float = 1.0, **kw):
+    """Seed means with error bars of their 95 % interval (``summarize`` dicts; no bar for n < 2).
+
+    The Student-t interval is symmetric, but the bars are drawn from low and high so that they
+    show exactly the tables' numbers.
+    """
+    mean = [st["mean"] * scale for st in stats]
+    below = [0.0 if math.isnan(st["low"]) else (st["mean"] - st["low"]) * scale for st in stats]
+    above = [0.0 if math.isnan(st["high"]) else (st["high"] - st["mean"]) * scale
+             for st in stats]
+    return ax.errorbar(x, mean, yerr=[below, above], **kw)
 
 
 def limit_lines(ax, limit_deg: float) -> None:

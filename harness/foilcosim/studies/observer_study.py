@@ -19,7 +19,9 @@ from foilcosim.studies.parameters import (
 )
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
-from foilcosim.studies.tables import Table, _write_series, summarize
+from foilcosim.studies.tables import STATS, Table, _write_series, stat_columns, summarize
+
+VERSUS_METRICS = ("force_rmse", "force_mean_abs", "moment_rmse", "moment_mean_abs")
 
 
 def _gain_name(gz: float, gt: float) -> str:
@@ -62,10 +64,11 @@ def observer_study(settings: StudySettings) -> StudyOutput:
                               r.metrics[f"{name}_force_rmse"], r.metrics[f"{name}_force_mean_abs"],
                               r.metrics[f"{name}_moment_rmse"],
                               r.metrics[f"{name}_moment_mean_abs"]])
-    stats = ("mean", "std", "min", "max")
+    stats = ("mean", "low", "high", "std", "min", "max")
     table2 = Table(
         f"Table 2: RMSE of the disturbance estimate (force [m/s^2], moment [rad/s^2]), t >= "
-        f"{settings.run_window():g} s, {len(settings.seeds)} seed(s); paper beside",
+        f"{settings.run_window():g} s: mean, 95 % interval (low, high), std, min, max over "
+        f"{len(settings.seeds)} seed(s); paper beside",
         ["g_z", "g_theta", "n"] + [f"force_rmse_{s}" for s in stats]
         + [f"moment_rmse_{s}" for s in stats] + ["paper_force_rmse", "paper_moment_rmse"])
     for name, gz, gt, _ in observers[:-1]:
@@ -75,18 +78,12 @@ def observer_study(settings: StudySettings) -> StudyOutput:
         table2.rows.append([gz, gt, f["n"], *(f[s] for s in stats), *(mo[s] for s in stats),
                             p[0], p[1]])
     versus = Table(
-        "FNDOB vs DOB at g = (10, 12): estimation error (force [m/s^2], moment [rad/s^2])",
-        ["observer", "n", "force_rmse_mean", "force_rmse_std", "force_mean_abs_mean",
-         "moment_rmse_mean", "moment_rmse_std", "moment_mean_abs_mean"])
+        "FNDOB vs DOB at g = (10, 12): estimation error (force [m/s^2], moment [rad/s^2]), "
+        "mean, 95 % interval (low, high) and std over seeds",
+        ["observer", "n", *stat_columns(VERSUS_METRICS)])
     for label, name in (("FNDOB", _gain_name(*IN_LOOP_GAIN)), ("DOB", DOB_NAME)):
-        row = [label]
-        f = summarize(r.metrics[f"{name}_force_rmse"] for r in results)
-        row += [f["n"], f["mean"], f["std"]]
-        row.append(summarize(r.metrics[f"{name}_force_mean_abs"] for r in results)["mean"])
-        mo = summarize(r.metrics[f"{name}_moment_rmse"] for r in results)
-        row += [mo["mean"], mo["std"]]
-        row.append(summarize(r.metrics[f"{name}_moment_mean_abs"] for r in results)["mean"])
-        versus.rows.append(row)
+        st = [summarize(r.metrics[f"{name}_{m}"] for r in results) for m in VERSUS_METRICS]
+        versus.rows.append([label, st[0]["n"], *(x[s] for x in st for s in STATS)])
     files += [long.write_csv(out_dir / "metrics.csv"),
               table2.write_csv(out_dir / "table2.csv"),
               versus.write_csv(out_dir / "fndob_vs_dob.csv")]
@@ -137,10 +134,13 @@ def _observer_figures(s, out_dir: Path, files: list[Path], table2: Table) -> Non
     col = {name: i for i, name in enumerate(table2.columns)}
     for ax, chan, unit in ((axes[0], "force", "force [m/s$^2$]"),
                            (axes[1], "moment", "moment [rad/s$^2$]")):
-        std = [0.0 if math.isnan(r[col[f"{chan}_rmse_std"]]) else r[col[f"{chan}_rmse_std"]]
-               for r in table2.rows]
-        ax.bar(x - 0.2, [r[col[f"{chan}_rmse_mean"]] for r in table2.rows], 0.4, yerr=std,
-               capsize=2, label="ours (mean, std over seeds)")
+        mean = [r[col[f"{chan}_rmse_mean"]] for r in table2.rows]
+        bars = [[0.0 if math.isnan(r[col[f"{chan}_rmse_{end}"]]) else
+                 abs(r[col[f"{chan}_rmse_{end}"]] - m) for r, m in zip(table2.rows, mean,
+                                                                      strict=True)]
+                for end in ("low", "high")]
+        ax.bar(x - 0.2, mean, 0.4, yerr=bars, capsize=2,
+               label="ours (seed mean, 95 % interval)")
         ax.bar(x + 0.2, [r[col[f"paper_{chan}_rmse"]] for r in table2.rows], 0.4,
                label="paper")
         ax.set_xticks(x, labels, rotation=60)

@@ -13,6 +13,25 @@ SCENARIO_ORDER = ("paper", "physical")  # the scenarios `foilcosim compare` runs
 # `foilcosim compare` runs each study in these scenarios only (the wall-time budget of
 # `make compare`, docs/decisions.md); every study runs in any scenario with --scenario.
 COMPARE_SCENARIOS = {"sensitivity": ("paper",), "attribution": ("physical",)}
+# Seeds per cell of a study (every study command's default; --seeds N overrides it, --quick: 1).
+# Enough for a 95 % interval of the seed mean of about +-10 % where the spread needs it, within
+# the wall-time budget of `make compare`: the comparison (Tables 3-6, the claims) gets them, the
+# other studies keep DEFAULT_SEEDS (the spreads measured by bench/seed_intervals.py and the
+# budget: docs/decisions.md, "Statistics that decide"). The 'physical-*' counts are placeholders
+# equal to 'physical''s until they are measured in those scenarios.
+DEFAULT_SEEDS = 3
+SCENARIO_SEEDS = {  # scenario -> {study: seeds per cell}; studies not named: DEFAULT_SEEDS
+    "paper": {"comparison": 10},
+    "physical": {"comparison": 10},
+    "physical-unfiltered": {"comparison": 10},
+    "physical-accel": {"comparison": 10},
+}
+
+
+def seeds_per_cell(scenario: str, study: str) -> int:
+    """The number of seeds of `study`'s cells in `scenario` (:data:`SCENARIO_SEEDS`)."""
+    return SCENARIO_SEEDS.get(scenario, {}).get(study, DEFAULT_SEEDS)
+
 
 # --- parameters of the studies, each declared once -------------------------------------------
 ANGLES_DEG = (30.0, 60.0, 90.0, 120.0, 150.0)  # encounter angles [deg], paper Tables 3-6

@@ -30,7 +30,8 @@ from foilcosim.studies.tables import (
     _long_table,
     _summary_table,
     _write_series,
-    mean_std,
+    interval_row,
+    stat_columns,
     summarize,
 )
 from foilcosim.studies.tracking import _tracking_after
@@ -93,14 +94,13 @@ def saturation_study(settings: StudySettings) -> StudyOutput:
             f"'{k}': Hs {hs:g} m, " + ("case-1 tanh step, metrics from t_s" if step else
                                        f"regulation, t >= {settings.run_window():g} s")
             for k, (hs, step) in SATURATION_TASKS.items())
-        + f"; mean and std over {len(settings.seeds)} seed(s)",
-        ["task", "variant", "n", "settled",
-         *(f"{c}_{s}" for c in SATURATION_COLUMNS for s in ("mean", "std"))])
+        + f"; mean, 95 % interval (low, high) and std over {len(settings.seeds)} seed(s)",
+        ["task", "variant", "n", "settled", *stat_columns(SATURATION_COLUMNS)])
     for (task, tag), rs in groups.items():
         row: list[Any] = [task, VARIANTS[tag][2],
                           summarize(r.metrics["heave_rmse"] for r in rs)["n"],
                           summarize(r.metrics.get("settle_time", math.nan) for r in rs)["n"]]
-        row += mean_std(rs, SATURATION_COLUMNS)
+        row += interval_row(rs, SATURATION_COLUMNS)
         table.rows.append(row)
     files += [long.write_csv(out_dir / "metrics.csv"), summary.write_csv(out_dir / "summary.csv"),
               table.write_csv(out_dir / "saturation.csv")]

@@ -15,7 +15,7 @@ import time as _time
 from pathlib import Path
 
 from foilcosim.studies.cases import Case, CaseResult
-from foilcosim.studies.figures import COLOURS, _plt, _save
+from foilcosim.studies.figures import COLOURS, _plt, _save, interval_errorbar
 from foilcosim.studies.parameters import (
     CONTROLLER_ORDER,
     HS,
@@ -25,7 +25,7 @@ from foilcosim.studies.parameters import (
 )
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
-from foilcosim.studies.tables import Table, _long_table, mean_std, summarize
+from foilcosim.studies.tables import Table, _long_table, interval_row, stat_columns, summarize
 
 SCALE_PARAMETER = "plant.moment_scale"
 METRICS = ("heave_rmse", "pitch_rmse", "pitch_mean_abs", "obs_moment_rmse",
@@ -58,14 +58,14 @@ def sensitivity_study(settings: StudySettings) -> StudyOutput:
         groups.setdefault((float(r.case.tag), r.case.controller), []).append(r)
     table = Table(
         f"Pitch-disturbance sensitivity (a sensitivity, not a default): wave moment x "
-        f"moment_scale, chi {SENSITIVITY_ANGLE_DEG:g} deg, Hs {HS:g} m; mean and std over "
-        f"{len(settings.seeds)} seed(s); paper's Table 5 at this angle beside",
-        ["moment_scale", "controller", "n",
-         *(f"{m}_{s}" for m in METRICS for s in ("mean", "std")), "paper_pitch_rmse"])
+        f"moment_scale, chi {SENSITIVITY_ANGLE_DEG:g} deg, Hs {HS:g} m; mean, 95 % interval "
+        f"(low, high) and std over {len(settings.seeds)} seed(s); paper's Table 5 at this "
+        "angle beside",
+        ["moment_scale", "controller", "n", *stat_columns(METRICS), "paper_pitch_rmse"])
     angle = int(SENSITIVITY_ANGLE_DEG)
     for (scale, ctrl), rs in groups.items():
         row = [scale, VARIANTS[ctrl][2], sum(r.ok for r in rs)]
-        row += mean_std(rs, METRICS)
+        row += interval_row(rs, METRICS)
         row.append(PAPER["table5"]["rows"][ctrl].get(angle, math.nan))
         table.rows.append(row)
     files: list[Path] = [long.write_csv(out_dir / "metrics.csv"),
@@ -86,15 +86,14 @@ def _sensitivity_figure(groups, out_dir: Path, files: list[Path], paper_rows, an
         scales = [s for s in MOMENT_SCALES if (s, ctrl) in groups]
         for ax, metric in zip(axes, ("pitch_rmse", "flap_aft_rate_rms"), strict=True):
             st = [summarize(r.metrics[metric] for r in groups[(s, ctrl)]) for s in scales]
-            ax.errorbar(scales, [x["mean"] for x in st],
-                        yerr=[0.0 if math.isnan(x["std"]) else x["std"] for x in st],
-                        fmt="o-", color=COLOURS[ctrl], capsize=3, label=VARIANTS[ctrl][2])
+            interval_errorbar(ax, scales, st, fmt="o-", color=COLOURS[ctrl], capsize=3,
+                              label=VARIANTS[ctrl][2])
         axes[0].axhline(paper_rows[ctrl].get(angle, math.nan), color=COLOURS[ctrl], lw=0.8,
                         ls="--")
     axes[0].set(xscale="log", yscale="log", xlabel="wave moment scale",
                 ylabel="pitch RMSE [deg]",
                 title=f"pitch RMSE, chi = {angle} deg (dashed: paper Table 5)")
     axes[1].set(xscale="log", xlabel="wave moment scale", ylabel="RMS aft flap rate [deg/s]",
-                title="aft flap effort")
+                title="aft flap effort (seed mean, 95 % interval)")
     axes[0].legend(fontsize=7)
     _save(fig, out_dir / "sensitivity_pitch.png", files)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import statistics as pystats
 import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from foilcosim.statistics import mean_interval
 from foilcosim.studies.cases import CaseResult
 from foilcosim.studies.parameters import SERIES_INTERVAL
 
@@ -68,25 +70,51 @@ class Table:
         return "\n".join(lines)
 
 
-def mean_std(results, metrics) -> list[float]:
-    """[mean, std] over the results (summarize) of each metric in turn, NaN where missing."""
+STATS = ("mean", "low", "high", "std")
+"""Columns of a metric in the study tables: the seed mean, its 95 % interval and the std."""
+
+
+def stat_columns(metrics: Iterable[str]) -> list[str]:
+    """``<metric>_mean``, ``_low``, ``_high``, ``_std`` for each metric in turn."""
+    return [f"{m}_{s}" for m in metrics for s in STATS]
+
+
+def interval_row(results, metrics) -> list[float]:
+    """[mean, low, high, std] over the results (:func:`summarize`) of each metric in turn."""
     row: list[float] = []
     for m in metrics:
         st = summarize(r.metrics.get(m, math.nan) for r in results)
-        row += [st["mean"], st["std"]]
+        row += [st[s] for s in STATS]
     return row
 
 
 def summarize(values: Iterable[float]) -> dict[str, float]:
-    """n (finite values), mean, sample std (ddof 1; NaN for n < 2), min, max; NaN if n = 0."""
-    v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=float)
-    if v.size == 0:
-        return {"n": 0, "mean": math.nan, "std": math.nan, "min": math.nan, "max": math.nan}
+    """n (finite values), mean, 95 % interval of the mean, sample std, min, max.
+
+    The interval is the Student-t one of :func:`foilcosim.statistics.mean_interval`
+    (mean +- t_{0.975, n-1} s / sqrt(n)); std is s (ddof 1). low, high and std are NaN for
+    n < 2, everything but n is NaN for n = 0.
+    """
+    x = [float(v) for v in values if v is not None and math.isfinite(v)]
+    iv = mean_interval(x)
     return {
-        "n": int(v.size), "mean": float(np.mean(v)),
-        "std": float(np.std(v, ddof=1)) if v.size > 1 else math.nan,
-        "min": float(np.min(v)), "max": float(np.max(v)),
+        "n": iv.n, "mean": iv.mean, "low": iv.low, "high": iv.high,
+        "std": pystats.stdev(x) if len(x) > 1 else math.nan,
+        "min": min(x) if x else math.nan, "max": max(x) if x else math.nan,
     }
+
+
+def seed_summary(results: Iterable[CaseResult], metric: str) -> dict[str, float]:
+    """:func:`summarize` over seeds of each seed's mean over its results (e.g. over angles).
+
+    The seed is the random factor (waves, perturbation, noise); the cells pooled (angles) are
+    fixed conditions, so the interval of a mean over seeds and angles is taken over the seeds'
+    angle means. A seed with a non-finite value in any of its results is left out.
+    """
+    by: dict[int, list[float]] = {}
+    for r in results:
+        by.setdefault(r.case.seed, []).append(r.metrics.get(metric, math.nan))
+    return summarize(math.fsum(v) / len(v) for v in by.values())
 
 
 def _write_series(path: Path, series: Mapping[str, np.ndarray], columns: Mapping[str, str],
@@ -115,12 +143,16 @@ def _long_table(title: str, results: Sequence[CaseResult], keys: Sequence[str],
     return table
 
 
+SUMMARY_COLUMNS = ("n", "mean", "low", "high", "std", "min", "max")
+
+
 def _summary_table(title: str, groups: Mapping[tuple, list[CaseResult]], keys: Sequence[str],
                    metrics: Sequence[str]) -> Table:
-    table = Table(title, [*keys, "metric", "n", "mean", "std", "min", "max"])
+    """One row per cell and metric: n, mean, 95 % interval (low, high), std, min, max."""
+    table = Table(title, [*keys, "metric", *SUMMARY_COLUMNS])
     for key, rs in groups.items():
         for m in metrics:
             s = summarize(r.metrics.get(m, math.nan) for r in rs)
-            table.rows.append([*key, m, s["n"], s["mean"], s["std"], s["min"], s["max"]])
+            table.rows.append([*key, m, *(s[c] for c in SUMMARY_COLUMNS)])
     return table
 

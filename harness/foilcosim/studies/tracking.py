@@ -23,7 +23,14 @@ from foilcosim.studies.parameters import (
 )
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
-from foilcosim.studies.tables import Table, _long_table, _write_series, summarize
+from foilcosim.studies.tables import (
+    STATS,
+    Table,
+    _long_table,
+    _write_series,
+    stat_columns,
+    summarize,
+)
 
 
 def _tracking_after(settings: StudySettings) -> float:
@@ -104,10 +111,11 @@ def _convergence_table(results: list[CaseResult], n_seeds: int) -> Table:
                       for f in TRACKING_BANDS.values())
     conv = Table(
         f"Tracking convergence: settling times [s] at bands of the 0.2 m step ({bands}), "
-        f"reaching time at 5 %, mean and std over {n_seeds} seed(s); paper beside",
+        f"reaching time at 5 % [s], peak error and RMSE after t_s + 5 s [m]: mean, 95 % "
+        f"interval (low, high), std over {n_seeds} seed(s) (n: runs that settled); paper beside",
         ["case", "condition", "feedforward", "controller", "runs",
-         *(f"{k}_{s}" for k in TRACKING_BANDS for s in ("n", "mean", "std", "min", "max")),
-         "reach_mean", "reach_std", "peak_error_mean", "track_rmse_mean", "paper_time"])
+         *(f"{k}_{s}" for k in TRACKING_BANDS for s in ("n", *STATS, "min", "max")),
+         *stat_columns(("reach", "peak_error", "track_rmse")), "paper_time"])
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
@@ -117,11 +125,11 @@ def _convergence_table(results: list[CaseResult], n_seeds: int) -> Table:
                sum(r.ok for r in rs)]
         for key in TRACKING_BANDS:
             st = summarize(r.metrics[key] for r in rs)
-            row += [st["n"], st["mean"], st["std"], st["min"], st["max"]]
-        re = summarize(r.metrics["reach_time"] for r in rs)
-        row += [re["mean"], re["std"], summarize(r.metrics["peak_error"] for r in rs)["mean"],
-                summarize(r.metrics["track_rmse"] for r in rs)["mean"],
-                PAPER["convergence"][name][ctrl]]
+            row += [st[s] for s in ("n", *STATS, "min", "max")]
+        for metric in ("reach_time", "peak_error", "track_rmse"):
+            st = summarize(r.metrics[metric] for r in rs)
+            row += [st[s] for s in STATS]
+        row.append(PAPER["convergence"][name][ctrl])
         conv.rows.append(row)
     return conv
 
