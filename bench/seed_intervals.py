@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     print(f"relative half-width of the 95 % interval of the seed mean, chi {a.angle:g} deg, "
           f"seeds 0..k-1; CV = s/|mean| over {a.seeds} seeds")
     head = " ".join(f"{f'k={k}':>7s}" for k in counts)
-    print(f"{'scenario':22s} {'controller':10s} {'metric':11s} {'mean':>10s} {head} {'CV':>6s}")
+    print(f"{'scenario':22s} {'controller':10s} {'metric':11s} {'mean':>13s} {head} {'CV':>6s}")
     for sc in a.scenarios:
         cells = _cells(sc, a.angle, a.seeds, a.jobs)
         for ctrl in CONTROLLER_ORDER:
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                 mean = pystats.fmean(finite) if finite else math.nan
                 cv = pystats.stdev(finite) / abs(mean) if len(finite) > 1 else math.nan
                 scale, unit = (1e3, "mm") if m == "heave_rmse" else (1.0, "deg")
-                print(f"{sc:22s} {ctrl:10s} {label:11s} {mean * scale:7.4g} {unit:3s} "
+                print(f"{sc:22s} {ctrl:10s} {label:11s} {mean * scale:9.4g} {unit:3s} "
                       + " ".join(f"{100 * w:6.1f}%" for w in widths) + f" {cv:6.2f}")
     return 0
 

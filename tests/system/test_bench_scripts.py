@@ -16,7 +16,8 @@ def load(name):
 
 
 @pytest.mark.parametrize(
-    "name", ["closed_loop_table", "plant_facts", "fmi_overhead", "hot_path", "fmi_breakdown"]
+    "name", ["closed_loop_table", "plant_facts", "fmi_overhead", "hot_path", "fmi_breakdown",
+             "seed_intervals"]
 )
 def test_long_scripts_import(name):
     assert callable(load(name).main)

@@ -45,9 +45,10 @@ cases: t >= t_s): E_RMSE = sqrt(mean(e^2)), E_avg = mean(|e|), e = x - x_ref; an
 flap rate = RMS of the backward difference of the applied flap divided by h [deg/s]
 (:mod:`foilsim.metrics`, the one definition the in-process loop uses too, on the recorded signals).
 Default horizons (30 s runs, 10 s exclusion, tracking 5 s + 15 s) are shorter than docs/model.md
-section 8's (100 s, 20 s, 30 s) so that ``foilcosim compare`` with 3 seeds per cell and both
-scenarios finishes in about 5 minutes on 2 cores; ``--stop``/``--window`` restore the longer
-ones (docs/decisions.md).
+section 8's (100 s, 20 s, 30 s) so that ``foilcosim compare`` with the seeds of
+:data:`~foilcosim.studies.parameters.SCENARIO_SEEDS` in every scenario fits its wall-time budget
+on 2 cores; ``--stop``/``--window`` restore the longer ones (docs/decisions.md). Tables give per
+cell the seed mean, its 95 % interval and n (:func:`~foilcosim.studies.tables.summarize`).
 Signs: z DOWN, theta BOW UP, positive flap = more lift (docs/model.md section 2).
 
 Every study writes CSV tables, one representative time-series CSV per cell (the first seed,
