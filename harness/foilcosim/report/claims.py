@@ -81,7 +81,10 @@ def _strictly_ordered(v: Sequence[float]) -> bool:
 
 
 def _cell(diff: Interval, v, scale: float, unit: str) -> str:
-    return f"{diff.text(scale)} {unit} ({MARK[v]})".replace(" )", ")")
+    """'mean [low, high] unit (verdict)' of a paired difference ('no pairs' without one)."""
+    if diff.n == 0:
+        return f"no pairs ({MARK[v]})"
+    return f"{diff.text(scale)} {unit} ({MARK[v]})"
 
 
 # --- per-seed values from the studies' per-run tables ---------------------------------------

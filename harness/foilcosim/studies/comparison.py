@@ -202,12 +202,15 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
     for num, metric, scale, unit in ((13, "heave_rmse", 1e3, "mm"),
                                      (14, "pitch_rmse", 1.0, "deg")):
         fig, ax = plt.subplots(figsize=(5, 3))
+        n = 0
         for c in CONTROLLER_ORDER:
             st = [summarize(r.metrics[metric] for r in groups[(c, a)]) for a in angles]
             interval_errorbar(ax, angles, st, scale, fmt="o-", color=COLOURS[c], capsize=3,
                               label=VARIANTS[c][2])
+            n = max([n, *(x["n"] for x in st)])
         ax.set(xlabel="encounter angle [deg]", ylabel=f"RMSE [{unit}]",
-               title=f"Fig. {num}: {metric.replace('_', ' ')} (seed mean, 95 % interval)")
+               title=f"Fig. {num}: {metric.replace('_', ' ')} (seed mean, 95 % interval, "
+                     f"n = {n})")
         ax.legend()
         _save(fig, out_dir / f"fig{num}_{metric}.png", files)
 

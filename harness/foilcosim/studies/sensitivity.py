@@ -92,7 +92,8 @@ def _sensitivity_figure(groups, out_dir: Path, files: list[Path], paper_rows, an
                         ls="--")
     axes[0].set(xscale="log", yscale="log", xlabel="wave moment scale",
                 ylabel="pitch RMSE [deg]",
-                title=f"pitch RMSE, chi = {angle} deg (dashed: paper Table 5)")
+                title=f"pitch RMSE, chi = {angle} deg (seed mean, 95 % interval; "
+                      "dashed: paper Table 5)")
     axes[1].set(xscale="log", xlabel="wave moment scale", ylabel="RMS aft flap rate [deg/s]",
                 title="aft flap effort (seed mean, 95 % interval)")
     axes[0].legend(fontsize=7)
