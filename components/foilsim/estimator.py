@@ -60,6 +60,7 @@ Units SI, rad; signs as the plant (docs/model.md section 2): z positive DOWN, th
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
@@ -70,7 +71,7 @@ from foilsim.plant import NOMINAL, Coefficients, linearize
 from foilsim.sensor import ACC_Z_ACCURACY, ticks_per_sample
 
 __all__ = [
-    "CHANNELS", "EstimatorParameters", "StateEstimator", "expm", "linear_model", "matmul",
+    "CHANNELS", "EstimatorParameters", "StateEstimator", "design", "expm", "linear_model", "matmul",
     "periodic_gains",
 ]
 
@@ -401,6 +402,21 @@ def periodic_gains(f6: np.ndarray, a: np.ndarray, p: EstimatorParameters, sched:
         last = cov
 
 
+@functools.lru_cache(maxsize=16)
+def design(params: EstimatorParameters, step: float, coeffs: Coefficients = NOMINAL) -> tuple:
+    """(A, B, F, G, phase gains) of the filter: :func:`linear_model`, :func:`discretize`,
+    :func:`periodic_gains`. A pure function of its (immutable) arguments, so it is computed once
+    per process for each distinct design (the Riccati recursion costs a few hundred ms; every
+    run of a study builds the same filter); the arrays are returned read-only."""
+    sched = Schedule.of(params, step)
+    a, b = linear_model(coeffs)
+    f, g = discretize(a, b, step)
+    phases = periodic_gains(f, a, params, sched, step)
+    for m in (a, b, f, g, *(x for ph in phases for x in (ph.prior, ph.posterior))):
+        m.setflags(write=False)
+    return a, b, f, g, phases
+
+
 # ---------------------------------------------------------------------------------------------
 # the estimator
 # ---------------------------------------------------------------------------------------------
@@ -428,9 +444,7 @@ class StateEstimator:
         self.n = sched.n if params.enabled else N_BASE
         self._bias = params.enabled and params.use_acc_z
         if params.enabled:
-            self.a, self.b = linear_model(coeffs)
-            self.f, self.g = discretize(self.a, self.b, self.step_size)
-            self.phases = periodic_gains(self.f, self.a, params, sched, self.step_size)
+            self.a, self.b, self.f, self.g, self.phases = design(params, self.step_size, coeffs)
             self._rows = tuple(tuple(float(v) for v in self.f[r]) + tuple(
                 float(v) for v in self.g[r]) for r in range(4))
             self._acc = tuple(float(v) for v in self.a[2]) + tuple(float(v) for v in self.b[2])

@@ -359,6 +359,32 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
     assert "paper/observer/fig3_disturbance_force.png" in text
 
 
+def test_attribution_cases_are_the_parts_on_paper_and_the_changes_on_physical():
+    from foilcosim.studies.attribution import CHANGES, PARTS, attribution_cases
+
+    settings = StudySettings.quick_settings("/tmp")
+    cases = attribution_cases(settings)
+    parts = [c for c in cases if c.tag in PARTS]
+    changes = [c for c in cases if c.tag in CHANGES]
+    assert len(parts) == 3 * len(PARTS) and {c.scenario for c in parts} == {"paper"}
+    estimator = next(c for c in parts if c.tag == "sensor + estimator only").overrides
+    assert estimator["estimator.enabled"] is True and "sensor.noise_z" in estimator
+    assert "estimator.enabled" not in next(c for c in parts if c.tag == "raw sensor only").overrides
+    assert {c.scenario for c in changes} == {"physical"}
+    # the servo excess only for the one controller with a compensator
+    assert [c.controller for c in changes if c.tag == "physical, servo excess"] == ["afontsmc"]
+
+
+@pytest.mark.fmu
+def test_attribution_writes_every_part_and_change(short_results):
+    out, _, outputs = short_results
+    assert not outputs["attribution"].failures, outputs["attribution"].failures
+    rows = list(csv.DictReader(open(out / "paper" / "attribution" / "attribution.csv")))
+    assert {(r["part"], r["controller"]) for r in rows} >= {
+        ("raw sensor only", "TSMC"), ("sensor + estimator only", "AFONTSMC"),
+        ("physical, shared pitch zone", "FOTSMC"), ("physical, servo excess", "AFONTSMC")}
+
+
 @pytest.mark.fmu
 @pytest.mark.parametrize("kind", ["tsmc", "afontsmc"])
 def test_fmi_metrics_equal_the_in_process_loop_metrics(fmu_dir, kind):

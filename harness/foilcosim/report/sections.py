@@ -23,7 +23,7 @@ from foilcosim.report.markdown import (
 )
 from foilcosim.report.paper import PAPER
 from foilcosim.statistics import Interval
-from foilcosim.studies.attribution import PARTS
+from foilcosim.studies.attribution import CHANGES, PARTS
 
 __all__ = ["SECTIONS", "perturbation_overview", "perturbation_sentence", "settings_section"]
 
@@ -290,6 +290,9 @@ def _attribution(out: Path, scenario: str) -> str:
                 r = parts.get((part, label))
                 cells.append(ci(r, metric, digits, scale) if r else "n/a")
             cells.append(ci(ends["all (physical)"].get((key, metric), {}), "", digits, scale))
+            for change in CHANGES:
+                r = parts.get((change, label))
+                cells.append(ci(r, metric, digits, scale) if r else "n/a")
             body.append([label, what, *cells])
     text = [
         f"What in the 'physical' scenario changes the results: the 'paper' loop at chi "
@@ -297,9 +300,13 @@ def _attribution(out: Path, scenario: str) -> str:
         "servo (rate limit and lag), the motion sensor with raw samples to the controllers "
         "(noise, resolution, sampling, delay), the sensor with the state estimator, the pitch "
         "terminal zone in pitch units; none (the 'paper' comparison) and all (the 'physical' "
-        "comparison); mean [95 % interval] over the seeds of each (the comparison's count per "
+        "comparison); then 'physical' with one controller setting reverted: the pitch terminal "
+        "zone back to the heave number, and AFONTSMC's compensator fed the servo's applied - "
+        "commanded instead of eqs 17-18's position excess (n/a: the controller has no "
+        "compensator). Mean [95 % interval] over the seeds of each (the comparison's count per "
         "scenario).", "",
-        md_table(["controller", "metric", "none (paper)", *PARTS, "all (physical)"], body),
+        md_table(["controller", "metric", "none (paper)", *PARTS, "all (physical)", *CHANGES],
+                 body),
     ]
     return "\n".join(text)
 

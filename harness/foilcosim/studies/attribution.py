@@ -31,6 +31,13 @@ PARTS = {  # part -> components of the 'physical' scenario applied on top of 'pa
     "sensor + estimator only": ("sensor", "estimator"),
     "pitch zone only": ("controller",),
 }
+CHANGES = {  # label -> (overrides on top of 'physical', the controllers that have the parameter)
+    "physical, shared pitch zone": ({"controller.zone_rule": 0}, CONTROLLER_ORDER),
+    "physical, servo excess": ({"controller.antiwindup_excess": 0}, ("afontsmc",)),
+}
+"""The 'physical' loop with one of its controller-side settings reverted: the pitch terminal
+zone back to the heave number (``zone_rule`` 'shared'), and AFONTSMC's compensator fed the
+servo's applied - commanded instead of the position excess of eqs 17-18."""
 METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
            "obs_force_rmse")
 
@@ -42,17 +49,25 @@ def _overrides(part: str) -> dict[str, object]:
 
 
 def attribution_cases(settings: StudySettings) -> list[Case]:
-    """The three controllers x :data:`PARTS` x seeds, 'paper' scenario plus the part."""
-    return [
-        Case(controller=ctrl, angle_deg=ATTRIBUTION_ANGLE_DEG, hs=HS, seed=seed,
-             stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
-             overrides=_overrides(part), scenario="paper", tag=part)
-        for part in PARTS for ctrl in CONTROLLER_ORDER for seed in settings.seeds
-    ]
+    """The three controllers x :data:`PARTS` x seeds ('paper' plus the part), then
+    :data:`CHANGES` x their controllers x seeds ('physical' with the change)."""
+    def case(ctrl, seed, overrides, scenario, tag):
+        return Case(controller=ctrl, angle_deg=ATTRIBUTION_ANGLE_DEG, hs=HS, seed=seed,
+                    stop=settings.run_stop(), step=settings.step,
+                    window_start=settings.run_window(), overrides=overrides, scenario=scenario,
+                    tag=tag)
+
+    cases = [case(ctrl, seed, _overrides(part), "paper", part)
+             for part in PARTS for ctrl in CONTROLLER_ORDER for seed in settings.seeds]
+    cases += [case(ctrl, seed, overrides, "physical", label)
+              for label, (overrides, ctrls) in CHANGES.items() for ctrl in ctrls
+              for seed in settings.seeds]
+    return cases
 
 
 def attribution_study(settings: StudySettings) -> StudyOutput:
-    """Heave/pitch RMSE and flap rates with the servo alone, the sensor alone, and both."""
+    """Heave/pitch RMSE and flap rates with each part of 'physical' alone, and 'physical' with
+    one controller setting reverted."""
     wall0 = _time.perf_counter()
     results = run_cases(attribution_cases(settings), settings.fmu_dir, settings.jobs,
                         settings.progress)
@@ -63,8 +78,9 @@ def attribution_study(settings: StudySettings) -> StudyOutput:
         groups.setdefault((r.case.tag, r.case.controller), []).append(r)
     table = Table(
         f"Attribution at chi {ATTRIBUTION_ANGLE_DEG:g} deg, Hs {HS:g} m: the 'paper' loop with "
-        "one part of 'physical' (servo, raw sensor, sensor + estimator, pitch zone); mean, 95 % "
-        "interval (low, high) and std over "
+        "one part of 'physical' (servo, raw sensor, sensor + estimator, pitch zone), and "
+        "'physical' with one controller setting reverted; mean, 95 % interval (low, high) and "
+        "std over "
         f"{len(settings.seeds)} seed(s)",
         ["part", "controller", "n", "lost", *stat_columns(METRICS)])
     for (part, ctrl), rs in groups.items():
@@ -76,4 +92,5 @@ def attribution_study(settings: StudySettings) -> StudyOutput:
                          table.write_csv(out_dir / "attribution.csv")]
     return _finish("attribution", settings, results, {"attribution": table}, files, wall0,
                    {"angle_deg": ATTRIBUTION_ANGLE_DEG, "hs_m": HS, "stop_s": settings.run_stop(),
-                    "parts": {p: list(c) for p, c in PARTS.items()}})
+                    "parts": {p: list(c) for p, c in PARTS.items()},
+                    "changes": {k: v[0] for k, v in CHANGES.items()}})
