@@ -61,10 +61,12 @@ class StateEstimator(SampledSlave):
     def sample(self):
         v = self.__dict__  # Python floats in, Python floats out (foilsim.estimator)
         core = self.core
-        (self.z, self.theta, self.z_dot, self.theta_dot, self.d_z,
-         self.d_theta) = core.step(
+        self.z, self.theta, self.z_dot, self.theta_dot, d_z, d_theta = core.step(
             (v["z_meas"], v["theta_meas"], v["z_dot_meas"], v["theta_dot_meas"]),
             (v["flap_fore"], v["flap_aft"]), v["acc_z_meas"])
+        if not core.params.enabled:  # pass-through: d, innovations, bias and trace stay 0
+            return
+        self.d_z, self.d_theta = d_z, d_theta
         (self.innovation_z, self.innovation_theta, self.innovation_z_dot,
          self.innovation_theta_dot, self.innovation_acc_z) = core.innovations
         self.b_acc_z = core.acc_bias

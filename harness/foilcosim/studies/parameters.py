@@ -23,16 +23,17 @@ COMPARE_SCENARIOS = {
     "attribution": ("physical",),
 }
 # Seeds per cell of a study (every study command's default; --seeds N overrides it, --quick: 1).
-# Enough for a 95 % interval of the seed mean of about +-10 % where the spread needs it, within
+# Enough for a 95 % interval of the seed mean of about +-10 % where the spread allows it, within
 # the wall-time budget of `make compare`: the comparison (Tables 3-6, the claims) gets them, the
 # other studies keep DEFAULT_SEEDS (the spreads measured by bench/seed_intervals.py and the
-# budget: docs/decisions.md, "Statistics that decide"). The 'physical-*' counts are placeholders
-# equal to 'physical''s until they are measured in those scenarios.
+# budget: docs/decisions.md, "Statistics that decide"). 'physical-unfiltered' is chaotic: about
+# 80-100 seeds would be needed there, which no budget allows, so it gets 5 and its wide
+# intervals say so.
 DEFAULT_SEEDS = 3
 SCENARIO_SEEDS = {  # scenario -> {study: seeds per cell}; studies not named: DEFAULT_SEEDS
     "paper": {"comparison": 10},
     "physical": {"comparison": 10},
-    "physical-unfiltered": {"comparison": 10},
+    "physical-unfiltered": {"comparison": 5},
     "physical-accel": {"comparison": 10},
 }
 
