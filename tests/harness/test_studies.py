@@ -322,7 +322,7 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
                      "fig3_disturbance_force.png", "fig6_error_moment.png"],
         "comparison": ["table3_heave_rmse.csv", "table4_heave_mean_abs.csv",
                        "table5_pitch_rmse.csv", "table6_pitch_mean_abs.csv", "flaps.csv",
-                       "summary.csv", "fig7_z.png", "fig13_heave_rmse.png"],
+                       "summary.csv", "state.csv", "fig7_z.png", "fig13_heave_rmse.png"],
         "tracking": ["convergence.csv", "metrics.csv", "fig15_tracking_case1.png"],
         "saturation": ["saturation.csv", "summary.csv", "saturation_step.png"],
     }
@@ -337,6 +337,7 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
                                                   "60deg_n"]),
         ("comparison", "summary.csv", ["n", "mean", "low", "high"]),
         ("comparison", "flaps.csv", ["seeds", "flap_fore_rate_rms_low"]),
+        ("comparison", "state.csv", ["est_z_rmse_mean", "est_theta_dot_rmse_high"]),
         ("comparison", "variants.csv", ["heave_rmse_mean", "heave_rmse_high"]),
         ("observer", "table2.csv", ["force_rmse_low", "moment_rmse_high"]),
         ("tracking", "convergence.csv", ["settle_time_n", "settle_time_low", "reach_high"]),
@@ -350,7 +351,8 @@ def test_studies_write_their_tables_and_the_report_contains_every_table(short_re
     for heading in ("Claims of the paper", "Run settings", "**Table 2**", "**Table 3**",
                     "**Table 4**", "**Table 5**", "**Table 6**", "Flaps (chattering)",
                     "Tracking (Figs 15-16)", "Saturation-active", "76.00", "0.1858",
-                    "Regularised zones", "Controller variants", "Pitch-disturbance"):
+                    "Regularised zones", "Controller variants", "Pitch-disturbance",
+                    "What the control law reads", "servo rate limit [deg/s]"):
         assert heading in text, heading
     assert "not measured" not in text  # every claim measured on these results
     assert "**AFONTSMC < FOTSMC < TSMC in heave RMSE at every angle (paired over seeds)**" in text

@@ -138,17 +138,38 @@ def _headline(out: Path, scenarios: list[str]) -> str:
                  md_table(["controller", "source", *(f"{a} deg" for a in angles)], body), ""]
     rates = []
     for sc in scenarios:
+        limit = _rate_limit_text(sc)
         for r in read_rows(out / sc / "comparison" / "flaps.csv") or []:
             rates.append([r["label"], sc, ci(r, "flap_fore_rate_rms", 1),
-                          ci(r, "flap_aft_rate_rms", 1), ci(r, "flap_fore_rms", 3),
+                          ci(r, "flap_aft_rate_rms", 1), limit, ci(r, "flap_fore_rms", 3),
                           ci(r, "flap_aft_rms", 3)])
     if rates:
         text += ["**Flap activity** (mean over angles and seeds [95 % interval over the seeds' "
-                 "angle means]; the paper gives no numbers)",
+                 "angle means]; the paper gives no numbers). An RMS rate at the servo's rate "
+                 "limit means the flaps slew at the limit most of the time: the command moves "
+                 "faster than the servo can follow.",
                  "", md_table(["controller", "scenario", "RMS rate fore [deg/s]",
-                               "RMS rate aft [deg/s]", "RMS fore [deg]", "RMS aft [deg]"],
-                              rates)]
+                               "RMS rate aft [deg/s]", "servo rate limit [deg/s]",
+                               "RMS fore [deg]", "RMS aft [deg]"], rates)]
+    state = [[r["label"], sc, ci(r, "est_z_rmse", 3, 1e3), ci(r, "est_theta_rmse", 4),
+              ci(r, "est_z_dot_rmse", 3, 1e3), ci(r, "est_theta_dot_rmse", 4)]
+             for sc in scenarios for r in read_rows(out / sc / "comparison" / "state.csv") or []]
+    if state:
+        text += ["", "**What the control law reads**: RMS error of the z, theta, z_dot, "
+                 "theta_dot fed to the observer and the controllers (the estimator's output, "
+                 "the raw sensor in 'physical-unfiltered', the exact states in 'paper') against "
+                 "the true states; mean over angles and seeds [95 % interval].", "",
+                 md_table(["controller", "scenario", "z [mm]", "theta [deg]", "z_dot [mm/s]",
+                           "theta_dot [deg/s]"], state)]
     return "\n".join(text) if text else "No comparison results yet."
+
+
+def _rate_limit_text(scenario: str) -> str:
+    """The scenario's flap servo rate limit [deg/s] ('none' for the ideal servo)."""
+    from foilcosim.scenarios import scenario_parameters
+
+    limit = scenario_parameters(scenario).get("actuator", {}).get("rate_limit", 0.0)
+    return f"{math.degrees(limit):g}" if limit else "none"
 
 
 def _claims_matrix(claims: dict[str, list[dict]]) -> str:
@@ -160,6 +181,8 @@ def _claims_matrix(claims: dict[str, list[dict]]) -> str:
     for text, first in order.items():
         per = {sc: next((c for c in items if c["claim"] == text), None)
                for sc, items in claims.items()}
+        if all(c is None or c["holds"] is None for c in per.values()):
+            continue  # a study run in no scenario: its placeholder claim says nothing
         paper = first["paper"]
         rows.append([text, "n/a" if paper is None else VERDICT[paper],
                      *(VERDICT[c["holds"]] if c else "not measured" for c in per.values())])

@@ -28,6 +28,7 @@ from foilcosim.studies.parameters import (
     HS,
     OBSERVER_ANGLE_DEG,
     VARIANT_ANGLE_DEG,
+    VARIANT_SCENARIOS,
     VARIANTS,
 )
 from foilcosim.studies.runner import run_cases
@@ -56,6 +57,9 @@ SUMMARY_METRICS = (
 )
 PAPER_TABLE_STATS = ("mean", "low", "high", "std", "n")  # per angle in Tables 3-6
 ZONE_METRICS = ("zone_ec_z", "zone_ec_theta", "zone_eps_z", "zone_eps_theta")
+STATE_METRICS = ("est_z_rmse", "est_theta_rmse", "est_z_dot_rmse", "est_theta_dot_rmse")
+"""RMS error of the states the observer and the controllers read (estimator, raw sensor or exact
+states), against the plant's true states."""
 VARIANT_METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms",
                    "flap_fore_max", "flap_aft_max", *ZONE_METRICS)
 
@@ -68,9 +72,12 @@ def _case(settings: StudySettings, variant: str, angle: float, seed: int, first:
 
 
 def comparison_cases(settings: StudySettings) -> list[Case]:
-    """The three controllers x angles x seeds, then the extra variants at one angle."""
+    """The three controllers x angles x seeds, then the extra variants at one angle (in the
+    scenarios of :data:`VARIANT_SCENARIOS`)."""
     cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in CONTROLLER_ORDER
              for a in settings.angles for i, seed in enumerate(settings.seeds)]
+    if settings.scenario not in VARIANT_SCENARIOS:
+        return cases
     angle = VARIANT_ANGLE_DEG if VARIANT_ANGLE_DEG in settings.angles else settings.angles[0]
     cases += [_case(settings, v, angle, seed, i == 0) for v in COMPARISON_VARIANTS
               for i, seed in enumerate(settings.seeds)]
@@ -124,7 +131,7 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
         groups.setdefault((r.case.tag, r.case.angle_deg), []).append(r)
-    metrics = (*SUMMARY_METRICS, *ZONE_METRICS)
+    metrics = (*SUMMARY_METRICS, *ZONE_METRICS, *STATE_METRICS)
     long = _long_table("Controller comparison, per run", results,
                        ["variant", "controller", "angle_deg", "seed"], metrics)
     summary = _summary_table("Controller comparison, over seeds", groups,
@@ -146,6 +153,10 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
         "|S| < eps (reaching law linear), per channel; mean over seeds and angles, 95 % "
         "interval over seeds of their angle means", main,
         ZONE_METRICS)
+    tables["state"] = _mean_table(
+        "Error of the states the observer and the controllers read (estimator, raw sensor or "
+        "exact states) against the true states: RMS [m, deg, m/s, deg/s]; mean over seeds and "
+        "angles, 95 % interval over seeds of their angle means", main, STATE_METRICS)
     angle_v = next((r.case.angle_deg for r in results if r.case.tag in COMPARISON_VARIANTS),
                    None)
     if angle_v is not None:
@@ -153,7 +164,7 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
             f"Controller variants at chi = {angle_v:g} deg: RMSE [m, deg], RMS flap rate "
             "[deg/s], max flap [deg], zone fractions; mean and 95 % interval over seeds",
             {v: groups.get((v, angle_v), []) for v in VARIANTS}, VARIANT_METRICS)
-    for key in ("flaps", "zones", "variants"):
+    for key in ("flaps", "zones", "state", "variants"):
         if key in tables:
             files.append(tables[key].write_csv(out_dir / f"{key}.csv"))
     reps = {(r.case.tag, r.case.angle_deg): r for r in results if r.case.keep_series and r.ok}

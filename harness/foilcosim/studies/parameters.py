@@ -28,13 +28,13 @@ COMPARE_SCENARIOS = {
 # other studies keep DEFAULT_SEEDS (the spreads measured by bench/seed_intervals.py and the
 # budget: docs/decisions.md, "Statistics that decide"). 'physical-unfiltered' is chaotic: about
 # 80-100 seeds would be needed there, which no budget allows, so it gets 5 and its wide
-# intervals say so.
+# intervals say so; 'physical-accel', a variant of the front end read beside 'physical', 5.
 DEFAULT_SEEDS = 3
 SCENARIO_SEEDS = {  # scenario -> {study: seeds per cell}; studies not named: DEFAULT_SEEDS
     "paper": {"comparison": 10},
     "physical": {"comparison": 10},
     "physical-unfiltered": {"comparison": 5},
-    "physical-accel": {"comparison": 10},
+    "physical-accel": {"comparison": 5},
 }
 
 
@@ -69,6 +69,9 @@ VARIANTS = {
 }
 VARIANT_ANGLE_DEG = 60.0  # the comparison runs the extra variants at this angle [deg]
 COMPARISON_VARIANTS = ("tsmc_first_order", "fotsmc_nocomp")
+# The comparison runs its variants in these scenarios (the budget of `make compare`: the
+# controller definitions are compared in the paper's loop and in the autopilot loop).
+VARIANT_SCENARIOS = ("paper", "physical")
 SATURATION_VARIANTS = ("tsmc", "fotsmc", "fotsmc_nocomp", "afontsmc")
 WINDOW_START = 10.0  # metrics over t >= 10 s [s]; docs/model.md section 8: 20 s, docs/decisions.md
 STOP = 30.0  # run length [s]; docs/model.md section 8: 100 s; shorter: docs/decisions.md
