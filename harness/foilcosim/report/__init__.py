@@ -51,10 +51,37 @@ READING = """Where the paper's ordering does not appear, the sections below show
 - Controller definitions: the comparison's variants table shows the first-order sign-law TSMC
   (bang-bang flaps at the sampling rate) and AFONTSMC without its compensator (the other reading
   of "FOTSMC without saturation compensation").
-- 'physical': the attribution table separates the servo from the sensor. Measurement noise
-  through the fractional controllers' D^(1-alpha) and the observer feed-forward becomes flap
-  commands far faster than the rate limit, so the servo sits at its rate limit (see the flap
-  rates) and the errors grow; the integer-order full-order TSMC degrades least.
+- Which loop. Only 'physical' is an autopilot's loop (servo, sensors, state estimator); the
+  claims are read there first. 'physical-unfiltered' feeds raw sensor samples to the control
+  law, which no autopilot does: measurement noise through the fractional controllers'
+  D^(1-alpha) (each sample step amplified by h^-(1-alpha)), the boundary layers' slopes and B^-1
+  becomes flap commands thousands of deg/s fast (attribution, 'raw sensor only'), the servo
+  slews at its rate limit, and the runs are chaotic (the perturbation study): its per-run
+  numbers do not reproduce, and the perturbation study lists which of its verdicts survive.
+  Statements about that loop are about the missing front end, not about a controller. With the
+  estimator the same sensor costs each controller far less (what the control law reads: the
+  state-error table).
+- 'physical', AFONTSMC. Its result there is not the compensator's or the observer's: the
+  attribution's last two columns rerun 'physical' with the pitch terminal zone back at the
+  heave number, and with the compensator fed the servo's applied - commanded instead of eqs
+  17-18's position excess; either brings AFONTSMC back to the size of FOTSMC. With the pitch
+  terminal zone in pitch units (the rule fixed from the craft geometry before any run) the
+  terminal term is steeper on small pitch errors; with the estimate's residual noise and the
+  30 deg/s servo, AFONTSMC's adaptive gain climbs to its cap on some seeds and its commands
+  chatter faster than the servo can follow (its RMS flap rate sits at the limit: the flap
+  activity table), a rate-limit cycle in which heave errors grow; on other seeds it stays small,
+  so its seed spread is wide. FOTSMC, the same surface with a fixed gain, and TSMC do not enter
+  it. Nothing was retuned for this: the scenario's values are as fixed in advance, the same for
+  the three controllers.
+- 'physical', FOTSMC and TSMC: the paired differences (evidence per scenario) decide between
+  them cell by cell; 'physical-accel' shows how much that verdict depends on the front end (a
+  vertical accelerometer, its bias estimated, sharpens the rate estimate, which helps the
+  integer-order TSMC most).
+- Chaos and step size. The perturbation study names the loops whose single runs move with a
+  1e-12 m change of z0 and how far the metrics move with the macro step (2.5 / 10 ms): only the
+  verdicts listed there as holding across the perturbations are claims we make; per-run
+  numbers of a chaotic loop are one sample of a distribution, and its tables' intervals say how
+  wide.
 """
 
 
