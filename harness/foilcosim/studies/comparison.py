@@ -57,6 +57,8 @@ SUMMARY_METRICS = (
 )
 PAPER_TABLE_STATS = ("mean", "low", "high", "std", "n")  # per angle in Tables 3-6
 ZONE_METRICS = ("zone_ec_z", "zone_ec_theta", "zone_eps_z", "zone_eps_theta")
+LOG_SPAN = 20.0
+"""Figs 13-14 use a log axis when the largest seed mean exceeds the smallest by this factor."""
 STATE_METRICS = ("est_z_rmse", "est_theta_rmse", "est_z_dot_rmse", "est_theta_dot_rmse")
 """RMS error of the states the observer and the controllers read (estimator, raw sensor or exact
 states), against the plant's true states."""
@@ -213,13 +215,18 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
     for num, metric, scale, unit in ((13, "heave_rmse", 1e3, "mm"),
                                      (14, "pitch_rmse", 1.0, "deg")):
         fig, ax = plt.subplots(figsize=(5, 3))
-        n = 0
+        n, means = 0, []
         for c in CONTROLLER_ORDER:
             st = [summarize(r.metrics[metric] for r in groups[(c, a)]) for a in angles]
             interval_errorbar(ax, angles, st, scale, fmt="o-", color=COLOURS[c], capsize=3,
                               label=VARIANTS[c][2])
             n = max([n, *(x["n"] for x in st)])
-        ax.set(xlabel="encounter angle [deg]", ylabel=f"RMSE [{unit}]",
+            means += [x["mean"] for x in st if x["mean"] > 0.0]
+        log = bool(means) and max(means) > LOG_SPAN * min(means)
+        if log:  # controllers decades apart: a linear axis would flatten all but one
+            ax.set_yscale("log", nonpositive="clip")
+        ax.set(xlabel="encounter angle [deg]",
+               ylabel=f"RMSE [{unit}]" + (", log scale" if log else ""),
                title=f"Fig. {num}: {metric.replace('_', ' ')} (seed mean, 95 % interval, "
                      f"n = {n})")
         ax.legend()
