@@ -35,11 +35,15 @@ ssp: fmus
 compare: ssp
 	$(VPY) -m foilcosim.cli compare
 
-# The ablation ladder and the robustness map on the local pool (results/campaigns/<name>/, with
-# figures and summary.md; --resume: only the missing cases run), then results/report.md again.
+# The ablation ladder (paper, physical, physical-unfiltered) and the robustness map with the
+# StateEstimator matched to the sensor and unfiltered, on the local pool of 2 workers
+# (results/campaigns/<name>/, with figures and summary.md; --resume: only the missing cases
+# run), then results/report.md again.
 campaigns: fmus
-	$(VPY) -m foilcosim.cli campaign examples/campaign_ablation.toml --resume
-	$(VPY) -m foilcosim.cli campaign examples/campaign_robustness.toml --resume
+	$(VPY) -m foilcosim.cli campaign examples/campaign_ablation.toml --resume --workers 2
+	$(VPY) -m foilcosim.cli campaign examples/campaign_robustness.toml --resume --workers 2
+	$(VPY) -m foilcosim.cli campaign examples/campaign_robustness_unfiltered.toml --resume \
+		--workers 2
 	$(VPY) -m foilcosim.cli report
 
 test: dev fmus

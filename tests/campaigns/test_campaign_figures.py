@@ -108,16 +108,45 @@ def test_digest_and_the_report_section_when_the_campaigns_exist(tmp_path):
     files = write_digest(spec, rows, folder, write_figures(spec, rows, folder))
     assert [f.name for f in files] == ["summary.md", "ladder.csv"]
     digest = (folder / "summary.md").read_text()
-    assert "## Ablation ladder" in digest and "| paper | w/o anti-windup | 6 | 0 |" in digest
-    assert "| physical | no_ff | 6 | 2 |" in digest  # lost runs counted, not hidden
+    assert "## Ablation ladder" in digest
+    # lost runs counted, not hidden; each scenario named with its front end
+    assert "| physical (sensor + estimator) | no_ff | 6 | 2 |" in digest
+    assert "| paper (exact states) | w/o anti-windup | 6 | 0 |" in digest
     assert "![ablation_ladder](ablation_ladder.png)" in digest
     text = campaigns_section(tmp_path)
-    assert "#### Ablation ladder" in text and "# Campaign" not in text
+    assert "#### Ablation ladder" in text and "# Campaign '" not in text
     assert "![ablation_ladder](campaigns/ablation/ablation_ladder.png)" in text
     assert (tmp_path / "campaigns/ablation/ablation_ladder.png").is_file()
-    # the robustness campaign is absent: the section says how to produce it
-    assert "Not run. `make campaigns`" in text
+    # the robustness campaigns are absent: the section says how to produce them
+    assert text.count("Not run. `make campaigns`") == 2
     assert "foilcosim campaign examples/campaign_robustness.toml" in text
+    assert "foilcosim campaign examples/campaign_robustness_unfiltered.toml" in text
+
+
+def test_the_report_titles_each_campaign_with_its_loop(tmp_path):
+    """Three campaigns, each titled with its front end; the robustness maps' summaries say
+    theirs (matched estimator, or unfiltered) beside the unchanged 'stops working' rule."""
+    from foilcosim.campaigns.digest import write_digest
+    from foilcosim.report.campaigns import CAMPAIGNS, campaigns_section
+
+    assert [c[0] for c in CAMPAIGNS] == ["ablation", "robustness", "robustness-unfiltered"]
+    for name, estimator in (("robustness", "matched"), ("robustness-unfiltered", "scenario")):
+        spec = parse_spec(ROBUSTNESS | {"campaign": {**ROBUSTNESS["campaign"], "name": name},
+                                        "fixed": {"scenario": "paper", "estimator": estimator}})
+        assert spec.estimator == estimator
+        folder = tmp_path / "campaigns" / name
+        folder.mkdir(parents=True)
+        write_digest(spec, synthetic(spec, lambda a: False), folder)
+    text = campaigns_section(tmp_path)
+    assert "### Robustness map with the StateEstimator matched to the sensor" in text
+    assert "### Robustness map, unfiltered (raw sensor samples, no estimator)" in text
+    assert "### Ablation ladder: paper (exact states), physical (sensor + StateEstimator)" in text
+    matched, unfiltered = text.split("### Robustness map, unfiltered")
+    assert "Front end: StateEstimator matched to the sensor." in matched
+    assert "0.1 x the physical noise" in matched
+    assert "Front end: unfiltered: raw sensor samples" in unfiltered
+    for part in (matched, unfiltered):
+        assert f"mean heave RMSE exceeds {BREAK_HEAVE_RMSE * 1e3:g} mm" in part
 
 
 def test_report_section_without_campaigns_and_with_a_table_only(tmp_path):
@@ -126,11 +155,11 @@ def test_report_section_without_campaigns_and_with_a_table_only(tmp_path):
 
     text = write_report(tmp_path).read_text()
     assert "## Campaigns: ablation ladder and robustness map" in text
-    assert text.count("Not run. `make campaigns`") == 2
+    assert text.count("Not run. `make campaigns`") == 3
     spec = parse_spec(ROBUSTNESS)
     write_tables(spec, synthetic(spec, lambda a: False), tmp_path / "campaigns" / "robustness")
     text = write_report(tmp_path).read_text()
-    assert text.count("Not run. `make campaigns`") == 1
+    assert text.count("Not run. `make campaigns`") == 2
     assert "examples/campaign_robustness.toml --resume" in text
 
 

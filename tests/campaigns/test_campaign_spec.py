@@ -86,7 +86,41 @@ def test_custom_variant():
     assert spec.variants["no_aw"][2] == "AFONTSMC w/o anti-windup"
 
 
+def test_matched_estimator_is_told_the_case_sensor():
+    """``[fixed] estimator = "matched"``: the StateEstimator on, its channel settings those of
+    the case's sensor (noise scale, delay in samples, the scenario's quant/period), noise at
+    least MATCHED_NOISE_FLOOR x the physical noise; explicit estimator overrides win."""
+    from foilcosim.campaigns.spec import MATCHED_NOISE_FLOOR
+    from foilcosim.scenarios import scenario_parameters
+
+    spec = parse_spec({"fixed": {"estimator": "matched", "overrides": {
+        "estimator.disturbance_walk_heave": 1.0}}, "axes": {
+        "scenario": ["paper"], "noise_scale": [0.0, 2.0], "delay": [0.0, 0.02]}})
+    assert spec.estimator == "matched" and "estimator" not in spec.axes
+    by = {(cc.axes["noise_scale"], cc.axes["delay"]): cc.case.overrides for cc in spec.cases}
+    for (scale, delay), ov in by.items():
+        assert ov["estimator.enabled"] is True
+        assert ov["estimator.disturbance_walk_heave"] == 1.0  # the explicit override kept
+        for c in ("z", "theta", "z_dot", "theta_dot"):
+            assert ov[f"estimator.delay_{c}"] == ov[f"sensor.delay_{c}"] == round(delay / 0.005)
+            assert ov[f"estimator.period_{c}"] == 0.0 and ov[f"estimator.quant_{c}"] == 0.0
+            told = max(scale, MATCHED_NOISE_FLOOR) * NOISE_REFERENCE[c]
+            assert ov[f"estimator.noise_{c}"] == pytest.approx(told, rel=1e-15)
+    # in the physical scenario the matched estimator is the scenario's own estimator
+    spec = parse_spec({"fixed": {"estimator": "matched", "scenario": "physical"}})
+    ov = spec.cases[0].case.overrides
+    own = scenario_parameters("physical")["estimator"]
+    assert {k.split(".", 1)[1]: v for k, v in ov.items()} == {
+        k: own.get(k, v) for k, v in {k.split(".", 1)[1]: v for k, v in ov.items()}.items()}
+    assert set(own) <= {k.split(".", 1)[1] for k in ov}
+    # the default leaves the estimator to the scenario: no estimator override
+    plain = parse_spec({"axes": {"noise_scale": [1.0]}}).cases[0].case.overrides
+    assert not any(k.startswith("estimator.") for k in plain)
+
+
 @pytest.mark.parametrize("data, words", [
+    ({"fixed": {"estimator": "kalman"}}, ["fixed.estimator", "'kalman'", "matched", "scenario"]),
+    ({"axes": {"estimator": ["matched"]}}, ["axes.estimator", "[fixed]"]),
     ({"axes": {"variant": ["pid"]}}, ["axes.variant", "'pid'", "afontsmc"]),
     ({"axes": {"scenario": ["ocean"]}}, ["axes.scenario", "paper", "physical"]),
     ({"axes": {"angle": [400]}}, ["axes.angle", "[0, 360]"]),

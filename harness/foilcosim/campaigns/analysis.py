@@ -13,6 +13,10 @@
   docs/decisions.md "Robustness map"). Per controller and rate limit: the first noise scale
   (at zero delay) and the first delay (at zero noise) of a failing cell, and the working cells.
 
+- :func:`front_end` / :func:`map_front_end`: what the observer and the controllers see (exact
+  states, raw sensor samples, or the StateEstimator's estimates), named in the ladder's rows and
+  the maps' titles so that no result is read without its loop.
+
 Rows are the dicts of ``cases.parquet`` (:func:`foilcosim.campaigns.table.read_rows`); axis
 values keep the order of their first appearance (the spec's order).
 """
@@ -27,12 +31,39 @@ import numpy as np
 
 from foilcosim.report.paper import PAPER
 
-__all__ = ["BREAK_HEAVE_RMSE", "CONFIDENCE", "breaks", "fails", "grid", "interval", "ladder",
-           "ordered"]
+__all__ = ["BREAK_HEAVE_RMSE", "CONFIDENCE", "breaks", "fails", "front_end", "grid", "interval",
+           "ladder", "map_front_end", "ordered"]
 
 CONFIDENCE = 0.95
 BREAK_HEAVE_RMSE = max(v for row in PAPER["table3"]["rows"].values() for v in row.values())
 """[m] heave RMSE above which a robustness cell 'stops working': the paper's worst (Table 3)."""
+
+
+def front_end(scenario: str) -> str:
+    """What the observer and controllers see in `scenario` (its settings in
+    :data:`foilcosim.scenarios.SCENARIOS`); '' for a name that is not a scenario."""
+    from foilcosim.scenarios import SCENARIOS
+
+    if scenario not in SCENARIOS:
+        return ""
+    settings = SCENARIOS[scenario].settings
+    estimator = settings.get("estimator", {})
+    if "enabled" in estimator and estimator["enabled"].value:
+        acc = "use_acc_z" in estimator and estimator["use_acc_z"].value
+        return "sensor + estimator" + (" + accelerometer" if acc else "")
+    return "raw sensor samples" if settings.get("sensor") else "exact states"
+
+
+def map_front_end(spec, rows: Sequence[Mapping[str, Any]]) -> str:
+    """The front end of a robustness map (its noise and delay axes act on the sensor): the
+    matched StateEstimator (``[fixed] estimator = "matched"``), the scenario's estimator, or
+    none (unfiltered)."""
+    if spec is not None and spec.estimator == "matched":
+        return "StateEstimator matched to the sensor"
+    ends = {front_end(s) for s in ordered(rows, "scenario")} if rows else set()
+    if ends and all(e in ("exact states", "raw sensor samples") for e in ends):
+        return "unfiltered: raw sensor samples to the observer and controllers"
+    return "the scenario's front end (" + ", ".join(sorted(e for e in ends if e)) + ")"
 
 
 def interval(values: Iterable[float]) -> dict[str, float]:

@@ -20,9 +20,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, breaks, ladder, ordered
+from foilcosim.campaigns.analysis import (
+    BREAK_HEAVE_RMSE,
+    breaks,
+    front_end,
+    ladder,
+    map_front_end,
+    ordered,
+)
 from foilcosim.campaigns.plots import LADDER_METRICS
-from foilcosim.campaigns.spec import NOISE_REFERENCE
+from foilcosim.campaigns.spec import MATCHED_NOISE_FLOOR, NOISE_REFERENCE
 from foilcosim.campaigns.table import summary_rows
 
 __all__ = ["DIGEST_FILE", "MAX_CELLS", "digest_markdown", "write_digest"]
@@ -76,7 +83,9 @@ def _ladder(spec, rows) -> tuple[str, list[dict]]:
                 cells.append(text)
                 rec.update({f"{m}_mean": g[m]["mean"], f"{m}_ci95_half": g[m]["half"],
                             f"{m}_ratio_to_full": ratio})
-            body.append([sc, _label(spec, v), g["n"], g["n_lost"], *cells])
+            loop = front_end(sc)
+            body.append([f"{sc} ({loop})" if loop else sc, _label(spec, v), g["n"], g["n_lost"],
+                         *cells])
             records.append(rec)
     text = (
         "Mean over encounter angles and seeds with its 95 % Student-t interval; (xR) = the "
@@ -117,6 +126,18 @@ def _ladder_reading(records: list[dict], full: str) -> str:
             f"{EFFECT_BAND:.0%} counts as none):\n\n" + "\n".join(lines))
 
 
+def _loop_text(spec, rows) -> str:
+    """The map's front end in one sentence (and the matched estimator's noise floor)."""
+    text = f"Front end: {map_front_end(spec, rows)}."
+    if spec.estimator == "matched":
+        text += (" The StateEstimator is told the sensor's noise and delay at every point; the "
+                 "filter needs a measurement variance > 0, so where the sensor noise is below "
+                 f"{MATCHED_NOISE_FLOOR:g} x the physical noise (noise scale 0) it is told "
+                 f"{MATCHED_NOISE_FLOOR:g} x the physical noise (docs/decisions.md, 'Robustness "
+                 "map').")
+    return text
+
+
 def _breaks(spec, rows) -> tuple[str, list[dict]]:
     records = breaks(rows)
     noises = sorted(ordered(rows, "noise_scale"))
@@ -131,7 +152,8 @@ def _breaks(spec, rows) -> tuple[str, list[dict]]:
             else f"{b['first_delay'] * 1e3:g}",
             f"{b['working']}/{b['cells']}", b["lost_cells"]])
     text = (
-        f"A cell (mean over its seeds) stops working when a seed lost control or its mean heave "
+        f"{_loop_text(spec, rows)} A cell (mean over its seeds) stops working when a seed lost "
+        "control or its mean heave "
         f"RMSE exceeds {BREAK_HEAVE_RMSE * 1e3:g} mm, the largest heave RMSE of the paper's "
         "Table 3 (TSMC at 60 deg): the threshold was fixed before the results were read "
         "(docs/decisions.md, 'Robustness map'). Noise scale 1 = the 'physical' scenario's sensor "

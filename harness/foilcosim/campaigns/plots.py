@@ -1,6 +1,7 @@
 """Figures of the known campaign kinds (``[campaign] figures = [...]`` in the spec).
 
-- ``ablation`` -> ``ablation_ladder.png``: one row of panels per scenario, one panel per metric
+- ``ablation`` -> ``ablation_ladder.png``: one row of panels per scenario (labelled with its
+  front end, :func:`.analysis.front_end`), one panel per metric
   (heave RMSE [mm], pitch RMSE [deg], RMS aft and fore flap rate [deg/s]); per variant (the full
   AFONTSMC first, then each removal) the mean over angles and seeds with its 95 % t interval
   (:func:`.analysis.ladder`), a dashed line at the full controller's mean, a log axis where the
@@ -8,7 +9,8 @@
   the right of the row (red), and a row whose runs were all lost gets a red cross at the right
   edge, so no loss is hidden.
 - ``robustness`` -> ``robustness_<metric>.png`` for heave RMSE, pitch RMSE and the RMS fore and
-  aft flap rates: one row of heatmaps per controller, one column per servo rate limit; in each
+  aft flap rates (the title names the front end, :func:`.analysis.map_front_end`): one row of
+  heatmaps per controller, one column per servo rate limit; in each
   panel sensor noise scale (x) by measurement delay (y), the mean over seeds, one logarithmic
   colour scale shared by all panels of the figure. Cells where a seed lost control are hatched
   and say "k/n lost"; on the heave map, cells that stop working (:func:`.analysis.fails`: mean
@@ -27,7 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from foilcosim.campaigns.analysis import BREAK_HEAVE_RMSE, fails, grid, ladder, ordered
+from foilcosim.campaigns.analysis import (
+    BREAK_HEAVE_RMSE,
+    fails,
+    front_end,
+    grid,
+    ladder,
+    map_front_end,
+    ordered,
+)
 from foilcosim.studies.figures import COLOURS, _plt
 
 __all__ = ["LADDER_METRICS", "MAP_METRICS", "write_figures"]
@@ -127,7 +137,8 @@ def ablation_figure(rows: Sequence[Mapping[str, Any]], path: Path, spec=None,
             if i == 0:
                 ax.set_title(label.split(" [")[0], fontsize=9)
         axes[i, 0].set_yticks(y, [_label(spec, v) for v in variants])
-        axes[i, 0].set_ylabel(f"scenario '{sc}'" if sc else "")
+        loop = front_end(sc)
+        axes[i, 0].set_ylabel((f"'{sc}'" + (f"\n({loop})" if loop else "")) if sc else "")
     n_runs = max((g["n"] for g in stats.values()), default=0)
     fig.suptitle(_wrap("Ablation ladder: mean and 95 % t interval over encounter angles and "
                        f"seeds ({n_runs} runs per row; runs that lost control have no value "
@@ -210,7 +221,8 @@ def robustness_figure(rows: Sequence[Mapping[str, Any]], metric: str, label: str
                 ax.set_ylabel(f"{_label(spec, v)}\ndelay [ms]")
     bar = fig.colorbar(image, ax=axes, shrink=0.8, label=f"{label}, mean over seeds (log)")
     _log_ticks(bar.ax.yaxis)
-    title = (f"Robustness map: {label}, mean over seeds. Hatched: a seed lost control; "
+    title = (f"Robustness map, {map_front_end(spec, rows)}: {label}, mean over seeds. "
+             "Hatched: a seed lost control; "
              f"outlined: stops working (a seed lost, or mean heave RMSE > "
              f"{BREAK_HEAVE_RMSE * 1e3:g} mm, the paper's worst, Table 3)")
     fig.suptitle(_wrap(title, fig), fontsize=9)

@@ -13,6 +13,7 @@ common to every case, and the metrics to keep::
     window_start = 2.0                  # [s], metrics over t >= window_start
     step = 0.005                        # [s] macro step
     overrides = { "plant.internal_step" = 0.001 }   # fixed component.variable values
+    estimator = "matched"               # ESTIMATOR_MODES; default "scenario"
 
     [axes]                              # any subset; an axis not given keeps its default
     variant = ["tsmc", "fotsmc", "afontsmc"]  # foilcosim.studies.parameters.VARIANTS or [variants]
@@ -46,6 +47,18 @@ Units follow the FMUs (SI, rad) except the named axes ``angle`` [deg] and ``rate
 channel c (its sampling period in the case's scenario and overrides, or the macro step when it
 samples every step); a delay that is not a whole number of samples is an error naming the
 channel.
+
+``estimator`` (under ``[fixed]`` only, so that a cell never mixes two front ends):
+``"scenario"`` (default) leaves the StateEstimator as the case's scenario sets it; ``"matched"``
+turns it on in every case, told the case's sensor: :func:`foilcosim.scenarios.matched_estimator`
+over the scenario's sensor settings with the case's ``sensor.*`` overrides (the noise_scale and
+delay axes, fixed and variant overrides) applied, so its noise_* is the sensor's scaled noise,
+its delay_* the delay in whole samples and its quant_* / period_* the sensor's. The filter needs
+a measurement variance > 0, so its noise std on channel c is at least
+:data:`MATCHED_NOISE_FLOOR` x the 'physical' sensor noise of c (``NOISE_REFERENCE``): at
+noise_scale 0 the filter runs, told a sensor ten times better than the data sheet (the rule and
+its reason: docs/decisions.md, "Robustness map"). Explicit ``estimator.*`` overrides in the spec
+win over the matched values.
 """
 
 from __future__ import annotations
@@ -67,22 +80,32 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from foilcosim.scenarios import PHYSICAL, SCENARIOS, scenario_parameters
+from foilcosim.scenarios import (
+    PHYSICAL,
+    SCENARIOS,
+    Setting,
+    matched_estimator,
+    scenario_parameters,
+)
 from foilcosim.studies.case_metrics import lost_metrics
 from foilcosim.studies.cases import Case
 from foilcosim.studies.parameters import DEG, STEP, STOP, VARIANTS, WINDOW_START
 from foilcosim.studies.ranges import QUANTITIES
 
 __all__ = [
-    "AXIS_ORDER", "DEFAULT_METRICS", "FIGURE_KINDS", "CampaignCase", "CampaignSpec", "SpecError",
-    "case_key", "load_spec", "parse_spec",
+    "AXIS_ORDER", "DEFAULT_METRICS", "ESTIMATOR_MODES", "FIGURE_KINDS", "MATCHED_NOISE_FLOOR",
+    "CampaignCase", "CampaignSpec", "SpecError", "case_key", "load_spec", "parse_spec",
 ]
 
 AXIS_ORDER = ("variant", "scenario", "angle", "hs", "perturbation", "noise_scale", "delay",
               "rate_limit", "servo_lag")
 """Named axes, outermost first (``seed`` is always innermost, override axes before it)."""
 FIXED_KEYS = ("stop", "step", "start", "window_start", "step_time", "feedforward", "ordering",
-              "overrides", *AXIS_ORDER)
+              "overrides", "estimator", *AXIS_ORDER)
+ESTIMATOR_MODES = {  # [fixed] estimator -> what it does (module docstring)
+    "scenario": "the StateEstimator as the scenario sets it",
+    "matched": "the StateEstimator on, matched to the case's sensor",
+}
 CAMPAIGN_KEYS = ("name", "description", "metrics", "figures")
 FIGURE_KINDS = {  # kind -> the axes it needs swept (foilcosim.campaigns.plots)
     "ablation": ("variant",),
@@ -97,6 +120,8 @@ NOISE_REFERENCE = {c: float(PHYSICAL.settings["sensor"][f"noise_{c}"].value)
                    for c in SENSOR_CHANNELS}
 _DEFAULTS = {"variant": "afontsmc", "scenario": "paper", "angle": QUANTITIES["angle"].default,
              "hs": QUANTITIES["hs"].default}
+MATCHED_NOISE_FLOOR = 0.1
+"""x NOISE_REFERENCE: the least noise std a matched estimator is told (it refuses R = 0)."""
 _WHOLE = 1e-9  # relative tolerance of "delay is a whole number of samples" (float division)
 
 
@@ -131,6 +156,8 @@ class CampaignSpec:
     cases: list[CampaignCase] = field(default_factory=list)
     variants: Mapping[str, tuple] = field(default_factory=dict)
     figures: tuple[str, ...] = ()
+    estimator: str = "scenario"
+    """The ``[fixed] estimator`` mode of every case (:data:`ESTIMATOR_MODES`)."""
 
     @property
     def cell_axes(self) -> tuple[str, ...]:
@@ -265,8 +292,26 @@ def _sensor_periods(scenario: str, overrides: Mapping[str, Any], step: float) ->
     return out
 
 
+def _matched_estimator(scenario: str, ov: dict[str, Any]) -> None:
+    """Add to `ov` the StateEstimator overrides matched to the case's sensor (module
+    docstring); explicit ``estimator.*`` overrides already in `ov` are kept."""
+    sensor = dict(SCENARIOS[scenario].settings.get("sensor", {}))
+    for name, value in ov.items():
+        component, _, variable = name.partition(".")
+        if component == "sensor":
+            sensor[variable] = Setting(value, "campaign case")
+    acc = sensor.get("enable_acc_z")
+    matched = matched_estimator(sensor, use_acc_z=bool(acc.value) if acc else False)
+    for c in SENSOR_CHANNELS:
+        floor = MATCHED_NOISE_FLOOR * NOISE_REFERENCE[c]
+        if matched[f"noise_{c}"].value < floor:
+            matched[f"noise_{c}"] = Setting(floor, "MATCHED_NOISE_FLOOR")
+    for name, setting in matched.items():
+        ov.setdefault(f"estimator.{name}", setting.value)
+
+
 def _case_overrides(point: Mapping[str, Any], variant: tuple, fixed_overrides: Mapping,
-                    step: float) -> dict[str, Any]:
+                    step: float, estimator: str = "scenario") -> dict[str, Any]:
     """The component.variable overrides of one point of the product."""
     _, variant_overrides, _ = variant
     ov: dict[str, Any] = {**fixed_overrides, **variant_overrides}
@@ -293,6 +338,8 @@ def _case_overrides(point: Mapping[str, Any], variant: tuple, fixed_overrides: M
                     f"samples of sensor channel {c!r} (period {periods[c]:g} s in scenario "
                     f"{point['scenario']!r}); use a multiple of {periods[c]:g} s")
             ov[f"sensor.delay_{c}"] = int(whole)
+    if estimator == "matched":
+        _matched_estimator(point["scenario"], ov)
     return ov
 
 
@@ -311,6 +358,9 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
     _unknown("fixed", fixed, FIXED_KEYS)
     axes_raw = dict(_table("axes", data.get("axes", {})))
     override_axes = _table("axes.override", axes_raw.pop("override", {}))
+    if "estimator" in axes_raw:
+        raise SpecError(f"{_where('axes.estimator')}: give it under [fixed] (one front end per "
+                        f"campaign, so that no cell mixes two): {', '.join(ESTIMATOR_MODES)}")
     _unknown("axes", axes_raw, (*AXIS_ORDER, "seed", "override"))
 
     fixed_overrides = {}
@@ -330,6 +380,10 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
     QUANTITIES["step"].check(_where("fixed.step"), settings["step"], SpecError)
     if not isinstance(settings["feedforward"], bool):
         raise SpecError(f"{_where('fixed.feedforward')}: true or false")
+    estimator = fixed.get("estimator", "scenario")
+    if estimator not in ESTIMATOR_MODES:
+        raise SpecError(f"{_where('fixed.estimator')} = {estimator!r}: choose from "
+                        f"{', '.join(ESTIMATOR_MODES)}")
 
     # axes: each a list of values (a fixed single value may be given under [fixed])
     values: dict[str, list] = {}
@@ -363,7 +417,8 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
     except ValueError as e:
         raise SpecError(f"{_where('fixed')}: {e}") from None
     spec = CampaignSpec(name, description, columns, _metrics(camp.get("metrics"), probe),
-                        variants=variants, figures=_figures(camp.get("figures"), swept))
+                        variants=variants, figures=_figures(camp.get("figures"), swept),
+                        estimator=estimator)
     names = list(values)
     seen: dict[str, int] = {}
     for combo in itertools.product(*(values[n] for n in names)):
@@ -373,7 +428,8 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
             case = Case(
                 controller=variant[0], angle_deg=point["angle"], hs=point["hs"],
                 seed=point["seed"], scenario=point["scenario"], tag=point["variant"],
-                overrides=_case_overrides(point, variant, fixed_overrides, settings["step"]),
+                overrides=_case_overrides(point, variant, fixed_overrides, settings["step"],
+                                          estimator),
                 **{k: v for k, v in settings.items()},
             )
         except SpecError:

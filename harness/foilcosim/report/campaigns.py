@@ -1,4 +1,5 @@
-"""The report's campaign section: the ablation ladder and the robustness map.
+"""The report's campaign section: the ablation ladder and the robustness map, with the
+StateEstimator and unfiltered.
 
 Reads ``<out>/campaigns/<name>/summary.md`` (written with the figures by ``foilcosim campaign``,
 :mod:`foilcosim.campaigns.digest`) for the campaigns of :data:`CAMPAIGNS`, demotes its headings
@@ -15,11 +16,18 @@ from pathlib import Path
 
 __all__ = ["CAMPAIGNS", "campaigns_section"]
 
-CAMPAIGNS = (  # (folder under <out>/campaigns, its spec, what it shows)
+CAMPAIGNS = (  # (folder under <out>/campaigns, its spec, title naming the loop, what it shows)
     ("ablation", "examples/campaign_ablation.toml",
-     "AFONTSMC with each of its additions removed, one at a time, per scenario"),
+     "Ablation ladder: paper (exact states), physical (sensor + StateEstimator) and "
+     "physical-unfiltered (raw sensor samples)",
+     "AFONTSMC with each of its additions removed, one at a time, in each loop"),
     ("robustness", "examples/campaign_robustness.toml",
-     "the three controllers over sensor noise x measurement delay x servo rate limit"),
+     "Robustness map with the StateEstimator matched to the sensor",
+     "the three controllers over sensor noise x measurement delay x servo rate limit, the "
+     "estimator told the sensor's noise and delay at every point"),
+    ("robustness-unfiltered", "examples/campaign_robustness_unfiltered.toml",
+     "Robustness map, unfiltered (raw sensor samples, no estimator)",
+     "the same map with raw sensor samples to the observer and the controllers"),
 )
 _LINK = re.compile(r"!\[([^\]]*)\]\(([^)/]+\.png)\)")
 
@@ -38,9 +46,9 @@ def _embed(text: str, folder: str) -> str:
 def campaigns_section(out: Path) -> str:
     """Markdown of the campaign section for the results root `out`."""
     parts = []
-    for name, spec, what in CAMPAIGNS:
+    for name, spec, title, what in CAMPAIGNS:
         folder = Path(out) / "campaigns" / name
-        parts += [f"### {name.capitalize()} campaign: {what}", ""]
+        parts += [f"### {title}", "", f"Campaign '{name}': {what}.", ""]
         summary = folder / "summary.md"
         if summary.is_file():
             parts += [f"`foilcosim campaign {spec}`, results in `campaigns/{name}/`.", "",
@@ -51,7 +59,7 @@ def campaigns_section(out: Path) -> str:
                       "root is not `results/`) writes it and the figures without running the "
                       "finished cases.", ""]
         else:
-            parts += [f"Not run. `make campaigns` runs both campaigns and rewrites this "
+            parts += [f"Not run. `make campaigns` runs every campaign and rewrites this "
                       f"report; or `foilcosim campaign {spec}` (local pool; `--scheduler "
                       "ADDRESS` for a Dask cluster), then `foilcosim report`.", ""]
     return "\n".join(parts).rstrip()
