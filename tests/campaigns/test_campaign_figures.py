@@ -144,7 +144,7 @@ def test_the_report_titles_each_campaign_with_its_loop(tmp_path):
     matched, unfiltered = text.split("### Robustness map, unfiltered")
     assert "Front end: StateEstimator matched to the sensor." in matched
     assert "0.1 x the physical noise" in matched
-    assert "Front end: unfiltered: raw sensor samples" in unfiltered
+    assert "Front end: none (unfiltered), raw sensor samples" in unfiltered
     for part in (matched, unfiltered):
         assert f"mean heave RMSE exceeds {BREAK_HEAVE_RMSE * 1e3:g} mm" in part
 

@@ -171,3 +171,26 @@ def test_one_ctrl_c_stops_a_dask_campaign_and_keeps_the_finished_rows(fmu_dir, t
     rows = read_rows(tmp_path / "out")
     assert 1 <= len(rows) < 12
     assert all(r["status"] == "ok" for r in rows)
+
+
+def test_a_campaign_with_the_estimator_matched_runs_end_to_end(fmu_dir, tmp_path):
+    """``[fixed] estimator = "matched"`` through the FMUs: every point runs (noise 0 too, on the
+    noise floor) and the filter is on: its theta estimate is closer to the true pitch than the
+    raw samples of the same noisy sensor (est_theta_rmse: estimate minus truth); the summary
+    names the front end."""
+    spec = {"campaign": {"name": "tiny-map", "figures": ["robustness"],
+                         "metrics": ["heave_rmse", "pitch_rmse", "est_theta_rmse"]},
+            "fixed": {"stop": 1.5, "window_start": 0.5, "scenario": "paper"},
+            "axes": {"variant": ["tsmc"], "noise_scale": [0.0, 1.0], "delay": [0.01],
+                     "seed": [0]}}
+    got = {}
+    for mode in ("matched", "scenario"):
+        data = {**spec, "fixed": {**spec["fixed"], "estimator": mode}}
+        run = run_campaign(parse_spec(data), tmp_path / mode, fmu_dir, workers=1)
+        assert [r["status"] for r in run.rows] == ["ok", "ok"], run.rows
+        got[mode] = {r["noise_scale"]: r["est_theta_rmse"] for r in run.rows}
+    # the raw samples' error is the sensor noise (0.05 deg std); the filter removes most of it
+    assert got["matched"][1.0] < 0.5 * got["scenario"][1.0]
+    digest = (tmp_path / "matched" / "summary.md").read_text()
+    assert "Front end: StateEstimator matched to the sensor." in digest
+    assert "Front end: none (unfiltered)" in (tmp_path / "scenario" / "summary.md").read_text()

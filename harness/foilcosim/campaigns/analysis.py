@@ -62,7 +62,7 @@ def map_front_end(spec, rows: Sequence[Mapping[str, Any]]) -> str:
         return "StateEstimator matched to the sensor"
     ends = {front_end(s) for s in ordered(rows, "scenario")} if rows else set()
     if ends and all(e in ("exact states", "raw sensor samples") for e in ends):
-        return "unfiltered: raw sensor samples to the observer and controllers"
+        return "none (unfiltered), raw sensor samples to the observer and controllers"
     return "the scenario's front end (" + ", ".join(sorted(e for e in ends if e)) + ")"
 
 

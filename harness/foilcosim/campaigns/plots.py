@@ -85,6 +85,8 @@ def _label(spec, variant: str) -> str:
 def ablation_figure(rows: Sequence[Mapping[str, Any]], path: Path, spec=None,
                     files: list[Path] | None = None) -> Path:
     """The ablation ladder (module docstring); returns the PNG path."""
+    from matplotlib.ticker import MaxNLocator
+
     plt = _plt()
     files = [] if files is None else files
     metrics = [m for m in LADDER_METRICS if rows and m[0] in rows[0]]
@@ -109,6 +111,8 @@ def ablation_figure(rows: Sequence[Mapping[str, Any]], path: Path, spec=None,
             if log:
                 ax.set_xscale("log")
                 _log_ticks(ax.xaxis)
+            else:  # few labels: narrow ranges print long numbers
+                ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
             lo = np.where(np.isfinite(halves), halves, 0.0)
             if log:  # a lower bound <= 0 cannot be drawn on a log axis: stop at mean / 10
                 lo = np.minimum(lo, 0.9 * means)
@@ -221,7 +225,7 @@ def robustness_figure(rows: Sequence[Mapping[str, Any]], metric: str, label: str
                 ax.set_ylabel(f"{_label(spec, v)}\ndelay [ms]")
     bar = fig.colorbar(image, ax=axes, shrink=0.8, label=f"{label}, mean over seeds (log)")
     _log_ticks(bar.ax.yaxis)
-    title = (f"Robustness map, {map_front_end(spec, rows)}: {label}, mean over seeds. "
+    title = (f"Robustness map [front end: {map_front_end(spec, rows)}] - {label}, mean over seeds. "
              "Hatched: a seed lost control; "
              f"outlined: stops working (a seed lost, or mean heave RMSE > "
              f"{BREAK_HEAVE_RMSE * 1e3:g} mm, the paper's worst, Table 3)")
