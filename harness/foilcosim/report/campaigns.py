@@ -44,16 +44,20 @@ def _embed(text: str, folder: str) -> str:
 
 
 def campaigns_section(out: Path) -> str:
-    """Markdown of the campaign section for the results root `out`."""
+    """Markdown of the campaign section for the results root `out`: per campaign its title
+    (naming its loop), then its summary (which opens with the spec's description) or, when it
+    was not run, what it shows and the command that produces it."""
     parts = []
     for name, spec, title, what in CAMPAIGNS:
         folder = Path(out) / "campaigns" / name
-        parts += [f"### {title}", "", f"Campaign '{name}': {what}.", ""]
+        parts += [f"### {title}", ""]
         summary = folder / "summary.md"
         if summary.is_file():
             parts += [f"`foilcosim campaign {spec}`, results in `campaigns/{name}/`.", "",
                       _embed(summary.read_text(encoding="utf-8"), f"campaigns/{name}"), ""]
-        elif (folder / "cases.parquet").is_file():
+            continue
+        parts += [f"Campaign '{name}': {what}.", ""]
+        if (folder / "cases.parquet").is_file():
             parts += [f"`campaigns/{name}/cases.parquet` exists but has no summary: "
                       f"`foilcosim campaign {spec} --resume` (add `--out` when the results "
                       "root is not `results/`) writes it and the figures without running the "
