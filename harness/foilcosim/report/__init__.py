@@ -87,9 +87,13 @@ READING = """Where the paper's ordering does not appear, the sections below show
 
 CAMPAIGNS_INTRO = """Sweeps from spec files (`foilcosim campaign`, `examples/`), each case a closed
 loop as in the studies, with the mean and 95 % t interval over seeds; tables and figures in
-`campaigns/<name>/`. The ablation ladder asks which of AFONTSMC's additions buys what; the
-robustness map where each controller stops working, with the threshold fixed in advance
-(docs/decisions.md, 'Robustness map')."""
+`campaigns/<name>/`. The ablation ladder asks which of AFONTSMC's additions buys what, in the
+paper's loop, the autopilot loop and the unfiltered loop; the two robustness maps where each
+controller stops working over sensor noise x delay x servo rate limit, once with the state
+estimator told the sensor and once with raw samples to the control law (the unfiltered map),
+with the threshold fixed in advance (docs/decisions.md, 'Robustness map'). The maps run on the
+paper's loop underneath (heave terminal zone in both channels), so AFONTSMC's rate-limit cycle
+of 'physical' (its attribution) does not appear in them."""
 
 
 def _scenarios(out: Path) -> list[str]:
@@ -328,7 +332,7 @@ def write_report(
     ]
     for sc in scenarios:
         sections += _scenario_part(out, sc, claims[sc])
-    sections += ["## Campaigns: ablation ladder and robustness map", "", CAMPAIGNS_INTRO, "",
+    sections += ["## Campaigns: ablation ladder and robustness maps", "", CAMPAIGNS_INTRO, "",
                  campaigns_section(out), ""]
     target = Path(path) if path is not None else out / "report.md"
     target.parent.mkdir(parents=True, exist_ok=True)
