@@ -217,10 +217,6 @@ class FoilSlave(Fmi2Slave):
     DEFAULT_EXPERIMENT = (0.0, 10.0, 0.005)  # start, stop, step [s]
     INTERNAL_STEP: str | None = None
 
-    author = "foilcosim developers"
-    license = "MIT"
-    version = "0.1.0"
-
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         _hold_module_globals(cls)

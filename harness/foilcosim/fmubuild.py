@@ -9,7 +9,9 @@ when the FMU is older than its script, a support file or any file of the core pa
 sources and the core's C kernel ``foilsim/_kernel*.so``, compiled first), or when its native
 binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer compiled from
 ``components/native/`` where a C compiler and the Python headers exist, else pythonfmu's stock
-binary). ``--no-variable-step``: communication steps must be integer multiples
+binary), and then gets its self-description (``foilcosim.fmumeta``: requirements.txt,
+externalDependencies.txt, version, author, license, copyright, generationTool; rewritten in
+every FMU whenever it differs). ``--no-variable-step``: communication steps must be integer multiples
 of the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
 """
 
@@ -21,6 +23,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from foilcosim.fmumeta import describe
 from foilcosim.nativebuild import (
     NativeLayer,
     build_plant_kernel,
@@ -90,7 +93,9 @@ def build_fmu(script: Path, dest: Path, layer: NativeLayer | None = None) -> Pat
         raise RuntimeError(
             f"building {script.name} failed (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
         )
-    install(fmu, model_identifier(script), layer or selected_layer())
+    layer = layer or selected_layer()
+    install(fmu, model_identifier(script), layer)
+    describe(fmu, model_identifier(script), layer.name)
     return fmu
 
 
@@ -106,7 +111,12 @@ def build_all(dest: Path, force: bool = False, jobs: int = 2,
         if force or is_stale(s, dest / f"{model_identifier(s)}.fmu", layer)
     ]
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        return list(pool.map(lambda s: build_fmu(s, dest, layer), todo))
+        built = list(pool.map(lambda s: build_fmu(s, dest, layer), todo))
+    for script in fmu_scripts():  # the others too: pyproject's metadata may have changed
+        fmu = dest / f"{model_identifier(script)}.fmu"
+        if fmu.exists() and script not in todo:
+            describe(fmu, model_identifier(script), layer.name)
+    return built
 
 
 def main(argv=None) -> int:

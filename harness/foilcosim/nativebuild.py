@@ -86,6 +86,12 @@ def _libpython() -> Path | None:
     return None
 
 
+def recorded_python() -> tuple[str, str, Path | None]:
+    """What our layer records of the building interpreter: (the Python prefix, the default
+    PYTHONHOME of a C host; its ``site-packages``; the libpython it links, None if static)."""
+    return sys.base_prefix, sysconfig.get_paths()["purelib"], _libpython()
+
+
 def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -111,13 +117,12 @@ def compile_command(output: Path) -> tuple[list[str] | None, str]:
     fmi = _fmi_headers()
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
-    libpython = _libpython()
+    home, site_packages, libpython = recorded_python()
     if libpython is None:
         return None, "this Python has no shared libpython to link against"
-    site_packages = sysconfig.get_paths()["purelib"]
     cmd = [
         cc, *CFLAGS, "-shared", f"-I{NATIVE_SOURCES}", f"-I{fmi}", f"-I{include}",
-        f"-DFOIL_PYTHON_HOME={_c_string(sys.base_prefix)}",
+        f"-DFOIL_PYTHON_HOME={_c_string(home)}",
         f"-DFOIL_SITE_PACKAGES={_c_string(site_packages)}",
         *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
         "-o", str(output), str(libpython), f"-Wl,-rpath,{libpython.parent}",
