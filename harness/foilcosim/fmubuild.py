@@ -11,8 +11,8 @@ binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer c
 ``components/native/`` where a C compiler and the Python headers exist, else pythonfmu's stock
 binary), and then gets its self-description (``foilcosim.fmumeta``: requirements.txt,
 externalDependencies.txt, version, author, license, copyright, generationTool; rewritten in
-every FMU whenever it differs). ``--no-variable-step``: communication steps must be integer multiples
-of the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
+every FMU whenever it differs). ``--no-variable-step``: communication steps must be integer
+multiples of the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
 """
 
 from __future__ import annotations
