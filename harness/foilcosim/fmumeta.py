@@ -182,7 +182,7 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "Python versions supported today:",
         f"  CPython {minor} only. binaries/linux64/{model}.so and the compiled kernel",
         f"  resources/foilsim/_kernel{_ext_suffix()} are built for the build's CPython minor",
-        f"  version ({minor}); the binary refuses other minors at fmi2Instantiate with a message.",
+        f"  version ({minor}); {_refusal(layer_name)}",
         "",
         "How the FMU finds Python:",
         *(f"  {line}" for line in _finding_python(layer_name)),
@@ -193,6 +193,13 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _refusal(layer_name: str) -> str:
+    """What happens in another CPython minor version."""
+    if layer_name == "foilcosim":
+        return "the binary refuses other minors at fmi2Instantiate with a message."
+    return "in other minors importing foilsim fails (its kernel is not built for them)."
 
 
 def _ext_suffix() -> str:

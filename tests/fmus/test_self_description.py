@@ -19,6 +19,7 @@ from foilcosim.fmumeta import (
     python_sources,
     third_party_imports,
 )
+from foilcosim.nativebuild import selected_layer
 
 pytestmark = pytest.mark.fmu
 NAMES = [model_identifier(s) for s in fmu_scripts()]
@@ -106,7 +107,8 @@ def test_external_dependencies_state_python_and_a_check_that_passes(fmu):
     text = read(fmu, EXTERNAL_DEPENDENCIES)
     minor = f"{sys.version_info[0]}.{sys.version_info[1]}"
     assert f"CPython {minor} only" in text
-    assert "refuses other minors at fmi2Instantiate" in text
+    if selected_layer().name == "foilcosim":  # our layer checks the version (pyhost.c)
+        assert "refuses other minors at fmi2Instantiate" in text
     for line in read(fmu, REQUIREMENTS).splitlines():
         assert line in text
     check = next(line.strip() for line in text.splitlines()
