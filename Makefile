@@ -7,7 +7,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 DEV    := $(VENV)/.dev-stamp
 
-.PHONY: venv dev fmus ssp compare campaigns test lint bench clean
+.PHONY: venv dev fmus ssp dist compare campaigns test lint bench clean
 
 # venv: what the main job needs (the package and its dependencies); dev: plus the test and lint
 # tools and the third-party engines of the cross-engine tests (pyproject.toml [dev]).
@@ -31,6 +31,11 @@ fmus: venv
 
 ssp: fmus
 	$(VPY) -m foilcosim.cli ssp
+
+# dist/: the FMUs, the SSP archives, SHA256SUMS and a README for tool users (generated from the
+# FMUs), packed as dist/foilcosim-<version>.tar.gz (foilcosim.dist).
+dist: ssp
+	$(VPY) -m foilcosim.dist --dest dist
 
 compare: ssp
 	$(VPY) -m foilcosim.cli compare
@@ -64,4 +69,4 @@ bench: dev
 	$(VPY) bench/peak_rss.py
 
 clean:
-	rm -rf fmus/*.fmu ssp/build results .pytest_cache
+	rm -rf fmus/*.fmu ssp/build results dist .pytest_cache

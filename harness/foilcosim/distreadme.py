@@ -1,0 +1,240 @@
+"""The tool users' README of ``make dist``, generated from the FMUs themselves.
+
+:func:`fmu_facts` reads one FMU: its modelDescription (description = the FMU's role, variables
+by causality, units from ``unit`` or the declared type), the dynamic section of its linux64
+binary (DT_NEEDED, DT_RUNPATH: which libpython it links and where the loader looks first), the
+Python minor version the binary was compiled for (``built for Python X.Y`` in the binary, else
+the libpython it needs), the ABI tag of the bundled core kernel (``_kernel.<tag>.so``), and
+``resources/requirements.txt`` / ``documentation/externalDependencies.txt`` when present.
+:func:`render_readme` writes the Markdown; the text on how the native layer finds Python states
+what ``components/native/pyhost.c`` does for the layer the binary is.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+DT_NEEDED, DT_RUNPATH, SHT_DYNAMIC = 1, 29, 6
+
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    unit: str  # "" when dimensionless or not Real
+
+
+@dataclass
+class FmuFacts:
+    file: str
+    model: str
+    role: str
+    version: str
+    inputs: list[Port]
+    outputs: list[Port]
+    parameters: int
+    platforms: list[str]
+    needed: list[str] = field(default_factory=list)
+    runpath: str = ""
+    python: str = ""  # "3.11" or "" when the binary does not say
+    kernel_tag: str = ""
+    requirements: str = ""
+    external: str = ""
+    win64_stock: bool | None = None
+
+
+def elf_dynamic(data: bytes) -> tuple[list[str], str]:
+    """(DT_NEEDED names, DT_RUNPATH) of an ELF64 little-endian shared library."""
+    if data[:4] != b"\x7fELF" or data[4] != 2 or data[5] != 1:
+        return [], ""
+    shoff, = struct.unpack_from("<Q", data, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
+                for i in range(shnum)]
+    needed, runpath = [], ""
+    for sec in sections:
+        if sec[1] != SHT_DYNAMIC:
+            continue
+        strtab = sections[sec[6]][4]
+        for off in range(sec[4], sec[4] + sec[5], 16):
+            tag, val = struct.unpack_from("<qQ", data, off)
+            if tag not in (DT_NEEDED, DT_RUNPATH):
+                continue
+            text = data[strtab + val: data.index(b"\0", strtab + val)].decode()
+            if tag == DT_NEEDED:
+                needed.append(text)
+            else:
+                runpath = text
+    return needed, runpath
+
+
+def _ports(root: ET.Element, causality: str) -> list[Port]:
+    types = {t.get("name"): t for t in root.iter("SimpleType")}
+    ports = []
+    for var in root.iter("ScalarVariable"):
+        if var.get("causality") != causality:
+            continue
+        kind = var[0]
+        unit = kind.get("unit") or ""
+        if not unit and kind.get("declaredType") in types:
+            unit = types[kind.get("declaredType")][0].get("unit") or ""
+        ports.append(Port(var.get("name"), unit))
+    return ports
+
+
+def _python_of(binary: bytes, needed: list[str]) -> str:
+    found = re.search(rb"built for Python (\d+\.\d+)", binary)
+    if found:
+        return found.group(1).decode()
+    for name in needed:
+        lib = re.fullmatch(r"libpython(\d+\.\d+)\.so.*", name)
+        if lib:
+            return lib.group(1)
+    return ""
+
+
+def _stock_win64() -> bytes | None:
+    try:
+        import pythonfmu
+    except ImportError:
+        return None
+    dll = Path(pythonfmu.__file__).parent / "resources/binaries/win64/pythonfmu-export.dll"
+    return dll.read_bytes() if dll.exists() else None
+
+
+def fmu_facts(fmu: Path) -> FmuFacts:
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+        root = ET.fromstring(z.read("modelDescription.xml"))
+        cosim = root.find("CoSimulation")
+        model = cosim.get("modelIdentifier") if cosim is not None else root.get("modelName")
+        platforms = sorted({n.split("/")[1] for n in names
+                            if n.startswith("binaries/") and n.count("/") == 2})
+        facts = FmuFacts(
+            file=fmu.name, model=model, role=root.get("description") or "(no description)",
+            version=root.get("version") or "", inputs=_ports(root, "input"),
+            outputs=_ports(root, "output"), parameters=len(_ports(root, "parameter")),
+            platforms=platforms)
+        linux = f"binaries/linux64/{model}.so"
+        if linux in names:
+            binary = z.read(linux)
+            facts.needed, facts.runpath = elf_dynamic(binary)
+            facts.python = _python_of(binary, facts.needed)
+        for name in sorted(names):
+            tag = re.fullmatch(r"resources/foilsim/_kernel\.(.+)\.so", name)
+            facts.kernel_tag = tag.group(1) if tag else facts.kernel_tag
+        for attr, member in (("requirements", "resources/requirements.txt"),
+                             ("external", "documentation/externalDependencies.txt")):
+            if member in names:
+                setattr(facts, attr, z.read(member).decode("utf-8").strip())
+        win = f"binaries/win64/{model}.dll"
+        stock = _stock_win64() if win in names else None
+        facts.win64_stock = None if stock is None else z.read(win) == stock
+    return facts
+
+
+def _port_list(ports: list[Port]) -> str:
+    if not ports:
+        return "none"
+    return ", ".join(f"`{p.name}` [{p.unit}]" if p.unit else f"`{p.name}`" for p in ports)
+
+
+def _fmu_section(facts: list[FmuFacts]) -> list[str]:
+    lines = ["## The FMUs (`fmus/`)", "",
+             "| FMU | role | inputs | outputs | parameters |", "|---|---|---|---|---|"]
+    for f in facts:
+        lines.append(f"| `{f.file}` | {f.role} | {len(f.inputs)} | {len(f.outputs)} | "
+                     f"{f.parameters} |")
+    lines.append("")
+    for f in facts:
+        lines += [f"### {f.model}", "", f.role, "",
+                  f"- inputs ({len(f.inputs)}): {_port_list(f.inputs)}",
+                  f"- outputs ({len(f.outputs)}): {_port_list(f.outputs)}",
+                  f"- parameters: {f.parameters} (names, units, ranges: `fmpy info {f.file}`)",
+                  f"- binaries: {', '.join(f.platforms) or 'none'}", ""]
+    return lines
+
+
+def _linked_layer_text(f: FmuFacts) -> list[str]:
+    """What components/native/pyhost.c does when the binary links libpython (DT_NEEDED)."""
+    lib = next(n for n in f.needed if n.startswith("libpython"))
+    xy = f.python or "X.Y"
+    return [
+        f"The linux64 binary is foilcosim's native FMI layer compiled for **CPython {xy}** "
+        f"only. It links `{lib}` (DT_NEEDED) with RUNPATH `{f.runpath or '(none)'}` (the build "
+        "machine's folder), so the dynamic loader looks for it in `LD_LIBRARY_PATH`, then that "
+        "folder, then the system's library path (`ldconfig`).",
+        "",
+        "- In a Python host (fmpy, libcosimpy, ecospy, ...) the FMU uses the host's interpreter "
+        f"and its `sys.path` as they are. The host must run CPython {xy}: any other version "
+        "makes `fmi2Instantiate` fail with a message naming both versions.",
+        "- In a C host (fmuCheck, the ecos or cosim CLI, OMSimulator, a plain `dlopen`) the first "
+        "`fmi2Instantiate` starts an interpreter, never finalized by the FMU, with no signal "
+        f"handlers: libpython is re-opened `RTLD_GLOBAL | RTLD_NODELETE`; if `PYTHONHOME` is "
+        f"unset it defaults to the build's Python prefix (recorded in the binary) when that "
+        f"prefix's `lib/python{xy}` exists; `PYTHONPATH` is honoured as by the `python` "
+        f"command; then `sys.path` gets, through `site.addsitedir` (`.pth` files included), "
+        f"`$VIRTUAL_ENV/lib/python{xy}/site-packages` if `VIRTUAL_ENV` is set and that folder "
+        "exists, then the build's site-packages (recorded in the binary) if it exists.",
+        "",
+        f"On another machine: install CPython {xy} with its shared libpython (add its folder to "
+        "`LD_LIBRARY_PATH` if it is not on the system's path) and an environment with the "
+        "packages below, and point the FMU at it in a C host with `VIRTUAL_ENV=/path/to/venv` "
+        "or `PYTHONPATH=/path/to/venv/lib/python" + xy + "/site-packages`.",
+    ]
+
+
+def _python_section(facts: list[FmuFacts]) -> list[str]:
+    first = facts[0]
+    lines = ["## The Python the FMUs need", "",
+             "The FMUs contain Python code (pythonfmu slaves over the `foilsim` core, in each "
+             "FMU's `resources/`) and run it in a CPython interpreter of the host process.", ""]
+    if any(n.startswith("libpython") for n in first.needed):
+        lines += _linked_layer_text(first)
+    else:
+        lines += [f"The linux64 binary does not link libpython (DT_NEEDED: "
+                  f"{', '.join(first.needed) or 'none'}); how it finds Python is stated in each "
+                  "FMU's `documentation/externalDependencies.txt` (below, when present)."]
+    if first.kernel_tag:
+        lines += ["", f"The core's compiled plant kernel is `_kernel.{first.kernel_tag}.so` "
+                  "(a CPython extension of that ABI tag)."]
+    if first.requirements:
+        lines += ["", "Packages (`resources/requirements.txt`):", "", "```",
+                  first.requirements, "```"]
+    else:
+        lines += ["", "Packages: numpy and scipy importable by that interpreter."]
+    if first.external:
+        lines += ["", "`documentation/externalDependencies.txt`:", "", "```", first.external,
+                  "```"]
+    if first.win64_stock is not None:
+        lines += ["", "The win64 binary is "
+                  + ("pythonfmu 0.7.0's stock DLL; this project builds and tests none for "
+                     "Windows." if first.win64_stock else
+                     "not pythonfmu's stock DLL; see the project's documentation for what was "
+                     "tested.")]
+    return lines
+
+
+def render_readme(facts: list[FmuFacts], ssps: list[str], release: str) -> str:
+    """The Markdown README of the distribution folder."""
+    check = next((f for f in facts if f.model == "HydrofoilPlant"), facts[0])
+    lines = [f"# foilcosim {release}: FMUs and SSP archives", "",
+             "FMI 2.0 Co-Simulation FMUs of the longitudinal control of a fully submerged "
+             "hydrofoil craft (FNDOB observer, TSMC / FOTSMC / AFONTSMC controllers), and SSP 1.0 "
+             "archives of the closed loop. Generated by `make dist` from the FMUs' "
+             "modelDescription.xml and binaries. SI units, angles in rad.", "",
+             "Check the files and one FMU (needs the Python below and fmpy):", "", "```sh",
+             "sha256sum -c SHA256SUMS",
+             f"fmpy simulate fmus/{check.file} --stop-time 1", "```", ""]
+    lines += _fmu_section(facts)
+    lines += ["## The SSP archives (`ssp/`)", "",
+              "Each holds the FMUs above byte for byte (`resources/`) and the parameter sets "
+              "`initialValues`; written for libcosim and ecos (OSP FixedStepAlgorithm "
+              "annotation):", ""]
+    lines += [f"- `{name}`" for name in ssps] + [""]
+    lines += _python_section(facts) + [""]
+    return "\n".join(lines)
