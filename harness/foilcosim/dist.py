@@ -30,7 +30,7 @@ import zipfile
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from foilcosim.distreadme import fmu_facts, render_readme
+from foilcosim.distreadme import fmu_facts, render_readme, ssp_facts
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU_DIR = ROOT / "fmus"
@@ -150,7 +150,7 @@ def build_dist(dest: Path, fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR,
             shutil.copyfile(src, dest / sub / src.name)
             files.append(f"{sub}/{src.name}")
     facts = [fmu_facts(dest / rel) for rel in files if rel.startswith("fmus/")]
-    readme = render_readme(facts, [s.name for s in ssps], release)
+    readme = render_readme(facts, [ssp_facts(dest / "ssp" / s.name) for s in ssps], release)
     (dest / "README.md").write_text(readme, encoding="utf-8")
     files.append("README.md")
     (dest / "SHA256SUMS").write_text(sha256sums(dest, files), encoding="utf-8")

@@ -5,7 +5,8 @@ by causality, units from ``unit`` or the declared type), the dynamic section of 
 binary (DT_NEEDED, DT_RUNPATH: which libpython it links and where the loader looks first), the
 Python minor version the binary was compiled for (``built for Python X.Y`` in the binary, else
 the libpython it needs), the ABI tag of the bundled core kernel (``_kernel.<tag>.so``), and
-``resources/requirements.txt`` / ``documentation/externalDependencies.txt`` when present.
+``resources/requirements.txt`` / ``documentation/externalDependencies.txt`` when present;
+:func:`ssp_facts` reads an SSP archive's system, components and connections.
 :func:`render_readme` writes the Markdown; the text on how the native layer finds Python states
 what ``components/native/pyhost.c`` does for the layer the binary is.
 """
@@ -44,6 +45,7 @@ class FmuFacts:
     kernel_tag: str = ""
     requirements: str = ""
     external: str = ""
+    linux64_stock: bool | None = None  # None: no such binary, or pythonfmu not installed
     win64_stock: bool | None = None
 
 
@@ -97,13 +99,18 @@ def _python_of(binary: bytes, needed: list[str]) -> str:
     return ""
 
 
-def _stock_win64() -> bytes | None:
+STOCK_BINARIES = {"linux64": "libpythonfmu-export.so", "win64": "pythonfmu-export.dll"}
+
+
+def _stock(platform: str) -> bytes | None:
+    """pythonfmu's stock binary for ``platform`` (None without pythonfmu)."""
     try:
         import pythonfmu
     except ImportError:
         return None
-    dll = Path(pythonfmu.__file__).parent / "resources/binaries/win64/pythonfmu-export.dll"
-    return dll.read_bytes() if dll.exists() else None
+    path = (Path(pythonfmu.__file__).parent / "resources/binaries" / platform
+            / STOCK_BINARIES[platform])
+    return path.read_bytes() if path.exists() else None
 
 
 def fmu_facts(fmu: Path) -> FmuFacts:
@@ -124,6 +131,8 @@ def fmu_facts(fmu: Path) -> FmuFacts:
             binary = z.read(linux)
             facts.needed, facts.runpath = elf_dynamic(binary)
             facts.python = _python_of(binary, facts.needed)
+            stock = _stock("linux64")
+            facts.linux64_stock = None if stock is None else binary == stock
         for name in sorted(names):
             tag = re.fullmatch(r"resources/foilsim/_kernel\.(.+)\.so", name)
             facts.kernel_tag = tag.group(1) if tag else facts.kernel_tag
@@ -132,9 +141,31 @@ def fmu_facts(fmu: Path) -> FmuFacts:
             if member in names:
                 setattr(facts, attr, z.read(member).decode("utf-8").strip())
         win = f"binaries/win64/{model}.dll"
-        stock = _stock_win64() if win in names else None
+        stock = _stock("win64") if win in names else None
         facts.win64_stock = None if stock is None else z.read(win) == stock
     return facts
+
+
+SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+
+
+@dataclass(frozen=True)
+class SspFacts:
+    file: str
+    system: str
+    components: list[tuple[str, str]]  # (component name, FMU file name)
+    connections: int
+
+
+def ssp_facts(ssp: Path) -> SspFacts:
+    """The system's name, components (name, FMU) and number of connections of an SSP archive."""
+    with zipfile.ZipFile(ssp) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    system = root.find(f"{SSD}System")
+    components = [(c.get("name"), c.get("source", "").rsplit("/", 1)[-1])
+                  for c in system.iter(f"{SSD}Component")]
+    return SspFacts(ssp.name, system.get("name"), components,
+                    len(list(system.iter(f"{SSD}Connection"))))
 
 
 def _port_list(ports: list[Port]) -> str:
@@ -195,6 +226,12 @@ def _python_section(facts: list[FmuFacts]) -> list[str]:
              "FMU's `resources/`) and run it in a CPython interpreter of the host process.", ""]
     if any(n.startswith("libpython") for n in first.needed):
         lines += _linked_layer_text(first)
+    elif first.linux64_stock:
+        lines += ["The linux64 binary is pythonfmu 0.7.0's stock binary: it uses the interpreter "
+                  "of the host process and leaves the `Py*` symbols to it, so a Python host "
+                  "(fmpy, libcosimpy, ecospy) runs it with its own `sys.path`, and a C host must "
+                  "preload a libpython (`LD_PRELOAD=/path/to/libpython3.X.so.1.0`, with "
+                  "`PYTHONPATH` naming the site-packages that hold the packages below)."]
     else:
         lines += [f"The linux64 binary does not link libpython (DT_NEEDED: "
                   f"{', '.join(first.needed) or 'none'}); how it finds Python is stated in each "
@@ -219,7 +256,18 @@ def _python_section(facts: list[FmuFacts]) -> list[str]:
     return lines
 
 
-def render_readme(facts: list[FmuFacts], ssps: list[str], release: str) -> str:
+def _ssp_section(ssps: list[SspFacts]) -> list[str]:
+    lines = ["## The SSP archives (`ssp/`)", "",
+             "SSP 1.0 systems; each holds its FMUs (`resources/`), byte for byte the files of "
+             "`fmus/`, and their parameter sets:", ""]
+    for s in ssps:
+        parts = ", ".join(f"`{name}` ({fmu})" for name, fmu in s.components)
+        lines.append(f"- `{s.file}`: system `{s.system}`, {len(s.components)} components "
+                     f"({parts}), {s.connections} connections")
+    return lines + [""]
+
+
+def render_readme(facts: list[FmuFacts], ssps: list[SspFacts], release: str) -> str:
     """The Markdown README of the distribution folder."""
     check = next((f for f in facts if f.model == "HydrofoilPlant"), facts[0])
     lines = [f"# foilcosim {release}: FMUs and SSP archives", "",
@@ -231,10 +279,6 @@ def render_readme(facts: list[FmuFacts], ssps: list[str], release: str) -> str:
              "sha256sum -c SHA256SUMS",
              f"fmpy simulate fmus/{check.file} --stop-time 1", "```", ""]
     lines += _fmu_section(facts)
-    lines += ["## The SSP archives (`ssp/`)", "",
-              "Each holds the FMUs above byte for byte (`resources/`) and the parameter sets "
-              "`initialValues`; written for libcosim and ecos (OSP FixedStepAlgorithm "
-              "annotation):", ""]
-    lines += [f"- `{name}`" for name in ssps] + [""]
+    lines += _ssp_section(ssps)
     lines += _python_section(facts) + [""]
     return "\n".join(lines)

@@ -166,3 +166,26 @@ def test_module_runs_as_a_command(fmu_dir, ssp_dir, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "MB" in proc.stdout and list(dest.glob("foilcosim-*.tar.gz"))
     assert gzip.decompress((next(dest.glob("*.tar.gz"))).read_bytes())
+
+
+def test_readme_names_every_ssp_and_its_components(ssp_dir, dist):
+    readme = (dist[0] / "README.md").read_text()
+    for ssp in sorted(ssp_dir.glob("*.ssp")):
+        line = next(s for s in readme.splitlines() if s.startswith(f"- `{ssp.name}`"))
+        with zipfile.ZipFile(ssp) as z:
+            fmus = [n.rsplit("/", 1)[1] for n in z.namelist() if n.endswith(".fmu")]
+        assert fmus and all(f"({fmu})" in line for fmu in fmus)
+
+
+def test_readme_of_the_stock_binary_says_preload(fmu_dir, tmp_path):
+    """With pythonfmu's stock linux64 binary the README states the C hosts' LD_PRELOAD."""
+    from foilcosim.distreadme import fmu_facts, render_readme
+    from foilcosim.nativebuild import install, stock_layer
+
+    fmu = tmp_path / "HeightReference.fmu"
+    shutil.copyfile(fmu_dir / fmu.name, fmu)
+    install(fmu, "HeightReference", stock_layer("test"))
+    facts = fmu_facts(fmu)
+    assert facts.linux64_stock
+    readme = render_readme([facts], [], "0")
+    assert "pythonfmu 0.7.0's stock binary" in readme and "LD_PRELOAD" in readme
