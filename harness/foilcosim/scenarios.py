@@ -32,6 +32,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from foilsim.sliding_mode import ZONE_RULES
+
 __all__ = [
     "SCENARIOS", "Scenario", "Setting", "loop_options", "matched_estimator", "scenario_names",
     "scenario_parameters",
@@ -98,10 +100,10 @@ ACCELEROMETER = {
 }
 """The sensor's acc_z channel on (noise and bias: the MotionSensor defaults, Kongsberg MRU)."""
 CONTROLLER = {
-    "zone_rule": Setting(1, f"zone_rule = 'terminal': pitch e_c = terminal_eps x "
-                         f"pitch_zone_scale; {_ZONES}"),
+    "zone_rule": Setting(ZONE_RULES.index("terminal"), "zone_rule = 'terminal': pitch e_c = "
+                         f"terminal_eps x pitch_zone_scale; {_ZONES}"),
 }
-"""The per-channel zone rule (an FMU Integer index: 0 shared, 1 terminal, 2 all)."""
+"""The per-channel zone rule (its FMU Integer index into ``foilsim.sliding_mode.ZONE_RULES``)."""
 
 
 def matched_estimator(sensor: Mapping[str, Setting], use_acc_z: bool = False) -> dict:
