@@ -191,31 +191,18 @@ def _fmu_section(facts: list[FmuFacts]) -> list[str]:
 
 
 def _linked_layer_text(f: FmuFacts) -> list[str]:
-    """What components/native/pyhost.c does when the binary links libpython (DT_NEEDED)."""
+    """The facts of a binary that links libpython (DT_NEEDED, RUNPATH, its minor version); how
+    it finds Python is the FMU's own ``externalDependencies.txt`` (one description, written by
+    :mod:`foilcosim.fmumeta`), quoted below it."""
     lib = next(n for n in f.needed if n.startswith("libpython"))
     xy = f.python or "X.Y"
     return [
         f"The linux64 binary is foilcosim's native FMI layer compiled for **CPython {xy}** "
         f"only. It links `{lib}` (DT_NEEDED) with RUNPATH `{f.runpath or '(none)'}` (the build "
         "machine's folder), so the dynamic loader looks for it in `LD_LIBRARY_PATH`, then that "
-        "folder, then the system's library path (`ldconfig`).",
-        "",
-        "- In a Python host (fmpy, libcosimpy, ecospy, ...) the FMU uses the host's interpreter "
-        f"and its `sys.path` as they are. The host must run CPython {xy}: any other version "
-        "makes `fmi2Instantiate` fail with a message naming both versions.",
-        "- In a C host (fmuCheck, the ecos or cosim CLI, OMSimulator, a plain `dlopen`) the first "
-        "`fmi2Instantiate` starts an interpreter, never finalized by the FMU, with no signal "
-        f"handlers: libpython is re-opened `RTLD_GLOBAL | RTLD_NODELETE`; if `PYTHONHOME` is "
-        f"unset it defaults to the build's Python prefix (recorded in the binary) when that "
-        f"prefix's `lib/python{xy}` exists; `PYTHONPATH` is honoured as by the `python` "
-        f"command; then `sys.path` gets, through `site.addsitedir` (`.pth` files included), "
-        f"`$VIRTUAL_ENV/lib/python{xy}/site-packages` if `VIRTUAL_ENV` is set and that folder "
-        "exists, then the build's site-packages (recorded in the binary) if it exists.",
-        "",
-        f"On another machine: install CPython {xy} with its shared libpython (add its folder to "
-        "`LD_LIBRARY_PATH` if it is not on the system's path) and an environment with the "
-        "packages below, and point the FMU at it in a C host with `VIRTUAL_ENV=/path/to/venv` "
-        "or `PYTHONPATH=/path/to/venv/lib/python" + xy + "/site-packages`.",
+        "folder, then the system's library path (`ldconfig`). How it finds the interpreter and "
+        "its packages in a Python host and in a C host, and what to install on another "
+        "machine: each FMU's `documentation/externalDependencies.txt`, quoted below.",
     ]
 
 

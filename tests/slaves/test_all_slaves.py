@@ -1,10 +1,10 @@
 """Every FMU class driven in-process (no FMI binary): init, steps, JSON state, bad input."""
 
 import importlib
-import json
 import math
 
 import pytest
+from slave_factory import state_round_trip
 
 from foilcosim.fmubuild import fmu_scripts, model_identifier
 
@@ -33,23 +33,8 @@ def drive(slave, k):
 
 @pytest.mark.parametrize("module, cls", SLAVES)
 def test_steps_and_json_state_round_trip(module, cls):
-    slave = make(module, cls)
-    for k in range(20):
-        drive(slave, k)
-        assert slave.do_step(k * 0.005, 0.005), [m.msg for m in slave.log_queue]
-    state = json.loads(json.dumps(slave._get_fmu_state()))
-    ref = []
-    for k in range(20, 40):
-        drive(slave, k)
-        slave.do_step(k * 0.005, 0.005)
-        ref.append([slave.live_output(n) for n in outputs(slave)])
-    fresh = getattr(importlib.import_module(module), cls)(instance_name="y")
-    fresh._set_fmu_state(state)
-    again = []
-    for k in range(20, 40):
-        drive(fresh, k)
-        assert fresh.do_step(k * 0.005, 0.005)
-        again.append([fresh.live_output(n) for n in outputs(fresh)])
+    ref, again, _ = state_round_trip(
+        make(module, cls), drive, lambda s: [s.live_output(n) for n in outputs(s)], 20, 40)
     assert again == ref
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from hydrofoil_plant import HydrofoilPlant
-from slave_factory import initialized
+from slave_factory import initialized, state_round_trip
 
 
 def make(**params):
@@ -63,23 +63,10 @@ def test_exception_in_core_never_escapes():
 
 
 def test_fmu_state_is_json_and_bit_exact():
-    import json
-
     slave = make(seed=9)
     slave.flap_fore = 0.02
-    for k in range(20):
-        assert slave.do_step(k * 0.005, 0.005)
-    state = json.loads(json.dumps(slave._get_fmu_state()))
-    ref = []
-    for k in range(20, 40):
-        slave.do_step(k * 0.005, 0.005)
-        ref.append((slave.z, slave.theta, slave.dist_theta))
-    other = HydrofoilPlant(instance_name="y")
-    other._set_fmu_state(state)
-    again = []
-    for k in range(20, 40):
-        assert other.do_step(k * 0.005, 0.005)
-        again.append((other.z, other.theta, other.dist_theta))
+    ref, again, _ = state_round_trip(slave, lambda s, k: None,
+                                     lambda s: (s.z, s.theta, s.dist_theta), 20, 40)
     assert again == ref
     assert math.isfinite(ref[-1][0])
 

@@ -6,7 +6,7 @@ import struct
 
 import pytest
 from motion_sensor import MotionSensor
-from slave_factory import initialized
+from slave_factory import initialized, state_round_trip
 
 from foilsim.sensor import CHANNELS, SensorParameters
 from foilsim.sensor import MotionSensor as CoreSensor
@@ -77,23 +77,8 @@ def test_a_longer_communication_step_samples_once_per_first_step_with_inputs_hel
 
 
 def test_json_state_round_trip_restores_the_noise_generator():
-    slave = make(**NOISY)
-    for k in range(37):  # mid sampling period of z (10 host steps)
-        feed(slave, k)
-        slave.do_step(k * H, H)
-    state = json.loads(json.dumps(slave._get_fmu_state()))
-    reference = []
-    for k in range(37, 80):
-        feed(slave, k)
-        slave.do_step(k * H, H)
-        reference.append(outputs(slave))
-    fresh = MotionSensor(instance_name="y")
-    fresh._set_fmu_state(state)
-    again = []
-    for k in range(37, 80):
-        feed(fresh, k)
-        assert fresh.do_step(k * H, H)
-        again.append(outputs(fresh))
+    # saved mid sampling period of z (10 host steps)
+    reference, again, _ = state_round_trip(make(**NOISY), feed, outputs, 37, 80, H)
     assert again == reference
 
 

@@ -1,11 +1,10 @@
 """StateEstimator FMU class in-process: equals the core, pass-through, longer steps, errors."""
 
-import json
 import math
 import struct
 
 import pytest
-from slave_factory import initialized
+from slave_factory import initialized, state_round_trip
 from state_estimator import StateEstimator
 
 from foilsim.estimator import EstimatorParameters
@@ -86,24 +85,8 @@ def test_a_longer_communication_step_is_several_ticks_with_the_inputs_held():
 
 @pytest.mark.parametrize("use_acc_z", [False, True])
 def test_fmu_state_round_trip_through_json_is_bit_exact(use_acc_z):
-    slave = make(use_acc_z=use_acc_z)
-    for k in range(23):
-        feed(slave, k)
-        assert slave.do_step(k * H, H)
-    state = json.loads(json.dumps(slave._get_fmu_state()))
-    ref = []
-    for k in range(23, 60):
-        feed(slave, k)
-        slave.do_step(k * H, H)
-        ref.append(outputs(slave))
-    other = StateEstimator(instance_name="y")
-    other._set_fmu_state(state)
+    ref, again, other = state_round_trip(make(use_acc_z=use_acc_z), feed, outputs, 23, 60, H)
     assert other.use_acc_z == use_acc_z
-    again = []
-    for k in range(23, 60):
-        feed(other, k)
-        assert other.do_step(k * H, H), errors(other)
-        again.append(outputs(other))
     assert again == ref
 
 
