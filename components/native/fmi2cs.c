@@ -205,9 +205,11 @@ fmi2Status call_method(Inst *in, const char *fn, PyObject **result, const char *
 }
 
 /* ---- instantiation -------------------------------------------------------------------------- */
-/* This library's path (binaries/linux64/<modelIdentifier>.so inside the unpacked FMU). */
+/* The FMU's binary (binaries/linux64/<modelIdentifier>.so inside the unpacked FMU): the loader
+ * that bound this layer, else this library itself. */
 static char *own_path(void)
 {
+    if (pyhost_binary_path()) return strdup(pyhost_binary_path());
     Dl_info info;
     if (!dladdr((void *)&fmi2Instantiate, &info) || !info.dli_fname) return NULL;
     return realpath(info.dli_fname, NULL);

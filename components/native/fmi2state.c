@@ -254,9 +254,9 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                        "providesDirectionalDerivative=false");
 }
 
-/* Identification for tests and `strings`: which layer, built for which Python. */
+/* Identification for tests and `strings`: which layer, on which ABI. */
 __attribute__((visibility("default"))) const char *foilcosim_native_layer(void)
 {
     return "foilcosim FMI 2.0 Co-Simulation layer for pythonfmu slaves (components/native), "
-           "built for Python " PY_VERSION;
+           "on the stable ABI of CPython 3.10+";
 }

@@ -5,6 +5,33 @@
 #include "pyhost.h"
 #include "fmi2Functions.h"
 
+/* The layer's FMI functions are foilcosim_fmi2*: only the FMU's loader calls them, so no host
+ * that scans a process for fmi2* symbols can reach them. (fmpy's fmi2Functions.h ignores
+ * FMI2_FUNCTION_PREFIX; its fmi2FullName is redefined here.) layer.map exports foilcosim_* only. */
+#undef fmi2FullName
+#define fmi2FullName(name) foilcosim_##name
+/* the prefixed prototypes (the header declared the plain names) */
+    fmi2GetTypesPlatformTYPE fmi2GetTypesPlatform; fmi2GetVersionTYPE fmi2GetVersion;
+    fmi2SetDebugLoggingTYPE fmi2SetDebugLogging; fmi2InstantiateTYPE fmi2Instantiate;
+    fmi2FreeInstanceTYPE fmi2FreeInstance; fmi2SetupExperimentTYPE fmi2SetupExperiment;
+    fmi2EnterInitializationModeTYPE fmi2EnterInitializationMode;
+    fmi2ExitInitializationModeTYPE fmi2ExitInitializationMode; fmi2TerminateTYPE fmi2Terminate;
+    fmi2ResetTYPE fmi2Reset; fmi2GetRealTYPE fmi2GetReal; fmi2GetIntegerTYPE fmi2GetInteger;
+    fmi2GetBooleanTYPE fmi2GetBoolean; fmi2GetStringTYPE fmi2GetString;
+    fmi2SetRealTYPE fmi2SetReal; fmi2SetIntegerTYPE fmi2SetInteger;
+    fmi2SetBooleanTYPE fmi2SetBoolean; fmi2SetStringTYPE fmi2SetString;
+    fmi2GetFMUstateTYPE fmi2GetFMUstate; fmi2SetFMUstateTYPE fmi2SetFMUstate;
+    fmi2FreeFMUstateTYPE fmi2FreeFMUstate;
+    fmi2SerializedFMUstateSizeTYPE fmi2SerializedFMUstateSize;
+    fmi2SerializeFMUstateTYPE fmi2SerializeFMUstate;
+    fmi2DeSerializeFMUstateTYPE fmi2DeSerializeFMUstate;
+    fmi2GetDirectionalDerivativeTYPE fmi2GetDirectionalDerivative;
+    fmi2SetRealInputDerivativesTYPE fmi2SetRealInputDerivatives;
+    fmi2GetRealOutputDerivativesTYPE fmi2GetRealOutputDerivatives; fmi2DoStepTYPE fmi2DoStep;
+    fmi2CancelStepTYPE fmi2CancelStep; fmi2GetStatusTYPE fmi2GetStatus;
+    fmi2GetRealStatusTYPE fmi2GetRealStatus; fmi2GetIntegerStatusTYPE fmi2GetIntegerStatus;
+    fmi2GetBooleanStatusTYPE fmi2GetBooleanStatus; fmi2GetStringStatusTYPE fmi2GetStringStatus;
+
 typedef enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_TERMINATED, PH_ERROR, PH_FATAL } Phase;
 extern const char *const PHASE_NAME[];
 #define M(p) (1u << (p))

@@ -1,10 +1,10 @@
 /* pyhost: the embedded (or host's) Python interpreter, as the FMI layer in fmi2cs.c needs it.
  *
- * - pyhost_ensure(): initializes the interpreter once when the process has none (a C host), or
- *   uses the existing one (a Python host: fmpy, libcosimpy, ecospy). It never finalizes it: the
- *   interpreter lives until the process exits (pythonfmu 0.7.0 finalizes it from a library
- *   destructor, after the C runtime's exit handlers: a read of freed memory at every exit;
- *   docs/model.md section 11).
+ * - the interpreter is found or started by the FMU's loader (components/native/loader) before
+ *   this layer is loaded; pyhost_ensure() only checks it is there. Nothing finalizes it: it
+ *   lives until the process exits (pythonfmu 0.7.0 finalizes it from a library destructor,
+ *   after the C runtime's exit handlers: a read of freed memory at every exit; docs/model.md
+ *   section 11).
  * - every Python call of the FMI layer runs between PyGILState_Ensure and PyGILState_Release.
  * - pyhost_exception_text(): the pending Python exception as one line "Type: message" (cleared).
  */
@@ -15,11 +15,15 @@
 #include <Python.h>
 #include <stddef.h>
 
-/* 0 on success; otherwise -1 with a reason in err. Safe to call from any thread, any time. */
+/* 0 when an interpreter is initialized; otherwise -1 with a reason in err. Any thread. */
 int pyhost_ensure(char *err, size_t err_size);
 
-/* What pyhost_ensure found or did (interpreter owner, sys.path additions), for the debug log. */
+/* How the loader found Python (for the log), as foilcosim_layer_bind was told. */
 const char *pyhost_note(void);
+
+/* The FMU binary's path (binaries/linux64/<modelIdentifier>.so) the loader bound this layer to,
+ * or NULL when the layer was loaded directly. */
+const char *pyhost_binary_path(void);
 
 /* The pending exception as "Type: message" in a new malloc'ed string (caller frees), the
  * exception cleared; if traceback_text is not NULL, the formatted traceback there (malloc'ed,

@@ -135,38 +135,49 @@ def generation_tool(project: ProjectInfo) -> str:
     return f"foilcosim {project.version} (pythonfmu {importlib.metadata.version('pythonfmu')})"
 
 
-def _finding_python(layer_name: str) -> list[str]:
-    """How the FMU's binary finds Python today (``components/native/pyhost.c``)."""
-    from foilcosim.nativebuild import recorded_python
+MIN_PYTHON = (3, 10)
+"""The oldest CPython the FMUs run in: the FMI layer is built on its stable ABI (Py_LIMITED_API
+0x030A0000, foilcosim.nativebuild.LIMITED_API); the loader refuses older ones
+(components/native/loader/findpython.c, MIN_MINOR)."""
 
+TESTED_PYTHONS = "3.10, 3.11, 3.12 and 3.13"
+"""The CPython minors the test suite runs the FMUs in (tests/hosts/test_other_pythons.py)."""
+
+
+def _finding_python(layer_name: str) -> list[str]:
+    """How the FMU's binary finds Python (``components/native/loader/findpython.h``)."""
     if layer_name != "foilcosim":
         return [
             "The binary is pythonfmu 0.7.0's stock library: in a Python host (fmpy) it runs in",
             "the host's interpreter and environment; a C host must load libpython itself first",
             "(LD_PRELOAD=libpython3.X.so.1.0, pythonfmu issue #202).",
         ]
-    home, site_packages, libpython = recorded_python()
     return [
-        "- In a Python host (fmpy, or any process that already runs CPython): the FMU runs in",
-        "  that interpreter with its sys.path; the packages above must be importable there.",
-        "  Any other minor version is refused at fmi2Instantiate with a message.",
-        f"- In a C host (libcosim, ecos, a C program): the binary links {libpython.name}",
-        f"  (RUNPATH {libpython.parent}; LD_LIBRARY_PATH is searched first), and the first",
-        "  fmi2Instantiate starts that interpreter once per process:",
-        f"  PYTHONHOME, when unset, defaults to the build's prefix {home} if its",
-        f"  lib/python{sys.version_info[0]}.{sys.version_info[1]} still exists; PYTHONPATH "
-        "is honoured;",
-        f"  then sys.path gets $VIRTUAL_ENV/lib/python{sys.version_info[0]}."
-        f"{sys.version_info[1]}/site-packages (if VIRTUAL_ENV is set",
-        f"  and the folder exists) and the build's site-packages {site_packages}",
-        "  (if it exists), with site.addsitedir (.pth files included).",
+        "binaries/linux64/{model}.so is a loader without Python symbols; at the first",
+        "fmi2Instantiate it looks, in this order, for:",
+        "  (a) an interpreter already in the process (fmpy or any Python host; a libpython",
+        "      loaded RTLD_LOCAL by another component is re-opened RTLD_GLOBAL);",
+        "  (b) $FOILCOSIM_PYTHON: a python executable, or a libpython3.X.so.1.0 with its",
+        "      python3.X in ../bin;",
+        "  (c) resources/foilcosim-python.txt (one line, a path as in (b)), written only by",
+        "      `foilcosim deploy FMU.fmu --python PATH` (or add that file to the archive);",
+        "  (d) python3 on PATH (so an activated virtual environment is used).",
+        "A named Python ((b) or (c)) that cannot be used is an error, not a reason to look on.",
+        "The loader asks that python for its libpython (sysconfig) and starts it with the",
+        "python's own paths: a virtual environment's site-packages and PYTHONPATH are found",
+        "as by the python command. Then it loads binaries/linux64/foilcosim-fmi2.abi3.so, the",
+        "FMI layer on CPython's stable ABI. Refused with a message at fmi2Instantiate: no",
+        f"Python found (each place and why), CPython older than {MIN_PYTHON[0]}.{MIN_PYTHON[1]}, "
+        "a free-threaded",
+        "build, a Python without a shared libpython, a missing or too old requirement.",
     ]
 
 
 def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
     """The text of ``documentation/externalDependencies.txt`` for ``model``."""
-    minor = f"{sys.version_info[0]}.{sys.version_info[1]}"
     modules = ", ".join(["sys", *(re.split(r"[<>=!~ ]", r)[0] for r in reqs)])
+    oldest = f"{MIN_PYTHON[0]}.{MIN_PYTHON[1]}"
+    pip = " ".join(f"'{r}'" for r in reqs)
     lines = [
         f"{model}.fmu: external dependencies (FMI 2.0.x section 2.3)",
         "",
@@ -174,38 +185,32 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "its binary runs that code in a CPython interpreter, which the FMU does not contain.",
         "",
         "Install:",
-        f"  CPython {minor} (x86-64 Linux, the default GIL build) with the packages of",
-        "  resources/requirements.txt:",
+        f"  CPython {oldest} or newer (x86-64 Linux, the standard GIL build, with its shared",
+        "  libpython3.X.so.1.0) and the packages of resources/requirements.txt:",
         *(f"    {r}" for r in reqs),
-        "  pip install -r requirements.txt  (or: pythonfmu deploy " + model + ".fmu)",
+        f"  python3 -m pip install {pip}",
         "",
-        "Python versions supported today:",
-        f"  CPython {minor} only. binaries/linux64/{model}.so and the compiled kernel",
-        f"  resources/foilsim/_kernel{_ext_suffix()} are built for the build's CPython minor",
-        f"  version ({minor}); {_refusal(layer_name)}",
+        "Python versions:",
+        *_versions(layer_name, oldest),
         "",
         "How the FMU finds Python:",
-        *(f"  {line}" for line in _finding_python(layer_name)),
+        *(f"  {line.format(model=model)}" for line in _finding_python(layer_name)),
         "",
         "One-line check (in the Python that will run the FMU):",
-        f"  python3 -c \"import {modules}; assert sys.version_info[:2] == "
-        f"({sys.version_info[0]}, {sys.version_info[1]}), sys.version; print('ok')\"",
+        f"  python3 -c \"import {modules}; assert sys.version_info[:2] >= "
+        f"{MIN_PYTHON}, sys.version; print('ok')\"",
         "",
     ]
     return "\n".join(lines)
 
 
-def _refusal(layer_name: str) -> str:
-    """What happens in another CPython minor version."""
+def _versions(layer_name: str, oldest: str) -> list[str]:
     if layer_name == "foilcosim":
-        return "the binary refuses other minors at fmi2Instantiate with a message."
-    return "in other minors importing foilsim fails (its kernel is not built for them)."
-
-
-def _ext_suffix() -> str:
-    import sysconfig
-
-    return sysconfig.get_config_var("EXT_SUFFIX")
+        return [f"  One build for CPython {oldest} and newer: the FMI layer and the compiled",
+                "  kernel (foilsim/_kernel.abi3.so under resources/) use the stable ABI (abi3).",
+                f"  Tested with CPython {TESTED_PYTHONS}."]
+    return ["  pythonfmu's stock binary runs in the host's Python; the compiled kernel",
+            "  foilsim/_kernel.abi3.so needs CPython 3.10 or newer."]
 
 
 def python_sources(archive: zipfile.ZipFile) -> dict[str, str]:

@@ -40,18 +40,35 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 NATIVE_SOURCES = ROOT / "components" / "native"
+LOADER_SOURCES = NATIVE_SOURCES / "loader"
 BUILD_DIR = ROOT / "build" / "native"
-LIBRARY_NAME = "libfoilcosim-fmi2.so"
-CFLAGS = ("-O2", "-g", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden")
+LAYER_NAME = "foilcosim-fmi2.abi3.so"
+LOADER_NAME = "libfoilcosim-loader.so"
+LAYER_MAP = NATIVE_SOURCES / "layer.map"
+LIMITED_API = "0x030A0000"
+"""The FMI layer's Python C API: the stable ABI of CPython 3.10 (Py_LIMITED_API)."""
+CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-DNDEBUG",
+          f"-ffile-prefix-map={ROOT}=.")
+"""No -g: debug information would carry the build machine's paths into the FMUs."""
 
 
 @dataclass(frozen=True)
 class NativeLayer:
-    """The library an FMU gets as ``binaries/linux64/<modelIdentifier>.so``."""
+    """The files an FMU gets in ``binaries/linux64/``: ``{model}.so`` (the FMU's binary: our
+    loader, or pythonfmu's stock library) and, for ours, the FMI layer it loads."""
 
     name: str  # "foilcosim" (ours) or "pythonfmu" (stock fallback)
-    library: Path
+    files: tuple[tuple[str, Path], ...]  # (member name, "{model}" for the identifier; file)
     reason: str  # one line: why this layer
+
+    @property
+    def library(self) -> Path:
+        """The FMU's binary itself (``binaries/linux64/<modelIdentifier>.so``)."""
+        return self.files[0][1]
+
+    def members(self, model_identifier: str) -> dict[str, Path]:
+        return {f"binaries/linux64/{name.format(model=model_identifier)}": path
+                for name, path in self.files}
 
     def describe(self) -> str:
         return f"native layer: {self.name} ({self.reason})"
@@ -65,7 +82,8 @@ def stock_library() -> Path:
 
 
 def sources() -> list[Path]:
-    return sorted(NATIVE_SOURCES.glob("*.c")) + sorted(NATIVE_SOURCES.glob("*.h"))
+    return (sorted(NATIVE_SOURCES.glob("*.[ch]")) + sorted(LOADER_SOURCES.glob("*.[ch]"))
+            + [LAYER_MAP])
 
 
 def _fmi_headers() -> Path | None:
@@ -75,25 +93,6 @@ def _fmi_headers() -> Path | None:
         return None
     folder = Path(fmpy.__file__).parent / "c-code"
     return folder if (folder / "fmi2Functions.h").exists() else None
-
-
-def _libpython() -> Path | None:
-    """The shared libpython of this interpreter (None for a static-only build)."""
-    libdir = sysconfig.get_config_var("LIBDIR") or ""
-    for name in (sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LDLIBRARY")):
-        if name and ".so" in name and (Path(libdir) / name).exists():
-            return Path(libdir) / name
-    return None
-
-
-def recorded_python() -> tuple[str, str, Path | None]:
-    """What our layer records of the building interpreter: (the Python prefix, the default
-    PYTHONHOME of a C host; its ``site-packages``; the libpython it links, None if static)."""
-    return sys.base_prefix, sysconfig.get_paths()["purelib"], _libpython()
-
-
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _compiler():
@@ -109,57 +108,66 @@ def _compiler():
     return cc, include
 
 
-def compile_command(output: Path) -> tuple[list[str] | None, str]:
-    """The compiler command for ``output``, or None and the reason it cannot be built here."""
+def compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]:
+    """{library name: compiler command} for the loader and the FMI layer, or None and the reason
+    they cannot be built here. The loader sees no Python header; the layer is compiled on the
+    3.10 stable ABI, exports only its ``foilcosim_``-prefixed FMI functions (``layer.map``) and
+    links no libpython (its Python symbols resolve against the interpreter the loader made
+    global)."""
     cc, include = _compiler()
     if cc is None:
         return None, include
     fmi = _fmi_headers()
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
-    home, site_packages, libpython = recorded_python()
-    if libpython is None:
-        return None, "this Python has no shared libpython to link against"
-    cmd = [
-        cc, *CFLAGS, "-shared", f"-I{NATIVE_SOURCES}", f"-I{fmi}", f"-I{include}",
-        f"-DFOIL_PYTHON_HOME={_c_string(home)}",
-        f"-DFOIL_SITE_PACKAGES={_c_string(site_packages)}",
-        *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
-        "-o", str(output), str(libpython), f"-Wl,-rpath,{libpython.parent}",
-        "-Wl,-z,nodelete", "-Wl,--no-undefined", "-ldl", "-lpthread",
-    ]
-    return cmd, f"compiled with {Path(cc).name}, links {libpython.name} from {libpython.parent}"
+    loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{fmi}",
+              *(str(p) for p in sorted(LOADER_SOURCES.glob("*.c"))),
+              "-o", str(build_dir / LOADER_NAME), "-Wl,-z,nodelete", "-Wl,--no-undefined",
+              "-ldl", "-lpthread"]
+    layer = [cc, *(f for f in CFLAGS if f != "-fvisibility=hidden"), "-shared",
+             f"-DPy_LIMITED_API={LIMITED_API}", f"-I{NATIVE_SOURCES}", f"-I{fmi}",
+             f"-I{include}", *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
+             "-o", str(build_dir / LAYER_NAME), f"-Wl,--version-script={LAYER_MAP}",
+             "-Wl,-Bsymbolic", "-Wl,-z,nodelete", "-ldl", "-lpthread"]
+    return {LOADER_NAME: loader, LAYER_NAME: layer}, f"compiled with {Path(cc).name}"
 
 
-def _fingerprint(cmd: list[str]) -> str:
-    digest = hashlib.sha256("\0".join(cmd).encode())
+def _fingerprint(cmds: dict[str, list[str]]) -> str:
+    digest = hashlib.sha256("\0".join(a for cmd in cmds.values() for a in cmd).encode())
     for path in sources():
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
 
 
+def _ours(build_dir: Path, reason: str) -> NativeLayer:
+    return NativeLayer("foilcosim", (("{model}.so", build_dir / LOADER_NAME),
+                                     (LAYER_NAME, build_dir / LAYER_NAME)), reason)
+
+
 def build_library(build_dir: Path = BUILD_DIR) -> NativeLayer:
-    """Compile our layer into ``build_dir`` (only when its sources or command changed)."""
+    """Compile the loader and the layer into ``build_dir`` (only when a source or a command
+    changed)."""
     build_dir.mkdir(parents=True, exist_ok=True)
-    library = build_dir / LIBRARY_NAME
-    cmd, reason = compile_command(library)
-    if cmd is None:
-        return NativeLayer("pythonfmu", stock_library(), f"stock binary: {reason}")
-    stamp = build_dir / (LIBRARY_NAME + ".sha256")
-    fingerprint = _fingerprint(cmd)
-    if library.exists() and stamp.exists() and stamp.read_text() == fingerprint:
-        return NativeLayer("foilcosim", library, reason)
+    cmds, reason = compile_commands(build_dir)
+    if cmds is None:
+        return stock_layer(f"stock binary: {reason}")
+    stamp = build_dir / (LAYER_NAME + ".sha256")
+    fingerprint = _fingerprint(cmds)
+    if (all((build_dir / n).exists() for n in cmds) and stamp.exists()
+            and stamp.read_text() == fingerprint):
+        return _ours(build_dir, reason)
     with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
-        partial = Path(tmp) / LIBRARY_NAME
-        tmp_cmd = [str(partial) if arg == str(library) else arg for arg in cmd]
-        proc = subprocess.run(tmp_cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            first = (proc.stderr.strip().splitlines() or ["?"])[0]
-            return NativeLayer("pythonfmu", stock_library(),
-                               f"stock binary: compiling components/native failed: {first}")
-        os.replace(partial, library)  # atomic: parallel builds never see a partial file
+        for name, cmd in cmds.items():
+            partial = Path(tmp) / name
+            proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
+                                   for a in cmd], capture_output=True, text=True)
+            if proc.returncode != 0:
+                first = (proc.stderr.strip().splitlines() or ["?"])[0]
+                return stock_layer(f"stock binary: compiling components/native failed: {first}")
+        for name in cmds:  # atomic: parallel builds never see a partial file
+            os.replace(Path(tmp) / name, build_dir / name)
     stamp.write_text(fingerprint)
-    return NativeLayer("foilcosim", library, reason)
+    return _ours(build_dir, reason)
 
 
 ROUND_SOURCE = NATIVE_SOURCES / "round" / "gsround.c"
@@ -268,37 +276,42 @@ def selected_layer() -> NativeLayer:
 
 def stock_layer(reason: str) -> NativeLayer:
     """pythonfmu 0.7.0's stock binary as the FMUs' native layer."""
-    return NativeLayer("pythonfmu", stock_library(), reason)
+    return NativeLayer("pythonfmu", (("{model}.so", stock_library()),), reason)
 
 
-def _member(model_identifier: str) -> str:
-    return f"binaries/linux64/{model_identifier}.so"
+def _linux64(name: str) -> bool:
+    return name.startswith("binaries/linux64/")
 
 
 def has_layer(fmu: Path, model_identifier: str, layer: NativeLayer) -> bool:
-    """True when the FMU's linux64 binary is byte-for-byte ``layer.library``."""
+    """True when the FMU's linux64 files are exactly ``layer``'s, byte for byte."""
+    wanted = layer.members(model_identifier)
     try:
         with zipfile.ZipFile(fmu) as archive:
-            member = archive.read(_member(model_identifier))
+            present = {n for n in archive.namelist() if _linux64(n)}
+            return present == set(wanted) and all(
+                archive.read(member) == path.read_bytes() for member, path in wanted.items())
     except (OSError, KeyError, zipfile.BadZipFile):
         return False
-    return member == layer.library.read_bytes()
 
 
 def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
-    """Rewrite ``fmu`` with ``layer.library`` as its linux64 binary (other members unchanged)."""
+    """Rewrite ``fmu`` with ``layer``'s files as its linux64 binaries (other members
+    unchanged)."""
     if has_layer(fmu, model_identifier, layer):
         return
-    member = _member(model_identifier)
+    wanted = layer.members(model_identifier)
     partial = fmu.with_name(fmu.name + ".partial")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+        date_time = src.getinfo(f"binaries/linux64/{model_identifier}.so").date_time
         for info in src.infolist():
-            if info.filename != member:
+            if not _linux64(info.filename):
                 dst.writestr(info, src.read(info.filename))
-        info = zipfile.ZipInfo(member, date_time=src.getinfo(member).date_time)
-        info.compress_type = zipfile.ZIP_DEFLATED
-        info.external_attr = 0o755 << 16  # executable, as extracted by hosts that honour modes
-        dst.writestr(info, layer.library.read_bytes())
+        for member, path in wanted.items():
+            info = zipfile.ZipInfo(member, date_time=date_time)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o755 << 16  # executable, as extracted by hosts that honour modes
+            dst.writestr(info, path.read_bytes())
     os.replace(partial, fmu)
 
 

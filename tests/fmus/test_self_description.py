@@ -105,10 +105,11 @@ def test_import_scan_sees_function_level_imports_and_skips_bundled_ones():
 
 def test_external_dependencies_state_python_and_a_check_that_passes(fmu):
     text = read(fmu, EXTERNAL_DEPENDENCIES)
-    minor = f"{sys.version_info[0]}.{sys.version_info[1]}"
-    assert f"CPython {minor} only" in text
-    if selected_layer().name == "foilcosim":  # our layer checks the version (pyhost.c)
-        assert "refuses other minors at fmi2Instantiate" in text
+    assert "CPython 3.10 or newer" in text
+    if selected_layer().name == "foilcosim":  # the loader's search order (findpython.h)
+        for place in ("(a) an interpreter already in the process", "(b) $FOILCOSIM_PYTHON",
+                      "(c) resources/foilcosim-python.txt", "(d) python3 on PATH"):
+            assert place in text
     for line in read(fmu, REQUIREMENTS).splitlines():
         assert line in text
     check = next(line.strip() for line in text.splitlines()

@@ -14,6 +14,7 @@
  *                 from the FMI set
  *   null-arrays   nvr = 0 with NULL arrays -> fmi2OK; NULL arrays with nvr = 1 -> fmi2Error
  *   states        get, serialize, deserialize, set FMU state; garbage bytes -> fmi2Error
+ *   cycles        VR = N: N times instantiate, initialize, 10 doSteps, terminate, free
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -78,6 +79,25 @@ int main(int argc, char **argv)
     LOAD(SerializedFMUstateSize) LOAD(SerializeFMUstate) LOAD(DeSerializeFMUstate)
 
     fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
+    if (!strcmp(scenario, "cycles")) {
+        int n = argc > 5 ? atoi(argv[5]) : 100;
+        for (int i = 0; i < n && !failures; i++) {
+            fmi2Component ci = Instantiate("cycle", fmi2CoSimulation, "", uri, &cb, fmi2False,
+                                           fmi2False);
+            EXPECT(ci != NULL, "instantiate %d returned NULL", i);
+            if (!ci) break;
+            EXPECT(SetupExperiment(ci, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK &&
+                   EnterInitializationMode(ci) == fmi2OK && ExitInitializationMode(ci) == fmi2OK,
+                   "initialization %d", i);
+            for (int k = 0; k < 10; k++)
+                EXPECT(DoStep(ci, k * h, h, fmi2True) == fmi2OK, "cycle %d doStep %d", i, k);
+            EXPECT(Terminate(ci) == fmi2OK, "terminate %d", i);
+            FreeInstance(ci);
+        }
+        dlclose(lib);
+        printf("%s: cycles %d, %d failed expectation(s)\n", model, n, failures);
+        return failures ? 2 : 0;
+    }
     fmi2Component c = Instantiate("c_host", fmi2CoSimulation, "", uri, &cb, fmi2False, fmi2False);
     if (!c) {
         printf("fmi2Instantiate returned NULL\n");

@@ -2,9 +2,10 @@
 
 ``c_host.c`` (next to this file) is a minimal FMI 2.0 host using only dlopen/dlsym, compiled
 here with ``cc``. It runs with no LD_PRELOAD, no PYTHONPATH, no VIRTUAL_ENV and no PYTHONHOME in
-its environment: the FMU's library links libpython itself and finds numpy through the build's
-site-packages recorded in it (docs/model.md section 11). Every scenario exits 0 only when all of
-its expectations hold (return codes and logged messages, see c_host.c); a crash gives a signal.
+its environment, and with FOILCOSIM_PYTHON naming this test run's python: the FMU's loader
+(components/native/loader) starts that interpreter, whose virtual environment holds numpy
+(docs/model.md section 11). Every scenario exits 0 only when all of its expectations hold
+(return codes and logged messages, see c_host.c); a crash gives a signal.
 """
 
 from __future__ import annotations
@@ -19,17 +20,18 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from foilcosim.fmubuild import COMPONENTS, build_fmu, fmu_scripts, model_identifier
-from foilcosim.nativebuild import NativeLayer, has_layer, selected_layer, stock_library
+from foilcosim.fmubuild import COMPONENTS, ROOT, build_fmu, fmu_scripts, model_identifier
+from foilcosim.nativebuild import NativeLayer, has_layer, selected_layer, stock_layer
 
 HERE = Path(__file__).resolve().parent
 MODELS = [model_identifier(s) for s in fmu_scripts()]
 EXIT_RUNS = 5  # repeated clean exits per FMU (the closing note measured 20)
 SCENARIOS = ("unknown-vr", "early-step", "issue11", "null-arrays", "states")
-CLEAN_ENV = {
+BARE_ENV = {
     k: v for k, v in os.environ.items()
-    if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")
+    if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME", "FOILCOSIM_PYTHON")
 }
+CLEAN_ENV = {**BARE_ENV, "FOILCOSIM_PYTHON": sys.executable}
 
 pytestmark = pytest.mark.fmu
 
@@ -67,21 +69,68 @@ def unzipped(tmp_path_factory, fmu_dir, layer) -> dict[str, Path]:
     return out
 
 
-def run_host(c_host, folder, model, scenario, *extra):
+def run_host(c_host, folder, model, scenario, *extra, env=None):
     step = read_model_description(str(folder / "modelDescription.xml")).defaultExperiment.stepSize
     return subprocess.run([str(c_host), str(folder), model, scenario, str(step), *map(str, extra)],
-                          capture_output=True, text=True, env=CLEAN_ENV, timeout=120)
+                          capture_output=True, text=True, env=env or CLEAN_ENV, timeout=120)
 
 
-def test_library_links_libpython(layer):
+def test_binaries_link_no_libpython_and_name_no_build_path(layer):
+    """Both files (the loader and the layer) need only libc, carry no RUNPATH and no path of
+    this checkout or of the building Python; both stay loaded once loaded (NODELETE)."""
     readelf = shutil.which("readelf")
     if readelf is None:
         pytest.skip("readelf (binutils) not installed")
-    dynamic = subprocess.run([readelf, "-d", str(layer.library)], capture_output=True,
-                             text=True, check=True).stdout
-    needed = [line for line in dynamic.splitlines() if "(NEEDED)" in line]
-    assert any("libpython3" in line for line in needed), dynamic
-    assert "(RUNPATH)" in dynamic and "NODELETE" in dynamic, dynamic
+    build_paths = {str(ROOT), sys.prefix, sys.base_prefix, os.path.expanduser("~")}
+    for _, path in layer.files:
+        dynamic = subprocess.run([readelf, "-d", str(path)], capture_output=True, text=True,
+                                 check=True).stdout
+        needed = [line.split("[")[1].rstrip("]") for line in dynamic.splitlines()
+                  if "(NEEDED)" in line]
+        assert not [n for n in needed if "python" in n], (path.name, needed)
+        assert "RUNPATH" not in dynamic and "RPATH" not in dynamic, dynamic
+        assert "NODELETE" in dynamic, dynamic
+        data = path.read_bytes()
+        assert not [p for p in build_paths if p.encode() in data], path.name
+
+
+def test_no_python_at_all_gives_the_places_tried(c_host, unzipped):
+    env = {**BARE_ENV, "PATH": "/nonexistent"}
+    proc = run_host(c_host, unzipped["FlapActuator"], "FlapActuator", "run", env=env)
+    assert proc.returncode == 3 and "fmi2Instantiate returned NULL" in proc.stdout, proc.stdout
+    for text in ("no usable Python found", "(a) an interpreter in this process: none",
+                 "(b) FOILCOSIM_PYTHON: not set", "foilcosim-python.txt: none",
+                 "(d) python3 on PATH: not found (PATH=/nonexistent)", "FOILCOSIM_PYTHON=",
+                 "foilcosim deploy"):
+        assert text in proc.stdout, (text, proc.stdout)
+
+
+def test_a_named_python_that_cannot_be_used_is_an_error(c_host, unzipped, tmp_path):
+    env = {**BARE_ENV, "FOILCOSIM_PYTHON": str(tmp_path / "python3")}
+    proc = run_host(c_host, unzipped["FlapActuator"], "FlapActuator", "run", env=env)
+    assert proc.returncode == 3, proc.stdout
+    assert f"FOILCOSIM_PYTHON={tmp_path / 'python3'} cannot be used" in proc.stdout
+    assert "is not an executable file" in proc.stdout
+
+
+def test_python_from_path_and_from_the_deploy_hint(c_host, unzipped, tmp_path):
+    """(d) python3 on PATH (this run's venv bin/); (c) the hint `foilcosim deploy` writes."""
+    folder = unzipped["HeightReference"]
+    env = {**BARE_ENV, "PATH": f"{Path(sys.executable).parent}:/usr/bin:/bin"}
+    assert (Path(sys.executable).parent / "python3").exists()
+    proc = run_host(c_host, folder, "HeightReference", "run", env=env)
+    assert proc.returncode == 0, proc.stdout
+    hinted = tmp_path / "hinted"
+    shutil.copytree(folder, hinted)
+    (hinted / "resources" / "foilcosim-python.txt").write_text(sys.executable + "\n")
+    proc = run_host(c_host, hinted, "HeightReference", "run", env={**BARE_ENV, "PATH": "/x"})
+    assert proc.returncode == 0, proc.stdout
+
+
+def test_100_instantiate_free_cycles_and_a_clean_exit(c_host, unzipped):
+    proc = run_host(c_host, unzipped["HydrofoilPlant"], "HydrofoilPlant", "cycles", 100)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "HydrofoilPlant: cycles 100, 0 failed" in proc.stdout
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -148,7 +197,7 @@ def test_plain_fmpy_simulate_shows_why_a_run_ended_early(fmu_dir, layer, tmp_pat
 def test_stock_fallback_still_builds_and_runs(tmp_path):
     """`fmubuild --layer pythonfmu` or no compiler: pythonfmu's binary, with its own semantics
     (a bad parameter is reported at the first doStep, which is discarded)."""
-    stock = NativeLayer("pythonfmu", stock_library(), "test")
+    stock = stock_layer("test")
     fmu = build_fmu(COMPONENTS / "flap_actuator.py", tmp_path, layer=stock)
     assert has_layer(fmu, "FlapActuator", stock)
     from fmu_driver import run_fmpy_cli
@@ -174,7 +223,7 @@ def test_exit_guard_detects_only_the_stock_binary(fmu_dir, layer, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert ours.returncode == 0 and "stock loaded: False" in ours.stdout, ours.stderr
     stock = build_fmu(COMPONENTS / "flap_actuator.py", tmp_path,
-                      layer=NativeLayer("pythonfmu", stock_library(), "test"))
+                      layer=stock_layer("test"))
     theirs = subprocess.run([sys.executable, "-c", _PROBE + "import os; os._exit(0)\n", stock],
                             capture_output=True, text=True, timeout=120)
     assert "stock loaded: True" in theirs.stdout, theirs.stdout + theirs.stderr

@@ -65,7 +65,7 @@ def test_c_host_loads_the_fmus_own_kernel(plant_fmu, tmp_path):
         archive.extractall(folder)
     env = {k: v for k, v in os.environ.items()
            if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")}
-    env["LD_DEBUG"] = "files"
+    env.update(LD_DEBUG="files", FOILCOSIM_PYTHON=sys.executable)
     proc = subprocess.run([str(exe), str(folder), "HydrofoilPlant", "run", "0.005"],
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]

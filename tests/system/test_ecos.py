@@ -17,17 +17,17 @@ is skipped outside CI and fails in CI.
 
 The ecos CLI test (:func:`test_ecos_cli_runs_every_archive`) loads our Python FMUs from a C host:
 with pythonfmu's stock binary it needs ``LD_PRELOAD`` of the build's libpython and ``PYTHONPATH``
-to this environment (computed with sysconfig here). Once our own native layer is in the FMUs
-(the binary links libpython: ``DT_NEEDED``), the test runs without the preload and requires exit
-status 0; see :func:`_needs_preload`.
+to this environment (computed with sysconfig here). With our loader in the FMUs the test runs
+without the preload, FOILCOSIM_PYTHON naming this run's python, and requires exit status 0; see
+:func:`_needs_preload`.
 """
 
 from __future__ import annotations
 
 import csv
 import os
-import shutil
 import subprocess
+import sys
 import sysconfig
 import zipfile
 from pathlib import Path
@@ -162,24 +162,13 @@ def _ecos_cli() -> Path:
 
 
 def _needs_preload(fmu_dir: Path) -> bool:
-    """True while the FMU binaries leave libpython unlinked (pythonfmu's stock binary).
+    """True when the FMUs carry pythonfmu's stock binary: no loader of ours, which comes with
+    the FMI layer ``binaries/linux64/foilcosim-fmi2.abi3.so``. With ours no preload is given
+    (FOILCOSIM_PYTHON names the python to start) and the host must exit 0."""
+    from foilcosim.nativebuild import LAYER_NAME
 
-    The native layer links libpython (a ``NEEDED`` entry): then no preload is given and the
-    host must exit 0.
-    """
-    readelf = shutil.which("readelf")
-    fmu = fmu_dir / "HydrofoilPlant.fmu"
-    with zipfile.ZipFile(fmu) as zf:
-        data = zf.read("binaries/linux64/HydrofoilPlant.so")
-    if readelf is None:
-        return b"libpython" not in data
-    so = fmu_dir / ".readelf_probe.so"
-    so.write_bytes(data)
-    try:
-        out = subprocess.run([readelf, "-d", str(so)], capture_output=True, text=True).stdout
-    finally:
-        so.unlink()
-    return not any("NEEDED" in line and "libpython" in line for line in out.splitlines())
+    with zipfile.ZipFile(fmu_dir / "HydrofoilPlant.fmu") as zf:
+        return f"binaries/linux64/{LAYER_NAME}" not in zf.namelist()
 
 
 def _python_env() -> dict[str, str]:
@@ -219,9 +208,8 @@ def test_ecos_cli_runs_every_archive(archives, fmu_dir, tmp_path, index):
     preload = _needs_preload(fmu_dir)
     if preload:  # stock pythonfmu binary: the C host must preload libpython (docs: README)
         env = _python_env()
-    else:  # native layer: the FMU finds libpython itself; only the environment's packages
-        env["PYTHONPATH"] = os.pathsep.join(
-            [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
+    else:  # our loader: told which python to start (its venv holds the packages)
+        env["FOILCOSIM_PYTHON"] = sys.executable
     proc = subprocess.run(
         [str(_ecos_cli()), "simulate", "--path", str(archive), "--stepSize", "0.005",
          # ecos adds h up in floating point: --stopTime 0.5 stops at 0.495 (measured), so

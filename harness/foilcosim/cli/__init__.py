@@ -54,7 +54,7 @@ import sys
 
 from foilcosim.exitguard import hard_exit
 
-from . import campaign, runs, studies
+from . import campaign, deploy, runs, studies
 from .common import DEFAULT_FMU_DIR, DEFAULT_OUT, DEFAULT_SEEDS, UsageError, ensure_fmus
 from .limits import (
     CSV_ROW_BYTES,
@@ -93,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     runs.add_parsers(sub, fmt)
     studies.add_study_parsers(sub, fmt)
     campaign.add_parser(sub, fmt)
+    deploy.add_parser(sub, fmt)
     studies.add_report_parser(sub, fmt)
     return parser
 
@@ -104,7 +105,7 @@ COMMANDS = {
     "sensitivity": studies.cmd_study, "attribution": studies.cmd_study,
     "perturbation": studies.cmd_study,
     "report": studies.cmd_report, "compare": studies.cmd_compare,
-    "campaign": campaign.cmd_campaign,
+    "campaign": campaign.cmd_campaign, "deploy": deploy.cmd_deploy,
 }
 
 

@@ -1,0 +1,225 @@
+/* loader.c: the FMU's binary (binaries/linux64/<modelIdentifier>.so).
+ *
+ * It has no Python symbols and links no libpython, so any host dlopens it. The first
+ * fmi2Instantiate finds or starts CPython (findpython.h: the process's interpreter,
+ * $FOILCOSIM_PYTHON, the deploy hint, python3 on PATH), then dlopens the FMI layer beside this
+ * file, `foilcosim-fmi2.abi3.so` (the .c files of components/native, on CPython's stable ABI, its FMI
+ * functions prefixed `foilcosim_`), RTLD_LOCAL, and binds it to this FMU (its binary path, which
+ * names the model and locates resources/). Every FMI call then goes straight to the layer's
+ * function. When no usable Python is found, fmi2Instantiate logs why through the host's logger
+ * (fmi2Error, category logError) and returns NULL; every other call on a NULL instance returns
+ * fmi2Error, as the FMI standard asks.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "findpython.h"
+#include "fmi2Functions.h"
+
+#define LAYER_FILE "foilcosim-fmi2.abi3.so"
+#define EXPORT __attribute__((visibility("default")))
+
+/* Every FMI 2.0 function the layer implements, beside fmi2Instantiate/fmi2GetTypesPlatform/
+ * fmi2GetVersion: X(name, parameter list, argument list). */
+#define FORWARDED(X)                                                                            \
+    X(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]),    \
+      (c, on, n, cat))                                                                          \
+    X(SetupExperiment, (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start, \
+                        fmi2Boolean stop_defined, fmi2Real stop),                               \
+      (c, tol_defined, tol, start, stop_defined, stop))                                         \
+    X(EnterInitializationMode, (fmi2Component c), (c))                                          \
+    X(ExitInitializationMode, (fmi2Component c), (c))                                           \
+    X(Terminate, (fmi2Component c), (c))                                                        \
+    X(Reset, (fmi2Component c), (c))                                                            \
+    X(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]),        \
+      (c, vr, n, v))                                                                            \
+    X(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),  \
+      (c, vr, n, v))                                                                            \
+    X(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),  \
+      (c, vr, n, v))                                                                            \
+    X(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),    \
+      (c, vr, n, v))                                                                            \
+    X(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),  \
+      (c, vr, n, v))                                                                            \
+    X(SetInteger,                                                                               \
+      (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),       \
+      (c, vr, n, v))                                                                            \
+    X(SetBoolean,                                                                               \
+      (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),       \
+      (c, vr, n, v))                                                                            \
+    X(SetString,                                                                                \
+      (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),        \
+      (c, vr, n, v))                                                                            \
+    X(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))                                  \
+    X(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))                                   \
+    X(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))                                 \
+    X(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))   \
+    X(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size),          \
+      (c, s, b, size))                                                                          \
+    X(DeSerializeFMUstate,                                                                      \
+      (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (c, b, size, s))    \
+    X(GetDirectionalDerivative,                                                                 \
+      (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference k[],  \
+       size_t nk, const fmi2Real dk[], fmi2Real du[]),                                          \
+      (c, u, nu, k, nk, dk, du))                                                                \
+    X(SetRealInputDerivatives,                                                                  \
+      (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],     \
+       const fmi2Real v[]),                                                                     \
+      (c, vr, n, order, v))                                                                     \
+    X(GetRealOutputDerivatives,                                                                 \
+      (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],     \
+       fmi2Real v[]),                                                                           \
+      (c, vr, n, order, v))                                                                     \
+    X(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior),                  \
+      (c, t, h, no_prior))                                                                      \
+    X(CancelStep, (fmi2Component c), (c))                                                       \
+    X(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))           \
+    X(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))         \
+    X(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))   \
+    X(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))   \
+    X(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
+
+typedef void layer_bind_fn(const char *binary_path, const char *python_note);
+
+static struct {
+    int loaded;
+    fmi2InstantiateTYPE *Instantiate;
+    fmi2FreeInstanceTYPE *FreeInstance;
+#define FIELD(name, params, args) fmi2##name##TYPE *name;
+    FORWARDED(FIELD)
+#undef FIELD
+} layer;
+
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+
+/* This library's own path (where the host extracted the FMU), malloc'ed, or NULL. */
+static char *own_path(void)
+{
+    Dl_info info;
+    if (!dladdr((void *)&own_path, &info) || !info.dli_fname) return NULL;
+    return realpath(info.dli_fname, NULL);
+}
+
+/* "HydrofoilPlant" from ".../binaries/linux64/HydrofoilPlant.so" (into out). */
+static void model_of(const char *path, char *out, size_t size)
+{
+    const char *base = path ? strrchr(path, '/') : NULL;
+    base = base ? base + 1 : (path ? path : "FMU");
+    snprintf(out, size, "%s", base);
+    char *dot = strrchr(out, '.');
+    if (dot) *dot = '\0';
+}
+
+/* "/x/resources" from "file:///x/resources" (or "file:/x/..."); "%XX" decoded; NULL if not a
+ * file URI. The layer does the same with the same rules; here only the hint file needs it. */
+static char *resources_dir(const char *uri)
+{
+    if (!uri || strncmp(uri, "file:", 5) != 0) return NULL;
+    const char *p = uri + 5;
+    if (strncmp(p, "//", 2) == 0) p = strchr(p + 2, '/'); /* skip "" or "localhost" */
+    if (!p || *p != '/') return NULL;
+    char *out = malloc(strlen(p) + 1), *q = out;
+    for (; out && *p; p++) {
+        unsigned hi, lo;
+        if (*p == '%' && sscanf(p + 1, "%1x%1x", &hi, &lo) == 2) {
+            *q++ = (char)(hi * 16 + lo);
+            p += 2;
+        } else {
+            *q++ = *p;
+        }
+    }
+    if (out) *q = '\0';
+    return out;
+}
+
+/* dlopen the layer beside this file and resolve every function: 0, or -1 with why in err. */
+static int load_layer(const char *self, const char *note, char *err, size_t err_size)
+{
+    char path[4400];
+    const char *slash = strrchr(self, '/');
+    snprintf(path, sizeof path, "%.*s/" LAYER_FILE, slash ? (int)(slash - self) : 1,
+             slash ? self : ".");
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+    if (!h) {
+        snprintf(err, err_size, "loading the FMI layer failed: %s", dlerror());
+        return -1;
+    }
+    layer_bind_fn *bind = (layer_bind_fn *)dlsym(h, "foilcosim_layer_bind");
+    layer.Instantiate = (fmi2InstantiateTYPE *)dlsym(h, "foilcosim_fmi2Instantiate");
+    layer.FreeInstance = (fmi2FreeInstanceTYPE *)dlsym(h, "foilcosim_fmi2FreeInstance");
+    int missing = !bind || !layer.Instantiate || !layer.FreeInstance;
+#define RESOLVE(name, params, args)                                                             \
+    layer.name = (fmi2##name##TYPE *)dlsym(h, "foilcosim_fmi2" #name);                          \
+    missing |= !layer.name;
+    FORWARDED(RESOLVE)
+#undef RESOLVE
+    if (missing) {
+        snprintf(err, err_size, "%s lacks an FMI function (a layer of another build?)", path);
+        return -1;
+    }
+    bind(self, note);
+    return 0;
+}
+
+static void log_error(const fmi2CallbackFunctions *functions, fmi2String name, const char *model,
+                      const char *text)
+{
+    if (functions && functions->logger)
+        functions->logger(functions->componentEnvironment, name ? name : model, fmi2Error,
+                          "logError", "%s: fmi2Instantiate: %s", model, text);
+    else
+        fprintf(stderr, "%s: fmi2Instantiate: %s\n", model, text);
+}
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                     fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                     const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                     fmi2Boolean loggingOn)
+{
+    pthread_mutex_lock(&lock);
+    static char err[8192];
+    int ok = layer.loaded;
+    char *self = NULL;
+    if (!ok) {
+        self = own_path();
+        char model[256], note[2048];
+        model_of(self, model, sizeof model);
+        char *resources = resources_dir(fmuResourceLocation);
+        ok = findpython_ready(resources, err, sizeof err, note, sizeof note) == 0 && self &&
+             load_layer(self, note, err, sizeof err) == 0;
+        free(resources);
+        if (!ok) log_error(functions, instanceName, model, self ? err : "cannot locate itself");
+        layer.loaded = ok;
+    }
+    pthread_mutex_unlock(&lock);
+    free(self);
+    if (!ok) return NULL;
+    return layer.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
+                             visible, loggingOn);
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    if (c && layer.loaded) layer.FreeInstance(c);
+}
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+EXPORT const char *fmi2GetVersion(void) { return fmi2Version; }
+
+#define DEFINE(name, params, args)                                                              \
+    EXPORT fmi2Status fmi2##name params                                                         \
+    {                                                                                           \
+        return (c && layer.loaded) ? layer.name args : fmi2Error;                               \
+    }
+FORWARDED(DEFINE)
+#undef DEFINE
+
+/* Identification for tests and `strings`: which binary this is. */
+EXPORT const char *foilcosim_native_layer(void)
+{
+    return "foilcosim FMI 2.0 loader: finds CPython 3.10+ and loads " LAYER_FILE;
+}
