@@ -19,6 +19,13 @@ kernel (``components/foilsim/_kernel.c``, the CPython extension ``foilsim._kerne
 RK4 and the wave sums, :func:`build_plant_kernel`) into the core package, so that the in-process
 loop and the FMUs (which bundle ``foilsim/``) use it; foilsim cannot be imported without it.
 
+``binaries/win64/`` would get the same pair (:func:`build_win64`): the loader
+(``components/native/loader/loader.c`` + ``findpython_win.c``) as ``<modelIdentifier>.dll``,
+cross-compiled when ``x86_64-w64-mingw32-gcc`` exists, and the layer as
+``foilcosim-fmi2.abi3.dll``, importing its Python symbols from ``python3.dll`` (the stable-ABI
+forwarder of every Windows CPython). The layer is not built for Windows, so the FMUs keep
+pythonfmu 0.7.0's stock ``pythonfmu-export.dll`` and the build says why.
+
 It also builds, on first use, the master's round of FMI calls
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
 Python; foilcosim.master.fmiround), which is no part of any FMU; the master has no other round.
@@ -52,36 +59,58 @@ CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden
 """No -g: debug information would carry the build machine's paths into the FMUs."""
 
 
+WIN64_CC = "x86_64-w64-mingw32-gcc"
+WIN64_LAYER_NAME = "foilcosim-fmi2.abi3.dll"
+WIN64_LOADER_NAME = "foilcosim-loader.dll"
+WIN64_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-DNDEBUG", f"-ffile-prefix-map={ROOT}=.")
+WIN64_LDFLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp",
+                 "-Wl,--no-undefined")
+"""Stripped, no link timestamp: the same sources give the same bytes; libgcc linked in, so the
+DLLs need only Windows' own KERNEL32.dll and msvcrt.dll (the layer also python3.dll)."""
+PLATFORMS = ("linux64", "win64")
+
+
 @dataclass(frozen=True)
 class NativeLayer:
-    """The files an FMU gets in ``binaries/linux64/``: ``{model}.so`` (the FMU's binary: our
-    loader, or pythonfmu's stock library) and, for ours, the FMI layer it loads."""
+    """The files an FMU gets in ``binaries/linux64/`` (``files``: ``{model}.so``, the FMU's
+    binary: our loader, or pythonfmu's stock library; for ours, the FMI layer it loads) and in
+    ``binaries/win64/`` (``win64``: our loader and layer DLLs, or pythonfmu's stock DLL)."""
 
     name: str  # "foilcosim" (ours) or "pythonfmu" (stock fallback)
     files: tuple[tuple[str, Path], ...]  # (member name, "{model}" for the identifier; file)
     reason: str  # one line: why this layer
+    win64: tuple[tuple[str, Path], ...] = ()  # as files; () = pythonfmu's stock DLL
+    win64_reason: str = "pythonfmu's stock DLL"
 
     @property
     def library(self) -> Path:
         """The FMU's binary itself (``binaries/linux64/<modelIdentifier>.so``)."""
         return self.files[0][1]
 
+    @property
+    def win64_ours(self) -> bool:
+        return bool(self.win64)
+
     def members(self, model_identifier: str) -> dict[str, Path]:
-        return {f"binaries/linux64/{name.format(model=model_identifier)}": path
-                for name, path in self.files}
+        win64 = self.win64 or (("{model}.dll", stock_library("win64")),)
+        return {f"binaries/{platform}/{name.format(model=model_identifier)}": path
+                for platform, files in (("linux64", self.files), ("win64", win64))
+                for name, path in files}
 
     def describe(self) -> str:
-        return f"native layer: {self.name} ({self.reason})"
+        return f"native layer: {self.name} ({self.reason}); win64: {self.win64_reason}"
 
 
-def stock_library() -> Path:
-    """pythonfmu 0.7.0's binary, as its builder copies it into every FMU."""
+def stock_library(platform: str = "linux64") -> Path:
+    """pythonfmu 0.7.0's binary for ``platform``, as its builder copies it into every FMU."""
     import pythonfmu
 
-    return Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
+    name = {"linux64": "libpythonfmu-export.so", "win64": "pythonfmu-export.dll"}[platform]
+    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / platform / name
 
 
 def sources() -> list[Path]:
+    """Every file the linux64 and win64 binaries are compiled from."""
     return (sorted(NATIVE_SOURCES.glob("*.[ch]")) + sorted(LOADER_SOURCES.glob("*.[ch]"))
             + [LAYER_MAP])
 
@@ -121,7 +150,7 @@ def compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
     loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{fmi}",
-              *(str(p) for p in sorted(LOADER_SOURCES.glob("*.c"))),
+              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
               "-o", str(build_dir / LOADER_NAME), "-Wl,-z,nodelete", "-Wl,--no-undefined",
               "-ldl", "-lpthread"]
     layer = [cc, *(f for f in CFLAGS if f != "-fvisibility=hidden"), "-shared",
@@ -151,22 +180,9 @@ def build_library(build_dir: Path = BUILD_DIR) -> NativeLayer:
     cmds, reason = compile_commands(build_dir)
     if cmds is None:
         return stock_layer(f"stock binary: {reason}")
-    stamp = build_dir / (LAYER_NAME + ".sha256")
-    fingerprint = _fingerprint(cmds)
-    if (all((build_dir / n).exists() for n in cmds) and stamp.exists()
-            and stamp.read_text() == fingerprint):
-        return _ours(build_dir, reason)
-    with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
-        for name, cmd in cmds.items():
-            partial = Path(tmp) / name
-            proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
-                                   for a in cmd], capture_output=True, text=True)
-            if proc.returncode != 0:
-                first = (proc.stderr.strip().splitlines() or ["?"])[0]
-                return stock_layer(f"stock binary: compiling components/native failed: {first}")
-        for name in cmds:  # atomic: parallel builds never see a partial file
-            os.replace(Path(tmp) / name, build_dir / name)
-    stamp.write_text(fingerprint)
+    error = _compile(cmds, build_dir, build_dir / (LAYER_NAME + ".sha256"))
+    if error:
+        return stock_layer(f"stock binary: compiling components/native failed: {error}")
     return _ours(build_dir, reason)
 
 
@@ -267,11 +283,67 @@ def main_kernel(argv=None) -> int:
     return 0
 
 
+def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]:
+    """{DLL name: cross-compiler command} for the win64 loader, or None and the reason it
+    cannot be built here."""
+    cc = shutil.which(WIN64_CC)
+    if cc is None:
+        return None, f"no {WIN64_CC} (Debian: apt-get install gcc-mingw-w64-x86-64)"
+    fmi = _fmi_headers()
+    if fmi is None:
+        return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
+    loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{fmi}",
+              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython_win.c"),
+              "-o", str(build_dir / WIN64_LOADER_NAME), *WIN64_LDFLAGS, "-lpsapi"]
+    return {WIN64_LOADER_NAME: loader}, f"cross-compiled with {WIN64_CC}"
+
+
+def build_win64(build_dir: Path = BUILD_DIR / "win64") -> tuple[tuple[tuple[str, Path], ...], str]:
+    """Cross-compile the win64 loader into ``build_dir`` (only when a source or the command
+    changed); (the FMU's win64 files, reason) when the pair (loader and layer) exists, else
+    ((), one line: why the FMUs keep pythonfmu's stock DLL). The loader alone is
+    ``build_dir/foilcosim-loader.dll`` (tests/hosts/test_win64.py runs it under wine). The
+    layer is not cross-compiled: its Windows build needs the layer on the limited API and a
+    Windows CPython's pyconfig.h and python3.dll import library, not at hand here."""
+    cmds, reason = win64_compile_commands(build_dir)
+    if cmds is None:
+        return (), f"pythonfmu's stock DLL: {reason}"
+    build_dir.mkdir(parents=True, exist_ok=True)
+    error = _compile(cmds, build_dir, build_dir / "win64.sha256")
+    if error:
+        return (), f"pythonfmu's stock DLL: cross-compiling the loader failed: {error}"
+    return (), (f"pythonfmu's stock DLL (our loader {WIN64_LOADER_NAME} builds; the FMI layer "
+                f"{WIN64_LAYER_NAME} is not built for Windows)")
+
+
+def _compile(cmds: dict[str, list[str]], build_dir: Path, stamp: Path) -> str:
+    """Run cmds into build_dir unless their fingerprint is stamp's: "" or the first error."""
+    fingerprint = _fingerprint(cmds)
+    if (all((build_dir / n).exists() for n in cmds) and stamp.exists()
+            and stamp.read_text() == fingerprint):
+        return ""
+    with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
+        for name, cmd in cmds.items():
+            partial = Path(tmp) / name
+            proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
+                                   for a in cmd], capture_output=True, text=True)
+            if proc.returncode != 0:
+                return (proc.stderr.strip().splitlines() or ["?"])[0]
+        for name in cmds:  # atomic: parallel builds never see a partial file
+            os.replace(Path(tmp) / name, build_dir / name)
+    stamp.write_text(fingerprint)
+    return ""
+
+
 @functools.lru_cache(maxsize=1)
 def selected_layer() -> NativeLayer:
     """Our layer where it can be built, else pythonfmu's (``make fmus``'s default; the stock
-    binary on request: ``python -m foilcosim.fmubuild --layer pythonfmu``)."""
-    return build_library()
+    binary on request: ``python -m foilcosim.fmubuild --layer pythonfmu``); win64 likewise."""
+    linux = build_library()
+    if linux.name != "foilcosim":
+        return linux
+    win64, reason = build_win64()
+    return NativeLayer(linux.name, linux.files, linux.reason, win64, reason)
 
 
 def stock_layer(reason: str) -> NativeLayer:
@@ -279,16 +351,16 @@ def stock_layer(reason: str) -> NativeLayer:
     return NativeLayer("pythonfmu", (("{model}.so", stock_library()),), reason)
 
 
-def _linux64(name: str) -> bool:
-    return name.startswith("binaries/linux64/")
+def _native(name: str) -> bool:
+    return any(name.startswith(f"binaries/{platform}/") for platform in PLATFORMS)
 
 
 def has_layer(fmu: Path, model_identifier: str, layer: NativeLayer) -> bool:
-    """True when the FMU's linux64 files are exactly ``layer``'s, byte for byte."""
+    """True when the FMU's linux64 and win64 files are exactly ``layer``'s, byte for byte."""
     wanted = layer.members(model_identifier)
     try:
         with zipfile.ZipFile(fmu) as archive:
-            present = {n for n in archive.namelist() if _linux64(n)}
+            present = {n for n in archive.namelist() if _native(n)}
             return present == set(wanted) and all(
                 archive.read(member) == path.read_bytes() for member, path in wanted.items())
     except (OSError, KeyError, zipfile.BadZipFile):
@@ -296,7 +368,7 @@ def has_layer(fmu: Path, model_identifier: str, layer: NativeLayer) -> bool:
 
 
 def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
-    """Rewrite ``fmu`` with ``layer``'s files as its linux64 binaries (other members
+    """Rewrite ``fmu`` with ``layer``'s files as its linux64 and win64 binaries (other members
     unchanged)."""
     if has_layer(fmu, model_identifier, layer):
         return
@@ -305,7 +377,7 @@ def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         date_time = src.getinfo(f"binaries/linux64/{model_identifier}.so").date_time
         for info in src.infolist():
-            if not _linux64(info.filename):
+            if not _native(info.filename):
                 dst.writestr(info, src.read(info.filename))
         for member, path in wanted.items():
             info = zipfile.ZipInfo(member, date_time=date_time)

@@ -21,6 +21,8 @@
  * installed; the GIL is released afterwards. The interpreter is never finalized.
  * Refused, with the reason: CPython 3.9 or older, a free-threaded build, a Python without a
  * shared libpython, another libpython already in the process.
+ * findpython.c implements it for linux64, findpython_win.c for win64 (the same places with
+ * python3XY.dll, python.exe and %PATH%).
  */
 #ifndef FOIL_FINDPYTHON_H
 #define FOIL_FINDPYTHON_H

@@ -1,4 +1,4 @@
-/* loader.c: the FMU's binary (binaries/linux64/<modelIdentifier>.so).
+/* loader.c: the FMU's binary (binaries/linux64/<modelIdentifier>.so, binaries/win64/<...>.dll).
  *
  * It has no Python symbols and links no libpython, so any host dlopens it. The first
  * fmi2Instantiate finds or starts CPython (findpython.h: the process's interpreter,
@@ -9,19 +9,36 @@
  * function. When no usable Python is found, fmi2Instantiate logs why through the host's logger
  * (fmi2Error, category logError) and returns NULL; every other call on a NULL instance returns
  * fmi2Error, as the FMI standard asks.
+ * On Windows the same with LoadLibraryEx/GetProcAddress: the layer is `foilcosim-fmi2.abi3.dll`
+ * beside this DLL, and findpython_win.c finds the Python.
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "findpython.h"
-#include "fmi2Functions.h"
-
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#define LAYER_FILE "foilcosim-fmi2.abi3.dll"
+#define EXPORT __declspec(dllexport)
+#define IS_SEP(ch) ((ch) == '/' || (ch) == '\\')
+static SRWLOCK lock = SRWLOCK_INIT;
+#define LOCK() AcquireSRWLockExclusive(&lock)
+#define UNLOCK() ReleaseSRWLockExclusive(&lock)
+#else
+#include <dlfcn.h>
+#include <pthread.h>
 #define LAYER_FILE "foilcosim-fmi2.abi3.so"
 #define EXPORT __attribute__((visibility("default")))
+#define IS_SEP(ch) ((ch) == '/')
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+#define LOCK() pthread_mutex_lock(&lock)
+#define UNLOCK() pthread_mutex_unlock(&lock)
+#endif
+
+#include "findpython.h"
+#include "fmi2Functions.h"
 
 /* Every FMI 2.0 function the layer implements, beside fmi2Instantiate/fmi2GetTypesPlatform/
  * fmi2GetVersion: X(name, parameter list, argument list). */
@@ -94,8 +111,46 @@ static struct {
 #undef FIELD
 } layer;
 
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+/* The last path separator in path, or NULL. */
+static const char *last_sep(const char *path)
+{
+    const char *last = NULL;
+    for (; path && *path; path++)
+        if (IS_SEP(*path)) last = path;
+    return last;
+}
 
+#ifdef _WIN32
+/* This DLL's own path (UTF-8), malloc'ed, or NULL. */
+static char *own_path(void)
+{
+    HMODULE self;
+    wchar_t w[32768];
+    if (!GetModuleHandleExW(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS |
+                                GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCWSTR)(void *)&own_path, &self))
+        return NULL;
+    DWORD n = GetModuleFileNameW(self, w, 32768);
+    if (n == 0 || n >= 32768) return NULL;
+    int size = WideCharToMultiByte(CP_UTF8, 0, w, -1, NULL, 0, NULL, NULL);
+    char *out = size > 0 ? malloc((size_t)size) : NULL;
+    if (out) WideCharToMultiByte(CP_UTF8, 0, w, -1, out, size, NULL, NULL);
+    return out;
+}
+
+/* The layer, opened by its full path (its own imports searched from its folder first). */
+static void *open_layer(const char *path, char *why, size_t why_size)
+{
+    int n = MultiByteToWideChar(CP_UTF8, 0, path, -1, NULL, 0);
+    wchar_t *w = n > 0 ? malloc((size_t)n * sizeof *w) : NULL;
+    if (w) MultiByteToWideChar(CP_UTF8, 0, path, -1, w, n);
+    HMODULE h = w ? LoadLibraryExW(w, NULL, LOAD_WITH_ALTERED_SEARCH_PATH) : NULL;
+    free(w);
+    if (!h) snprintf(why, why_size, "%s: Windows error %lu", path, (unsigned long)GetLastError());
+    return (void *)h;
+}
+#define LAYER_SYMBOL(h, name) ((void *)GetProcAddress((HMODULE)(h), name))
+#else
 /* This library's own path (where the host extracted the FMU), malloc'ed, or NULL. */
 static char *own_path(void)
 {
@@ -104,24 +159,37 @@ static char *own_path(void)
     return realpath(info.dli_fname, NULL);
 }
 
+static void *open_layer(const char *path, char *why, size_t why_size)
+{
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+    if (!h) snprintf(why, why_size, "%s", dlerror());
+    return h;
+}
+#define LAYER_SYMBOL(h, name) dlsym(h, name)
+#endif
+
 /* "HydrofoilPlant" from ".../binaries/linux64/HydrofoilPlant.so" (into out). */
 static void model_of(const char *path, char *out, size_t size)
 {
-    const char *base = path ? strrchr(path, '/') : NULL;
+    const char *base = last_sep(path);
     base = base ? base + 1 : (path ? path : "FMU");
     snprintf(out, size, "%s", base);
     char *dot = strrchr(out, '.');
     if (dot) *dot = '\0';
 }
 
-/* "/x/resources" from "file:///x/resources" (or "file:/x/..."); "%XX" decoded; NULL if not a
- * file URI. The layer does the same with the same rules; here only the hint file needs it. */
+/* "/x/resources" from "file:///x/resources" (or "file:/x/..."), "C:/x/resources" from
+ * "file:///C:/x/resources"; "%XX" decoded; NULL if not a file URI. The layer does the same with
+ * the same rules; here only the hint file needs it. */
 static char *resources_dir(const char *uri)
 {
     if (!uri || strncmp(uri, "file:", 5) != 0) return NULL;
     const char *p = uri + 5;
     if (strncmp(p, "//", 2) == 0) p = strchr(p + 2, '/'); /* skip "" or "localhost" */
     if (!p || *p != '/') return NULL;
+#ifdef _WIN32
+    if (p[1] && p[2] == ':') p++; /* a drive letter: "/C:/x" -> "C:/x" */
+#endif
     char *out = malloc(strlen(p) + 1), *q = out;
     for (; out && *p; p++) {
         unsigned hi, lo;
@@ -136,24 +204,24 @@ static char *resources_dir(const char *uri)
     return out;
 }
 
-/* dlopen the layer beside this file and resolve every function: 0, or -1 with why in err. */
+/* Open the layer beside this file and resolve every function: 0, or -1 with why in err. */
 static int load_layer(const char *self, const char *note, char *err, size_t err_size)
 {
-    char path[4400];
-    const char *slash = strrchr(self, '/');
-    snprintf(path, sizeof path, "%.*s/" LAYER_FILE, slash ? (int)(slash - self) : 1,
-             slash ? self : ".");
-    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+    char path[4400], why[4600];
+    const char *slash = last_sep(self);
+    snprintf(path, sizeof path, "%.*s%c" LAYER_FILE, slash ? (int)(slash - self) : 1,
+             slash ? self : ".", slash ? *slash : '/');
+    void *h = open_layer(path, why, sizeof why);
     if (!h) {
-        snprintf(err, err_size, "loading the FMI layer failed: %s", dlerror());
+        snprintf(err, err_size, "loading the FMI layer failed: %s", why);
         return -1;
     }
-    layer_bind_fn *bind = (layer_bind_fn *)dlsym(h, "foilcosim_layer_bind");
-    layer.Instantiate = (fmi2InstantiateTYPE *)dlsym(h, "foilcosim_fmi2Instantiate");
-    layer.FreeInstance = (fmi2FreeInstanceTYPE *)dlsym(h, "foilcosim_fmi2FreeInstance");
+    layer_bind_fn *bind = (layer_bind_fn *)LAYER_SYMBOL(h, "foilcosim_layer_bind");
+    layer.Instantiate = (fmi2InstantiateTYPE *)LAYER_SYMBOL(h, "foilcosim_fmi2Instantiate");
+    layer.FreeInstance = (fmi2FreeInstanceTYPE *)LAYER_SYMBOL(h, "foilcosim_fmi2FreeInstance");
     int missing = !bind || !layer.Instantiate || !layer.FreeInstance;
 #define RESOLVE(name, params, args)                                                             \
-    layer.name = (fmi2##name##TYPE *)dlsym(h, "foilcosim_fmi2" #name);                          \
+    layer.name = (fmi2##name##TYPE *)LAYER_SYMBOL(h, "foilcosim_fmi2" #name);                   \
     missing |= !layer.name;
     FORWARDED(RESOLVE)
 #undef RESOLVE
@@ -180,7 +248,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                                      const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                      fmi2Boolean loggingOn)
 {
-    pthread_mutex_lock(&lock);
+    LOCK();
     static char err[8192];
     int ok = layer.loaded;
     char *self = NULL;
@@ -195,7 +263,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
         if (!ok) log_error(functions, instanceName, model, self ? err : "cannot locate itself");
         layer.loaded = ok;
     }
-    pthread_mutex_unlock(&lock);
+    UNLOCK();
     free(self);
     if (!ok) return NULL;
     return layer.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
