@@ -31,7 +31,9 @@
 #define _GNU_SOURCE
 #include "instance.h"
 
+#ifndef _WIN32
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -210,18 +212,38 @@ fmi2Status call_method(Inst *in, const char *fn, PyObject **result, const char *
 static char *own_path(void)
 {
     if (pyhost_binary_path()) return strdup(pyhost_binary_path());
+#ifdef _WIN32
+    return NULL; /* on Windows only the loader loads the layer */
+#else
     Dl_info info;
     if (!dladdr((void *)&fmi2Instantiate, &info) || !info.dli_fname) return NULL;
     return realpath(info.dli_fname, NULL);
+#endif
+}
+
+/* The last '/' (on Windows also '\\') in path, or NULL. */
+static char *last_sep(const char *path)
+{
+    char *last = NULL;
+    for (const char *p = path; p && *p; p++)
+#ifdef _WIN32
+        if (*p == '/' || *p == '\\') last = (char *)p;
+#else
+        if (*p == '/') last = (char *)p;
+#endif
+    return last;
 }
 
 static char *model_identifier(const char *lib)
 {
-    const char *base = lib ? strrchr(lib, '/') : NULL;
+    const char *base = last_sep(lib);
     base = base ? base + 1 : (lib ? lib : "");
     size_t n = strlen(base);
     if (n > 3 && !strcmp(base + n - 3, ".so")) n -= 3;
-    return strndup(base, n);
+    if (n > 4 && !strcmp(base + n - 4, ".dll")) n -= 4;
+    char *out = malloc(n + 1);
+    if (out) snprintf(out, n + 1, "%.*s", (int)n, base);
+    return out;
 }
 
 static int hexval(char ch)
@@ -242,7 +264,12 @@ static char *resources_path(const char *uri, const char *lib)
             p += 2;
             p = strchr(p, '/'); /* skip the authority ("" or localhost) */
         }
+#ifdef _WIN32
+        if (p && p[0] == '/' && p[1] && p[2] == ':') p++; /* "/C:/x" -> "C:/x" */
+        if (p && (*p == '/' || (p[0] && p[1] == ':'))) {
+#else
         if (p && *p == '/') {
+#endif
             char *out = malloc(strlen(p) + 1), *q = out;
             if (!out) return NULL;
             for (; *p; p++) {
@@ -261,7 +288,7 @@ static char *resources_path(const char *uri, const char *lib)
     if (!lib) return NULL;
     char *dir = strdup(lib);
     for (int up = 0; dir && up < 3; up++) { /* .so -> linux64 -> binaries -> FMU root */
-        char *slash = strrchr(dir, '/');
+        char *slash = last_sep(dir);
         if (!slash) break;
         *slash = '\0';
     }

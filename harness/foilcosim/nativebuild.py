@@ -19,12 +19,14 @@ kernel (``components/foilsim/_kernel.c``, the CPython extension ``foilsim._kerne
 RK4 and the wave sums, :func:`build_plant_kernel`) into the core package, so that the in-process
 loop and the FMUs (which bundle ``foilsim/``) use it; foilsim cannot be imported without it.
 
-``binaries/win64/`` would get the same pair (:func:`build_win64`): the loader
-(``components/native/loader/loader.c`` + ``findpython_win.c``) as ``<modelIdentifier>.dll``,
-cross-compiled when ``x86_64-w64-mingw32-gcc`` exists, and the layer as
-``foilcosim-fmi2.abi3.dll``, importing its Python symbols from ``python3.dll`` (the stable-ABI
-forwarder of every Windows CPython). The layer is not built for Windows, so the FMUs keep
-pythonfmu 0.7.0's stock ``pythonfmu-export.dll`` and the build says why.
+``binaries/win64/`` gets the same pair (:func:`build_win64`), cross-compiled with
+``x86_64-w64-mingw32-gcc``: the loader (``components/native/loader/loader.c`` +
+``findpython_win.c``) as ``<modelIdentifier>.dll`` and the layer as ``foilcosim-fmi2.abi3.dll``,
+which imports its Python symbols from ``python3.dll`` (the stable-ABI forwarder of every Windows
+CPython) and is compiled against a Windows CPython's ``include/`` and ``libs/python3.lib``
+(:func:`win64_python`; ``python -m foilcosim.win64kit`` makes them from CPython's source).
+Without the cross-compiler or those files the FMUs keep pythonfmu 0.7.0's stock
+``pythonfmu-export.dll``, and the build says why.
 
 It also builds, on first use, the master's round of FMI calls
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
@@ -68,6 +70,8 @@ WIN64_LDFLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp",
 """Stripped, no link timestamp: the same sources give the same bytes; libgcc linked in, so the
 DLLs need only Windows' own KERNEL32.dll and msvcrt.dll (the layer also python3.dll)."""
 PLATFORMS = ("linux64", "win64")
+WIN64_PYTHON = ROOT / "build" / "win64-python"
+"""Where foilcosim.win64kit writes a Windows CPython's include/ and libs/python3.lib."""
 
 
 @dataclass(frozen=True)
@@ -283,9 +287,26 @@ def main_kernel(argv=None) -> int:
     return 0
 
 
+def win64_python() -> tuple[Path | None, str]:
+    """A Windows CPython's folder with ``include/`` (its ``pyconfig.h``) and
+    ``libs/python3.lib``: ``$FOILCOSIM_WIN64_PYTHON`` or :data:`WIN64_PYTHON`; else None and
+    why."""
+    folder = Path(os.environ.get("FOILCOSIM_WIN64_PYTHON") or WIN64_PYTHON)
+    config = folder / "include" / "pyconfig.h"
+    if not (config.exists() and (folder / "libs" / "python3.lib").exists()):
+        return None, (f"no Windows CPython include/ and libs/python3.lib in {folder} "
+                      "(python -m foilcosim.win64kit makes them)")
+    if b"MS_WIN64" not in config.read_bytes():
+        return None, f"{config} is not a Windows CPython's pyconfig.h"
+    return folder, ""
+
+
 def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]:
-    """{DLL name: cross-compiler command} for the win64 loader, or None and the reason it
-    cannot be built here."""
+    """{DLL name: cross-compiler command} for the win64 loader and, with :func:`win64_python`'s
+    files, the win64 layer; or None and the reason the loader cannot be built here. The layer
+    links python3.lib with --no-undefined: a call outside the stable ABI fails the build. (It
+    exports all its global functions: on Windows a DLL's exports are reached only through its
+    handle, so nothing else in the process can bind to them.)"""
     cc = shutil.which(WIN64_CC)
     if cc is None:
         return None, f"no {WIN64_CC} (Debian: apt-get install gcc-mingw-w64-x86-64)"
@@ -295,25 +316,35 @@ def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None
     loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{fmi}",
               str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython_win.c"),
               "-o", str(build_dir / WIN64_LOADER_NAME), *WIN64_LDFLAGS, "-lpsapi"]
-    return {WIN64_LOADER_NAME: loader}, f"cross-compiled with {WIN64_CC}"
+    python, why = win64_python()
+    if python is None:
+        return {WIN64_LOADER_NAME: loader}, why
+    layer = [cc, *WIN64_CFLAGS, "-D__USE_MINGW_ANSI_STDIO=1", f"-DPy_LIMITED_API={LIMITED_API}",
+             f"-I{NATIVE_SOURCES}", f"-I{fmi}", f"-I{python / 'include'}",
+             *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
+             "-o", str(build_dir / WIN64_LAYER_NAME), *WIN64_LDFLAGS,
+             str(python / "libs" / "python3.lib")]
+    return ({WIN64_LOADER_NAME: loader, WIN64_LAYER_NAME: layer},
+            f"cross-compiled with {WIN64_CC} against {python.name}/include (stable ABI)")
 
 
 def build_win64(build_dir: Path = BUILD_DIR / "win64") -> tuple[tuple[tuple[str, Path], ...], str]:
     """Cross-compile the win64 loader into ``build_dir`` (only when a source or the command
     changed); (the FMU's win64 files, reason) when the pair (loader and layer) exists, else
     ((), one line: why the FMUs keep pythonfmu's stock DLL). The loader alone is
-    ``build_dir/foilcosim-loader.dll`` (tests/hosts/test_win64.py runs it under wine). The
-    layer is not cross-compiled: its Windows build needs the layer on the limited API and a
-    Windows CPython's pyconfig.h and python3.dll import library, not at hand here."""
+    ``build_dir/foilcosim-loader.dll`` (tests/hosts/test_win64.py runs it under wine)."""
     cmds, reason = win64_compile_commands(build_dir)
     if cmds is None:
         return (), f"pythonfmu's stock DLL: {reason}"
     build_dir.mkdir(parents=True, exist_ok=True)
-    error = _compile(cmds, build_dir, build_dir / "win64.sha256")
-    if error:
-        return (), f"pythonfmu's stock DLL: cross-compiling the loader failed: {error}"
-    return (), (f"pythonfmu's stock DLL (our loader {WIN64_LOADER_NAME} builds; the FMI layer "
-                f"{WIN64_LAYER_NAME} is not built for Windows)")
+    for name, cmd in cmds.items():  # the loader stays built when the layer fails
+        error = _compile({name: cmd}, build_dir, build_dir / (name + ".sha256"))
+        if error:
+            return (), f"pythonfmu's stock DLL: cross-compiling {name} failed: {error}"
+    if WIN64_LAYER_NAME not in cmds:
+        return (), f"pythonfmu's stock DLL (our loader builds, not the layer: {reason})"
+    return (("{model}.dll", build_dir / WIN64_LOADER_NAME),
+            (WIN64_LAYER_NAME, build_dir / WIN64_LAYER_NAME)), f"foilcosim ({reason})"
 
 
 def _compile(cmds: dict[str, list[str]], build_dir: Path, stamp: Path) -> str:
@@ -328,7 +359,8 @@ def _compile(cmds: dict[str, list[str]], build_dir: Path, stamp: Path) -> str:
             proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
                                    for a in cmd], capture_output=True, text=True)
             if proc.returncode != 0:
-                return (proc.stderr.strip().splitlines() or ["?"])[0]
+                lines = proc.stderr.strip().splitlines() or ["?"]
+                return next((line for line in lines if "error" in line), lines[0])
         for name in cmds:  # atomic: parallel builds never see a partial file
             os.replace(Path(tmp) / name, build_dir / name)
     stamp.write_text(fingerprint)
