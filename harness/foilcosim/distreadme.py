@@ -2,13 +2,14 @@
 
 :func:`fmu_facts` reads one FMU: its modelDescription (description = the FMU's role, variables
 by causality, units from ``unit`` or the declared type), the dynamic section of its linux64
-binary (DT_NEEDED, DT_RUNPATH: which libpython it links and where the loader looks first), the
-Python minor version the binary was compiled for (``built for Python X.Y`` in the binary, else
-the libpython it needs), the ABI tag of the bundled core kernel (``_kernel.<tag>.so``), and
+binary (DT_NEEDED, DT_RUNPATH), whether it is our loader (the FMI layer
+``foilcosim-fmi2.abi3.so`` beside it) or pythonfmu's stock binary, the ABI tag of the bundled core
+kernel (``_kernel.<tag>.so``), and
 ``resources/requirements.txt`` / ``documentation/externalDependencies.txt`` when present;
 :func:`ssp_facts` reads an SSP archive's system, components and connections.
 :func:`render_readme` writes the Markdown; the text on how the native layer finds Python states
-what ``components/native/pyhost.c`` does for the layer the binary is.
+the FMU's own ``externalDependencies.txt`` (one description, written by
+:mod:`foilcosim.fmumeta`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from foilcosim.nativebuild import LAYER_NAME
 
 DT_NEEDED, DT_RUNPATH, SHT_DYNAMIC = 1, 29, 6
 
@@ -41,7 +44,7 @@ class FmuFacts:
     platforms: list[str]
     needed: list[str] = field(default_factory=list)
     runpath: str = ""
-    python: str = ""  # "3.11" or "" when the binary does not say
+    loader: bool = False  # our loader: binaries/linux64/foilcosim-fmi2.abi3.so beside it
     kernel_tag: str = ""
     requirements: str = ""
     external: str = ""
@@ -88,17 +91,6 @@ def _ports(root: ET.Element, causality: str) -> list[Port]:
     return ports
 
 
-def _python_of(binary: bytes, needed: list[str]) -> str:
-    found = re.search(rb"built for Python (\d+\.\d+)", binary)
-    if found:
-        return found.group(1).decode()
-    for name in needed:
-        lib = re.fullmatch(r"libpython(\d+\.\d+)\.so.*", name)
-        if lib:
-            return lib.group(1)
-    return ""
-
-
 STOCK_BINARIES = {"linux64": "libpythonfmu-export.so", "win64": "pythonfmu-export.dll"}
 
 
@@ -130,11 +122,11 @@ def fmu_facts(fmu: Path) -> FmuFacts:
         if linux in names:
             binary = z.read(linux)
             facts.needed, facts.runpath = elf_dynamic(binary)
-            facts.python = _python_of(binary, facts.needed)
+            facts.loader = f"binaries/linux64/{LAYER_NAME}" in names
             stock = _stock("linux64")
             facts.linux64_stock = None if stock is None else binary == stock
         for name in sorted(names):
-            tag = re.fullmatch(r"resources/foilsim/_kernel\.(.+)\.so", name)
+            tag = re.fullmatch(r"resources/(?:.+/)?foilsim/_kernel\.(.+)\.so", name)
             facts.kernel_tag = tag.group(1) if tag else facts.kernel_tag
         for attr, member in (("requirements", "resources/requirements.txt"),
                              ("external", "documentation/externalDependencies.txt")):
@@ -190,29 +182,18 @@ def _fmu_section(facts: list[FmuFacts]) -> list[str]:
     return lines
 
 
-def _linked_layer_text(f: FmuFacts) -> list[str]:
-    """The facts of a binary that links libpython (DT_NEEDED, RUNPATH, its minor version); how
-    it finds Python is the FMU's own ``externalDependencies.txt`` (one description, written by
-    :mod:`foilcosim.fmumeta`), quoted below it."""
-    lib = next(n for n in f.needed if n.startswith("libpython"))
-    xy = f.python or "X.Y"
-    return [
-        f"The linux64 binary is foilcosim's native FMI layer compiled for **CPython {xy}** "
-        f"only. It links `{lib}` (DT_NEEDED) with RUNPATH `{f.runpath or '(none)'}` (the build "
-        "machine's folder), so the dynamic loader looks for it in `LD_LIBRARY_PATH`, then that "
-        "folder, then the system's library path (`ldconfig`). How it finds the interpreter and "
-        "its packages in a Python host and in a C host, and what to install on another "
-        "machine: each FMU's `documentation/externalDependencies.txt`, quoted below.",
-    ]
-
-
 def _python_section(facts: list[FmuFacts]) -> list[str]:
     first = facts[0]
     lines = ["## The Python the FMUs need", "",
              "The FMUs contain Python code (pythonfmu slaves over the `foilsim` core, in each "
              "FMU's `resources/`) and run it in a CPython interpreter of the host process.", ""]
-    if any(n.startswith("libpython") for n in first.needed):
-        lines += _linked_layer_text(first)
+    if first.loader:
+        lines += [f"The linux64 binary is foilcosim's loader: it links no libpython (DT_NEEDED: "
+                  f"{', '.join(first.needed) or 'none'}; RUNPATH: {first.runpath or 'none'}), "
+                  "finds or starts a CPython 3.10 or newer at the first `fmi2Instantiate` and "
+                  f"loads the FMI layer `binaries/linux64/{LAYER_NAME}` (CPython's stable ABI) "
+                  "beside it. Where it looks, in which order, and what it refuses: each FMU's "
+                  "`documentation/externalDependencies.txt`, quoted below."]
     elif first.linux64_stock:
         lines += ["The linux64 binary is pythonfmu 0.7.0's stock binary: it uses the interpreter "
                   "of the host process and leaves the `Py*` symbols to it, so a Python host "

@@ -9,7 +9,6 @@ import hashlib
 import shutil
 import subprocess
 import sys
-import sysconfig
 import tarfile
 import zipfile
 from pathlib import Path
@@ -19,6 +18,7 @@ from fmpy import read_model_description
 
 from foilcosim.dist import DistError, build_dist, main, project_version
 from foilcosim.distreadme import elf_dynamic
+from foilcosim.nativebuild import LAYER_NAME
 from foilcosim.system import pack_all
 
 
@@ -90,9 +90,9 @@ def test_readme_names_every_fmu_and_its_ports(fmu_dir, dist):
     assert "sha256sum -c SHA256SUMS" in readme and "fmpy simulate fmus/" in readme
 
 
-def test_readme_states_the_python_of_the_build(fmu_dir, dist):
-    """The binary's DT_NEEDED libpython (read here with readelf when present) and the minor
-    version the README states are the building interpreter's."""
+def test_readme_states_what_the_binary_links(fmu_dir, dist):
+    """The binary's DT_NEEDED entries (read here with readelf when present) are the README's;
+    with our loader, no libpython and the layer beside it."""
     readme = (dist[0] / "README.md").read_text()
     fmu = sorted(fmu_dir.glob("*.fmu"))[0]
     ident = read_model_description(str(fmu)).coSimulation.modelIdentifier
@@ -107,9 +107,9 @@ def test_readme_states_the_python_of_the_build(fmu_dir, dist):
         lib.unlink()
         assert [n for n in needed if f"[{n}]" in text] == needed
         assert not runpath or f"[{runpath}]" in text
-    if any(n.startswith("libpython") for n in needed):
-        xy = sysconfig.get_python_version()
-        assert f"CPython {xy}** only" in readme and f"libpython{xy}" in readme
+    if f"binaries/linux64/{LAYER_NAME}" in zipfile.ZipFile(fmu).namelist():
+        assert not [n for n in needed if "python" in n], needed
+        assert f"DT_NEEDED: {', '.join(needed)}" in readme and LAYER_NAME in readme
 
 
 def test_same_inputs_give_the_same_archive_bytes(fmu_dir, ssp_dir, dist, tmp_path):

@@ -15,12 +15,16 @@
  *   null-arrays   nvr = 0 with NULL arrays -> fmi2OK; NULL arrays with nvr = 1 -> fmi2Error
  *   states        get, serialize, deserialize, set FMU state; garbage bytes -> fmi2Error
  *   cycles        VR = N: N times instantiate, initialize, 10 doSteps, terminate, free
+ * With C_HOST_EMBED_LIBPYTHON (and C_HOST_EMBED_PROGRAM, the python whose paths to use) set,
+ * the host first embeds Python itself as an application would, with libpython opened
+ * RTLD_LOCAL (its symbols not global), before it loads the FMU.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <wchar.h>
 
 #include "fmi2Functions.h"
 
@@ -57,6 +61,29 @@ static int failures = 0;
 #define LOAD(name) fmi2##name##TYPE *name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name);     \
     if (!name) { printf("missing symbol fmi2" #name "\n"); return 3; }
 
+/* Embed CPython the way an application with a Python plug-in might: RTLD_LOCAL. */
+static int embed_python_locally(void)
+{
+    const char *lib_path = getenv("C_HOST_EMBED_LIBPYTHON");
+    if (!lib_path) return 0;
+    void *py = dlopen(lib_path, RTLD_NOW | RTLD_LOCAL);
+    if (!py) {
+        printf("embedding: dlopen %s failed: %s\n", lib_path, dlerror());
+        return -1;
+    }
+    wchar_t *(*decode)(const char *, size_t *) = (wchar_t *(*)(const char *, size_t *))dlsym(
+        py, "Py_DecodeLocale");
+    void (*set_name)(const wchar_t *) = (void (*)(const wchar_t *))dlsym(py, "Py_SetProgramName");
+    void (*init)(int) = (void (*)(int))dlsym(py, "Py_InitializeEx");
+    void *(*save)(void) = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
+    const char *program = getenv("C_HOST_EMBED_PROGRAM");
+    if (program) set_name(decode(program, NULL));
+    init(0);
+    save();
+    printf("embedding: %s started RTLD_LOCAL\n", lib_path);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 5) {
@@ -68,6 +95,7 @@ int main(int argc, char **argv)
     char path[2048], uri[2048];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    if (embed_python_locally() != 0) return 3;
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         printf("dlopen failed: %s\n", dlerror());

@@ -127,6 +127,21 @@ def test_python_from_path_and_from_the_deploy_hint(c_host, unzipped, tmp_path):
     assert proc.returncode == 0, proc.stdout
 
 
+def test_a_libpython_loaded_rtld_local_is_used_and_promoted(c_host, unzipped):
+    """(a): the host embeds this run's Python with libpython RTLD_LOCAL; the loader finds it
+    loaded and initialized and re-opens it RTLD_GLOBAL, so the layer's symbols resolve."""
+    import sysconfig
+
+    lib = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
+    if not lib.exists():
+        pytest.skip(f"no shared libpython at {lib}")
+    env = {**BARE_ENV, "PATH": "/nonexistent", "C_HOST_EMBED_LIBPYTHON": str(lib),
+           "C_HOST_EMBED_PROGRAM": sys.executable}
+    proc = run_host(c_host, unzipped["HeightReference"], "HeightReference", "run", env=env)
+    assert "started RTLD_LOCAL" in proc.stdout
+    assert proc.returncode == 0, proc.stdout
+
+
 def test_100_instantiate_free_cycles_and_a_clean_exit(c_host, unzipped):
     proc = run_host(c_host, unzipped["HydrofoilPlant"], "HydrofoilPlant", "cycles", 100)
     assert proc.returncode == 0, proc.stdout + proc.stderr
