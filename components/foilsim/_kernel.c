@@ -17,6 +17,11 @@
  * Parameter blocks are bytes of doubles in the order of the exported name tuples COEFFICIENTS
  * (the fields of foilsim.plant.Coefficients) and SETTINGS (the RK4 step and the fields of
  * foilsim.plant.PlantLimits); foilsim.plant packs them by these names and checks them at import.
+ * Arrays are passed as the bytes of contiguous native float64 values: bytes or bytearray for an
+ * input, bytearray for an output (foilsim.kernel.doubles / out_doubles make them), each checked
+ * for its type, a size of whole doubles and, between arrays, consistent lengths.
+ * The module is built on the stable ABI of CPython 3.10 (Py_LIMITED_API 0x030A0000, the file
+ * _kernel.abi3.so), so one build imports in every CPython >= 3.10.
  *
  * advance(x, d_f, d_a, n_sub, coefficients, settings, dz, dm, off)
  *     n_sub RK4 steps from x (a list of 4 floats) with the flaps held; dz, dm: contiguous
@@ -41,6 +46,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define COEFFICIENT_FIELDS(X) X(speed) X(a1) X(a2) X(a3) X(a4) X(a5) X(a6) X(a7) \
@@ -106,47 +112,59 @@ as_double(PyObject *o, double *v)
     return (*v == -1.0 && PyErr_Occurred()) ? -1 : 0;
 }
 
+/* An array argument: its float64 values and their count. */
+typedef struct {
+    double *v;
+    Py_ssize_t n;
+} Doubles;
+
+/* o as float64 values: a bytearray, or (not writable) bytes, of whole aligned doubles. The
+ * object stays alive and unresized for the call (the caller holds it, the GIL is held). */
 static int
-doubles(PyObject *o, Py_buffer *b, int writable, const char *fn, const char *what)
+doubles(PyObject *o, Doubles *d, int writable, const char *fn, const char *what)
 {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(o, b, flags) < 0)
-        return -1;
-    if (b->itemsize != sizeof(double) || !b->format || strcmp(b->format, "d") != 0) {
-        PyErr_Format(PyExc_TypeError, "%s: %s must be contiguous float64", fn, what);
-        PyBuffer_Release(b);
+    char *p = NULL;
+    Py_ssize_t size = -1;
+    if (PyByteArray_Check(o)) {
+        p = PyByteArray_AsString(o);
+        size = PyByteArray_Size(o);
+    } else if (!writable && PyBytes_Check(o)) {
+        p = PyBytes_AsString(o);
+        size = PyBytes_Size(o);
+    }
+    if (p == NULL || size < 0 || size % (Py_ssize_t)sizeof(double) != 0
+        || (uintptr_t)p % _Alignof(double) != 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s: %s must be %s of float64 values "
+                     "(foilsim.kernel.%s)", fn, what, writable ? "a bytearray" : "bytes or a bytearray",
+                     writable ? "out_doubles" : "doubles");
         return -1;
     }
+    d->v = (double *)p;
+    d->n = size / (Py_ssize_t)sizeof(double);
     return 0;
-}
-
-static void
-release(Py_buffer *b, int n)
-{
-    for (int i = 0; i < n; i++)
-        PyBuffer_Release(&b[i]);
 }
 
 static int
 block(PyObject *o, double *out, Py_ssize_t count, const char *fn, const char *what)
 {
-    if (!PyBytes_CheckExact(o) || PyBytes_GET_SIZE(o) != count * (Py_ssize_t)sizeof(double)) {
+    if (!PyBytes_CheckExact(o) || PyBytes_Size(o) != count * (Py_ssize_t)sizeof(double)) {
         PyErr_Format(PyExc_TypeError, "%s: %s must be bytes of %zd doubles", fn, what, count);
         return -1;
     }
-    memcpy(out, PyBytes_AS_STRING(o), count * sizeof(double));
+    memcpy(out, PyBytes_AsString(o), count * sizeof(double));
     return 0;
 }
 
 static int
 state4(PyObject *o, double *x, const char *fn)
 {
-    if (!PyList_CheckExact(o) || PyList_GET_SIZE(o) != 4) {
+    if (!PyList_CheckExact(o) || PyList_Size(o) != 4) {
         PyErr_Format(PyExc_TypeError, "%s: x must be a list of 4 floats", fn);
         return -1;
     }
     for (int i = 0; i < 4; i++)
-        if (as_double(PyList_GET_ITEM(o, i), &x[i]) < 0)
+        if (as_double(PyList_GetItem(o, i), &x[i]) < 0)
             return -1;
     return 0;
 }
@@ -166,10 +184,8 @@ list4(const double *v)
     PyObject *r = PyList_New(4);
     for (int i = 0; r != NULL && i < 4; i++) {
         PyObject *f = PyFloat_FromDouble(v[i]);
-        if (f == NULL)
+        if (f == NULL || PyList_SetItem(r, i, f) < 0) /* steals f */
             Py_CLEAR(r);
-        else
-            PyList_SET_ITEM(r, i, f);
     }
     return r;
 }
@@ -198,21 +214,16 @@ k_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_ssize_t off = PyNumber_AsSsize_t(args[8], PyExc_OverflowError);
     if (off == -1 && PyErr_Occurred())
         return NULL;
-    Py_buffer b[2];
-    if (doubles(args[6], &b[0], 0, fn, "dz") < 0)
+    Doubles b[2];
+    if (doubles(args[6], &b[0], 0, fn, "dz") < 0 || doubles(args[7], &b[1], 0, fn, "dm") < 0)
         return NULL;
-    if (doubles(args[7], &b[1], 0, fn, "dm") < 0) {
-        release(b, 1);
-        return NULL;
-    }
     PyObject *result = NULL;
-    Py_ssize_t len = b[0].len < b[1].len ? b[0].len : b[1].len;
-    if (off < 0 || off + 2 * n_sub >= len / (Py_ssize_t)sizeof(double)) {
+    Py_ssize_t len = b[0].n < b[1].n ? b[0].n : b[1].n;
+    if (off < 0 || off + 2 * n_sub >= len) {
         PyErr_Format(PyExc_IndexError, "%s: forcing span out of range", fn);
-        release(b, 2);
         return NULL;
     }
-    const double *dz = (const double *)b[0].buf, *dm = (const double *)b[1].buf;
+    const double *dz = b[0].v, *dm = b[1].v;
     const double h = s[S_step], hh = 0.5 * h, h6 = h / 6.0;
     const double z_low = -s[S_foil_depth], z_max = s[S_max_heave], th_max = s[S_max_pitch];
     double z = x[0], th = x[1], w = x[2], q = x[3];
@@ -250,7 +261,6 @@ k_advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         Py_XDECREF(valid);
         Py_XDECREF(bad);
     }
-    release(b, 2);
     return result;
 }
 
@@ -270,21 +280,15 @@ k_outputs(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_ssize_t off = PyNumber_AsSsize_t(args[11], PyExc_OverflowError);
     if (off == -1 && PyErr_Occurred())
         return NULL;
-    Py_buffer b[2];
-    if (doubles(args[9], &b[0], 0, fn, "dz") < 0)
+    Doubles b[2];
+    if (doubles(args[9], &b[0], 0, fn, "dz") < 0 || doubles(args[10], &b[1], 0, fn, "dm") < 0)
         return NULL;
-    if (doubles(args[10], &b[1], 0, fn, "dm") < 0) {
-        release(b, 1);
-        return NULL;
-    }
-    Py_ssize_t len = b[0].len < b[1].len ? b[0].len : b[1].len;
-    if (off < 0 || off >= len / (Py_ssize_t)sizeof(double)) {
+    Py_ssize_t len = b[0].n < b[1].n ? b[0].n : b[1].n;
+    if (off < 0 || off >= len) {
         PyErr_Format(PyExc_IndexError, "%s: forcing index out of range", fn);
-        release(b, 2);
         return NULL;
     }
-    double dz = ((const double *)b[0].buf)[off], dm = ((const double *)b[1].buf)[off];
-    release(b, 2);
+    double dz = b[0].v[off], dm = b[1].v[off];
     double z = x[0], theta = x[1], w = x[2], q = x[3];
     double w_dot, q_dot, f[6];
     body_accelerations(c, z, theta, w, q, d_f, d_a, dz, dm, &w_dot, &q_dot);
@@ -331,26 +335,20 @@ k_wave_grid(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_ssize_t count = PyNumber_AsSsize_t(args[3], PyExc_OverflowError);
     if (PyErr_Occurred())
         return NULL;
-    Py_buffer b[6];
+    Doubles b[6];
     for (int i = 0; i < 6; i++)
-        if (doubles(args[4 + i], &b[i], i >= 4, fn, names[i]) < 0) {
-            release(b, i);
+        if (doubles(args[4 + i], &b[i], i >= 4, fn, names[i]) < 0)
             return NULL;
-        }
-    Py_ssize_t n = b[0].len / (Py_ssize_t)sizeof(double);
-    Py_ssize_t k = n > 0 ? b[1].len / (Py_ssize_t)sizeof(double) / n : 0;
-    if (start < 0 || count < 0 || n < 1 || k < 1 || k > GRID_MAX_TABLE
-        || b[1].len != n * k * (Py_ssize_t)sizeof(double) || b[2].len != b[1].len
-        || b[3].len != 4 * n * (Py_ssize_t)sizeof(double)
-        || b[4].len < count * (Py_ssize_t)sizeof(double)
-        || b[5].len < count * (Py_ssize_t)sizeof(double)) {
+    Py_ssize_t n = b[0].n;
+    Py_ssize_t k = n > 0 ? b[1].n / n : 0;
+    if (start < 0 || count < 0 || n < 1 || k < 1 || k > GRID_MAX_TABLE || b[1].n != n * k
+        || b[2].n != b[1].n || b[3].n != 4 * n || b[4].n < count || b[5].n < count) {
         PyErr_Format(PyExc_ValueError, "%s: inconsistent sizes", fn);
-        release(b, 6);
         return NULL;
     }
-    const double *we = b[0].buf, *tre = b[1].buf, *tim = b[2].buf, *g = b[3].buf;
+    const double *we = b[0].v, *tre = b[1].v, *tim = b[2].v, *g = b[3].v;
     const double *gzr = g, *gzi = g + n, *gmr = g + 2 * n, *gmi = g + 3 * n;
-    double *out_z = b[4].buf, *out_m = b[5].buf;
+    double *out_z = b[4].v, *out_m = b[5].v;
     double acc_z[GRID_MAX_TABLE], acc_m[GRID_MAX_TABLE];
     Py_ssize_t end = start + count;
     for (Py_ssize_t a = start / k; a * k < end; a++) {
@@ -378,7 +376,6 @@ k_wave_grid(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
             }
         }
     }
-    release(b, 6);
     Py_RETURN_NONE;
 }
 
@@ -394,21 +391,17 @@ k_phase_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (sine < 0)
         return NULL;
     PyObject *objs[5] = {args[0], args[1], args[2], args[3], args[5]};
-    Py_buffer b[5];
+    Doubles b[5];
     for (int i = 0; i < 5; i++)
-        if (doubles(objs[i], &b[i], i == 4, fn, names[i]) < 0) {
-            release(b, i);
+        if (doubles(objs[i], &b[i], i == 4, fn, names[i]) < 0)
             return NULL;
-        }
-    Py_ssize_t nt = b[0].len / (Py_ssize_t)sizeof(double);
-    Py_ssize_t n = b[1].len / (Py_ssize_t)sizeof(double);
-    if (b[2].len != b[1].len || b[3].len != b[1].len || b[4].len != b[0].len) {
+    Py_ssize_t nt = b[0].n, n = b[1].n;
+    if (b[2].n != n || b[3].n != n || b[4].n != nt) {
         PyErr_Format(PyExc_ValueError, "%s: inconsistent sizes", fn);
-        release(b, 5);
         return NULL;
     }
-    const double *t = b[0].buf, *we = b[1].buf, *off = b[2].buf, *amp = b[3].buf;
-    double *out = b[4].buf;
+    const double *t = b[0].v, *we = b[1].v, *off = b[2].v, *amp = b[3].v;
+    double *out = b[4].v;
     for (Py_ssize_t i = 0; i < nt; i++) {
         double s = 0.0;
         for (Py_ssize_t j = 0; j < n; j++) {
@@ -417,7 +410,6 @@ k_phase_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         }
         out[i] = s;
     }
-    release(b, 5);
     Py_RETURN_NONE;
 }
 
@@ -456,10 +448,8 @@ names_tuple(const char *const *names, Py_ssize_t count)
     PyObject *t = PyTuple_New(count);
     for (Py_ssize_t i = 0; t != NULL && i < count; i++) {
         PyObject *s = PyUnicode_FromString(names[i]);
-        if (s == NULL)
+        if (s == NULL || PyTuple_SetItem(t, i, s) < 0) /* steals s */
             Py_CLEAR(t);
-        else
-            PyTuple_SET_ITEM(t, i, s);
     }
     return t;
 }

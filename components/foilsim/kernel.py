@@ -7,6 +7,11 @@ built from another version of ``_kernel.c`` (its recorded source sha256 differs 
 next to it). ``make venv`` builds it (``python -m foilcosim.nativebuild``), as do ``make fmus``
 and every target that needs the venv. The parameter layouts are checked where they are packed
 (foilsim.plant: ``KERNEL.COEFFICIENTS`` and ``KERNEL.SETTINGS`` against the dataclass fields).
+
+The extension is built on the stable ABI (``_kernel.abi3.so``, CPython >= 3.10), where no
+buffer protocol exists: its array arguments are the bytes of contiguous native float64 values,
+``bytes`` or ``bytearray`` for an input (:func:`doubles`) and a ``bytearray`` for an output
+(:func:`out_doubles`, with a numpy view of it), so the values pass unchanged, bit for bit.
 """
 
 from __future__ import annotations
@@ -14,7 +19,22 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-__all__ = ["KERNEL"]
+import numpy as np
+
+__all__ = ["KERNEL", "doubles", "out_doubles"]
+
+
+def doubles(values) -> bytes:
+    """``values`` as the kernel reads an input array: the bytes of their contiguous float64
+    values (native order; a copy, made once per fixed array by the callers)."""
+    return np.ascontiguousarray(values, dtype=np.float64).tobytes()
+
+
+def out_doubles(count: int) -> tuple[bytearray, np.ndarray]:
+    """An output array of ``count`` float64 values for the kernel: (the bytearray the kernel
+    writes, the numpy array that views it)."""
+    buffer = bytearray(8 * count)
+    return buffer, np.frombuffer(buffer, dtype=np.float64)
 
 _BUILD = ("build it with `make venv` (or `python -m foilcosim.nativebuild` from the repository "
           "root, with PYTHONPATH=harness); it needs a C compiler and the Python headers")

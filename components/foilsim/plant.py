@@ -47,7 +47,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from foilsim.kernel import KERNEL
+from foilsim.kernel import KERNEL, doubles
 from foilsim.pairs import fast_pair
 
 __all__ = [
@@ -397,7 +397,7 @@ class PlantModel:
         self._eblock = None
         self._n_sub_last = 0
         self._flap_key = self._flap = None  # nominal coefficients -> their flap matrix, flat
-        self._zeros = np.zeros(0)
+        self._zeros = b""  # calm water's forcing, as the kernel reads it
         self._settings = (None, None, b"")  # (limits, h, kernel settings)
         self.reset()
 
@@ -424,10 +424,11 @@ class PlantModel:
         self.k = int(state["k"])
 
     # -- dynamics --------------------------------------------------------------------------------
-    def _forcing_arrays(self, m: int, count: int) -> tuple[np.ndarray, np.ndarray, int]:
+    def _forcing_arrays(self, m: int, count: int) -> tuple[bytes, bytes, int]:
         """Forcing at the half-step times t0 + (m + j) h/2, j = 0 .. count - 1.
 
-        Returns (dZ array, dM array, offset): the values for j are at index offset + j. They
+        Returns (dZ, dM, offset), the arrays as the kernel reads them (float64 bytes,
+        :func:`foilsim.kernel.doubles`): the values for j are at index offset + j. They
         come from a block of :data:`FORCING_BLOCK` half steps evaluated in one call and cached,
         keyed by half-step index: of ``forcing_grid`` when given, else of ``forcing`` at the
         times t0 + (integer index) * (h/2). Both are pure functions of time (of the grid index)
@@ -437,28 +438,27 @@ class PlantModel:
         forcing = self.forcing if grid is None else grid
         if forcing is None:
             zeros = self._zeros
-            if len(zeros) < count:
-                zeros = self._zeros = np.zeros(count)
+            if len(zeros) < 8 * count:
+                zeros = self._zeros = bytes(8 * count)
             return zeros, zeros, 0
         blk = self._fblock
         if blk is not None and blk[1] is forcing:
             start = blk[0]
-            if start <= m and m + count <= start + len(blk[2]):
+            if start <= m and m + count <= start + blk[4]:
                 return blk[2], blk[3], m - start
         blk = self._new_block(forcing, grid, m, count)
         return blk[2], blk[3], 0
 
     def _new_block(self, forcing, grid, m: int, count: int) -> tuple:
-        """Evaluate and cache the forcing block from half step m: (m, forcing, dZ array, dM
-        array), contiguous float64 (as the kernel reads them)."""
+        """Evaluate and cache the forcing block from half step m: (m, forcing, dZ, dM, number
+        of values), dZ and dM as the kernel reads them (:func:`foilsim.kernel.doubles`)."""
         n = max(count, FORCING_BLOCK)
         if grid is not None:
             dz, dm = grid(self.t0, 0.5 * self.h, m, n)
         else:
             dz, dm = forcing(self.t0 + (m + np.arange(n)) * (0.5 * self.h))
-        dz = np.ascontiguousarray(dz, dtype=np.float64)
-        dm = np.ascontiguousarray(dm, dtype=np.float64)
-        blk = self._fblock = (m, forcing, dz, dm)
+        dz, dm = doubles(dz), doubles(dm)
+        blk = self._fblock = (m, forcing, dz, dm, min(len(dz), len(dm)) // 8)
         return blk
 
     def _elevation_at(self, k: int) -> float:

@@ -75,7 +75,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foilsim.kernel import KERNEL
+from foilsim.kernel import KERNEL, doubles, out_doubles
 
 __all__ = ["GRAVITY", "GRID_TABLE", "SeaState", "WaveField", "ittc_spectrum",
            "ittc_peak_frequency"]
@@ -335,6 +335,10 @@ class WaveField:
         self._gain_floats = ((-a1 * pf, -a1 * pa),
                              (a1 * pf * self.rho_fore, -a1 * pa * self.rho_aft))
         self.moment_scale = float(sea.moment_scale)  # applied to dM after the sum: scale 1 exact
+        # the fixed arrays as the kernel reads them (foilsim.kernel.doubles)
+        self._kernel_omega_e = doubles(self.omega_e)
+        self._kernel_psi = [doubles(row) for row in self._psi]
+        self._kernel_vel_amp = doubles(self._vel_amp)
 
     # -- helpers ---------------------------------------------------------------------------------
     # Scalars go through the same array code as arrays (a 1-element batch), so a value at time t
@@ -369,11 +373,12 @@ class WaveField:
     def _phase_sum(self, tt: np.ndarray, offset: np.ndarray, amp: np.ndarray,
                    sine: bool) -> np.ndarray:
         """sum_j amp_j trig(omega_e,j t + offset_j) for every t of tt (trig = sin or cos), in
-        the kernel (``phase_sums``: j in order); an array of the shape of tt."""
-        flat = np.ascontiguousarray(tt, dtype=np.float64).reshape(-1)
-        out = np.empty(flat.size)
-        KERNEL.phase_sums(flat, self.omega_e, np.ascontiguousarray(offset, dtype=np.float64),
-                          np.ascontiguousarray(amp, dtype=np.float64), sine, out)
+        the kernel (``phase_sums``: j in order); an array of the shape of tt. ``offset`` and
+        ``amp``: arrays, or their :func:`foilsim.kernel.doubles` bytes."""
+        buffer, out = out_doubles(tt.size)
+        KERNEL.phase_sums(doubles(tt), self._kernel_omega_e,
+                          offset if type(offset) is bytes else doubles(offset),
+                          amp if type(amp) is bytes else doubles(amp), sine, buffer)
         return out.reshape(tt.shape)
 
     # -- outputs ---------------------------------------------------------------------------------
@@ -501,15 +506,17 @@ class WaveField:
         if grid is None or grid[0] != dt:
             grid = self._grid = self._grid_tables(dt)
         _, table_re, table_im, gains = grid
-        dz, dm = np.empty(count), np.empty(count)
-        KERNEL.wave_grid(t0, dt, start, count, self.omega_e, table_re, table_im, gains, dz, dm)
+        (out_dz, dz), (out_dm, dm) = out_doubles(count), out_doubles(count)
+        KERNEL.wave_grid(t0, dt, start, count, self._kernel_omega_e, table_re, table_im, gains,
+                         out_dz, out_dm)
         scale = getattr(self, "moment_scale", 1.0)
         return dz, (dm if scale == 1.0 else scale * dm)
 
     def _grid_tables(self, dt: float):
         """(dt, Re T2, Im T2, gains) of :meth:`disturbance_grid`: the table T2[b]_j =
         exp(i omega_e,j b dt) stored [j][b] (b fastest) and the gains [Re Gz, Im Gz, Re Gm,
-        Im Gm] (each N), all with ``math.cos``/``math.sin`` and real products."""
+        Im Gm] (each N), all with ``math.cos``/``math.sin`` and real products; the three
+        arrays as the kernel reads them (:func:`foilsim.kernel.doubles`)."""
         k, n = GRID_TABLE, self.omega.size
         args = [(b * dt) * w for w in self.omega_e.tolist() for b in range(k)]
         table_re = np.array([math.cos(a) for a in args]).reshape(n, k)
@@ -523,14 +530,15 @@ class WaveField:
         gains = []
         for g_f, g_a in ((gzf, gza), (gmf, gma)):
             gains += [-(g_f * q_re[0] + g_a * q_re[1]), -(g_f * q_im[0] + g_a * q_im[1])]
-        return dt, table_re, table_im, np.concatenate(gains)
+        return dt, doubles(table_re), doubles(table_im), doubles(np.concatenate(gains))
 
     def _foil_velocities(self, tt: np.ndarray) -> np.ndarray:
         if self.calm:
             return np.zeros(tt.shape + (2,))
         w = np.empty(tt.shape + (2,))
         for i in range(2):
-            w[..., i] = -self._phase_sum(tt, self._psi[i], self._vel_amp, sine=True)
+            w[..., i] = -self._phase_sum(tt, self._kernel_psi[i], self._kernel_vel_amp,
+                                         sine=True)
         return w
 
     def disturbance(self, t):

@@ -25,8 +25,12 @@
  *   - fmi2Fatal only when the slave object is lost (fmi2Reset failed to construct a new one).
  * Messages with status Warning or worse are always passed to the logger (so a host that only
  * prints what it receives shows them); OK messages only with logging on and the category on.
+ * fmi2Instantiate checks resources/requirements.txt in the running Python before it imports the
+ * slave module (requirements.c): a missing or too old package is an fmi2Error message naming
+ * it, the Python looked in and the pip command, and fmi2Instantiate returns NULL.
  * This file: logging, failures, instantiation and the call sequence; fmi2values.c the value
- * access, fmi2state.c FMU state and status queries, pyhost.c the interpreter.
+ * access, fmi2state.c FMU state and status queries, pyhost.c and pyhost_start.c the
+ * interpreter, requirements.c the requirements check.
  */
 #define _GNU_SOURCE
 #include "instance.h"
@@ -103,7 +107,7 @@ void drain_log(Inst *in)
     if (!name_log_queue) name_log_queue = PyUnicode_InternFromString("log_queue");
     if (in->dict && name_log_queue) { /* the usual case, an empty list in the slave's dict */
         PyObject *q = PyDict_GetItemWithError(in->dict, name_log_queue); /* borrowed */
-        if (q && PyList_CheckExact(q) && PyList_GET_SIZE(q) == 0) return;
+        if (q && PyList_CheckExact(q) && PyList_Size(q) == 0) return;
         PyErr_Clear();
     }
     PyObject *queue = name_log_queue ? PyObject_GetAttr(in->slave, name_log_queue) : NULL;
@@ -112,13 +116,18 @@ void drain_log(Inst *in)
         Py_XDECREF(queue);
         return;
     }
-    Py_ssize_t n = PyList_GET_SIZE(queue);
-    if (n == 0) { /* the usual case: nothing queued */
+    Py_ssize_t n = PyList_Size(queue);
+    if (n <= 0) { /* the usual case: nothing queued */
+        PyErr_Clear();
         Py_DECREF(queue);
         return;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *item = PyList_GET_ITEM(queue, i);
+        PyObject *item = PyList_GetItem(queue, i); /* borrowed */
+        if (!item) {
+            PyErr_Clear();
+            break;
+        }
         PyObject *st = PyObject_GetAttrString(item, "status");
         PyObject *cat = PyObject_GetAttrString(item, "category");
         PyObject *msg = PyObject_GetAttrString(item, "msg");
@@ -314,6 +323,8 @@ static int load_slave(Inst *in, const char *module_name)
     }
     in->slave = new_slave(in);
     if (!in->slave) return -1;
+    in->do_step = PyObject_GetAttrString(in->slave, "do_step");
+    if (!in->do_step) return -1;
     in->strings = PyList_New(0);
     if (!in->strings || build_vr_table(in) < 0) return -1;
     return 0;
@@ -365,7 +376,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     PyGILState_STATE gil = PyGILState_Ensure();
-    int rc = load_slave(in, module_name);
+    char *unmet = NULL;
+    int rc = requirements_problem(in->resources, &unmet); /* before the slave's imports */
+    if (rc > 0) {
+        logf_(in, fmi2Error, "%s: fmi2Instantiate: %s", in->model, unmet);
+        free(unmet);
+        PyGILState_Release(gil);
+        free(module_name);
+        free_inst(in);
+        return NULL;
+    }
+    if (rc == 0) rc = load_slave(in, module_name);
     if (rc < 0) {
         char *tb = NULL;
         char *text = pyhost_exception_text(&tb);
@@ -376,6 +397,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(text);
         free(tb);
         clear_fast_access(in);
+        Py_CLEAR(in->do_step);
         Py_CLEAR(in->slave);
         Py_CLEAR(in->cls);
         Py_CLEAR(in->strings);
@@ -400,6 +422,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!in) return;
     PyGILState_STATE gil = PyGILState_Ensure();
     clear_fast_access(in);
+    Py_CLEAR(in->do_step);
     Py_CLEAR(in->slave);
     Py_CLEAR(in->cls);
     Py_CLEAR(in->strings);
@@ -516,16 +539,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     in->live_fresh = 0;
     PyGILState_STATE gil = PyGILState_Ensure();
     /* do_step(t, h), or do_step(t, h, True) when this layer has checked the inputs' ranges
-     * (FoilSlave.native_tables); one vectorcall with an interned method name */
-    static PyObject *name_do_step = NULL;
-    if (!name_do_step) name_do_step = PyUnicode_InternFromString("do_step");
+     * (FoilSlave.native_tables); the slave's bound do_step, looked up once per slave */
     PyObject *t = PyFloat_FromDouble(currentCommunicationPoint);
     PyObject *h = PyFloat_FromDouble(communicationStepSize);
-    PyObject *args[4] = {in->slave, t, h, NULL};
-    size_t nargs = 3;
-    if (in->step_checks && inputs_in_range(in)) args[nargs++] = Py_True;
-    PyObject *ok = (name_do_step && t && h)
-                       ? PyObject_VectorcallMethod(name_do_step, args, nargs, NULL) : NULL;
+    PyObject *checked = (in->step_checks && inputs_in_range(in)) ? Py_True : NULL;
+    PyObject *ok = (t && h) ? PyObject_CallFunctionObjArgs(in->do_step, t, h, checked, NULL)
+                            : NULL;
     Py_XDECREF(t);
     Py_XDECREF(h);
     fmi2Status s = ok ? fmi2OK : py_fail(in, "fmi2DoStep");
@@ -567,8 +586,12 @@ fmi2Status fmi2Reset(fmi2Component c)
     if (!fresh) {
         s = py_fail(in, "fmi2Reset"); /* the old instance stays, in the error phase */
     } else {
-        Py_SETREF(in->slave, fresh);
-        if (build_vr_table(in) < 0) {
+        PyObject *old = in->slave;
+        in->slave = fresh;
+        Py_DECREF(old);
+        Py_CLEAR(in->do_step);
+        in->do_step = PyObject_GetAttrString(in->slave, "do_step");
+        if (!in->do_step || build_vr_table(in) < 0) {
             s = py_fail(in, "fmi2Reset");
             in->phase = PH_FATAL;
             s = fmi2Fatal;

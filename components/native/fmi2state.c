@@ -39,7 +39,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     PyObject *state = NULL;
     fmi2Status s = call_method(in, "fmi2GetFMUstate", &state, "_get_fmu_state", "()");
     if (s == fmi2OK) {
-        Py_XSETREF(box->state, state);
+        Py_XDECREF(box->state);
+        box->state = state;
         memcpy(box->magic, STATE_MAGIC, 8);
         box->phase = in->phase;
         box->terminated = in->terminated;
@@ -110,7 +111,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
                     in->model);
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *bytes = state_bytes(in, "fmi2SerializedFMUstateSize", box);
-    if (bytes) *size = HEADER_SIZE + (size_t)PyBytes_GET_SIZE(bytes);
+    if (bytes) *size = HEADER_SIZE + (size_t)PyBytes_Size(bytes);
     Py_XDECREF(bytes);
     PyGILState_Release(gil);
     return bytes ? fmi2OK : fmi2Error;
@@ -127,7 +128,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *bytes = state_bytes(in, "fmi2SerializeFMUstate", box);
     fmi2Status s = bytes ? fmi2OK : fmi2Error;
-    size_t need = bytes ? HEADER_SIZE + (size_t)PyBytes_GET_SIZE(bytes) : 0;
+    size_t need = bytes ? HEADER_SIZE + (size_t)PyBytes_Size(bytes) : 0;
     if (bytes && size < need) {
         s = fail(in, "%s: fmi2SerializeFMUstate: buffer of %zu bytes, the state needs %zu "
                  "(fmi2SerializedFMUstateSize)", in->model, size, need);
@@ -136,7 +137,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
         memcpy(serializedState + 8, &box->phase, 4);
         memcpy(serializedState + 12, &box->terminated, 4);
         memcpy(serializedState + 16, &box->time, 8);
-        memcpy(serializedState + HEADER_SIZE, PyBytes_AS_STRING(bytes), need - HEADER_SIZE);
+        memcpy(serializedState + HEADER_SIZE, PyBytes_AsString(bytes), need - HEADER_SIZE);
     }
     Py_XDECREF(bytes);
     PyGILState_Release(gil);

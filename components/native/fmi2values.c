@@ -86,7 +86,8 @@ static int fill_keys(Inst *in, PyObject *mapping, PyObject ***keys)
         if (r >= in->n_vr || in->vr_type[r] != T_REAL) continue; /* not a Real: Python path */
         Py_INCREF(name);
         PyUnicode_InternInPlace(&name);
-        Py_XSETREF((*keys)[r], name);
+        Py_XDECREF((*keys)[r]);
+        (*keys)[r] = name;
     }
     return 0;
 }
@@ -103,17 +104,18 @@ static int fill_live(Inst *in, PyObject *live)
                         "(refresh callable, value references)");
         return -1;
     }
-    PyObject *seq = PySequence_Fast(vrs, "native_tables(): live value references");
-    if (!seq) return -1;
+    Py_ssize_t n = PySequence_Size(vrs);
+    if (n < 0) return -1;
     in->is_live = calloc(in->n_vr ? in->n_vr : 1, 1);
     int rc = in->is_live ? 0 : -1;
     if (rc < 0) PyErr_NoMemory();
-    for (Py_ssize_t i = 0; rc == 0 && i < PySequence_Fast_GET_SIZE(seq); i++) {
-        size_t r = PyLong_AsSize_t(PySequence_Fast_GET_ITEM(seq, i));
+    for (Py_ssize_t i = 0; rc == 0 && i < n; i++) {
+        PyObject *item = PySequence_GetItem(vrs, i);
+        size_t r = item ? PyLong_AsSize_t(item) : (size_t)-1;
+        Py_XDECREF(item);
         if (r == (size_t)-1 && PyErr_Occurred()) rc = -1;
         else if (r < in->n_vr) in->is_live[r] = 1;
     }
-    Py_DECREF(seq);
     if (rc == 0) in->refresh = Py_NewRef(refresh);
     return rc;
 }
@@ -128,7 +130,7 @@ static int build_fast_access(Inst *in)
     PyObject *tables = PyObject_CallMethod(in->slave, "native_tables", NULL);
     if (!tables) return -1;
     int rc = -1;
-    if (!PyTuple_Check(tables) || PyTuple_GET_SIZE(tables) != 4) {
+    if (!PyTuple_Check(tables) || PyTuple_Size(tables) != 4) {
         PyErr_SetString(PyExc_TypeError, "native_tables() must return a 4-tuple");
         goto done;
     }
@@ -137,33 +139,34 @@ static int build_fast_access(Inst *in)
         if (in->dict) PyErr_SetString(PyExc_TypeError, "the slave's __dict__ is not a dict");
         goto done;
     }
-    if (fill_keys(in, PyTuple_GET_ITEM(tables, 0), &in->get_key) < 0 ||
-        fill_keys(in, PyTuple_GET_ITEM(tables, 1), &in->set_key) < 0 ||
-        fill_live(in, PyTuple_GET_ITEM(tables, 3)) < 0)
+    if (fill_keys(in, PyTuple_GetItem(tables, 0), &in->get_key) < 0 ||
+        fill_keys(in, PyTuple_GetItem(tables, 1), &in->set_key) < 0 ||
+        fill_live(in, PyTuple_GetItem(tables, 3)) < 0)
         goto done;
-    PyObject *bounds = PyTuple_GET_ITEM(tables, 2);
+    PyObject *bounds = PyTuple_GetItem(tables, 2); /* borrowed */
     if (bounds != Py_None) {
-        PyObject *seq = PySequence_Fast(bounds, "native_tables(): input bounds not a sequence");
-        if (!seq) goto done;
-        size_t n = (size_t)PySequence_Fast_GET_SIZE(seq);
+        Py_ssize_t count = PySequence_Size(bounds);
+        if (count < 0) goto done;
+        size_t n = (size_t)count;
         in->bound_key = calloc(n ? n : 1, sizeof(PyObject *));
         in->bound_lo = calloc(n ? n : 1, sizeof(double));
         in->bound_hi = calloc(n ? n : 1, sizeof(double));
         int ok = in->bound_key && in->bound_lo && in->bound_hi;
         for (size_t i = 0; ok && i < n; i++) {
-            PyObject *item = PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i);
+            PyObject *item = PySequence_GetItem(bounds, (Py_ssize_t)i);
             PyObject *name = NULL, *lo = NULL, *hi = NULL;
-            ok = PyTuple_Check(item) && PyArg_ParseTuple(item, "UOO", &name, &lo, &hi) &&
-                 PyFloat_CheckExact(lo) && PyFloat_CheckExact(hi);
-            if (!ok) break;
-            Py_INCREF(name);
-            PyUnicode_InternInPlace(&name);
-            in->bound_key[i] = name;
-            in->bound_lo[i] = PyFloat_AS_DOUBLE(lo);
-            in->bound_hi[i] = PyFloat_AS_DOUBLE(hi);
-            in->n_bounds = i + 1;
+            ok = item && PyTuple_Check(item) && PyArg_ParseTuple(item, "UOO", &name, &lo, &hi)
+                 && PyFloat_CheckExact(lo) && PyFloat_CheckExact(hi);
+            if (ok) {
+                Py_INCREF(name);
+                PyUnicode_InternInPlace(&name);
+                in->bound_key[i] = name;
+                in->bound_lo[i] = PyFloat_AsDouble(lo);
+                in->bound_hi[i] = PyFloat_AsDouble(hi);
+                in->n_bounds = i + 1;
+            }
+            Py_XDECREF(item);
         }
-        Py_DECREF(seq);
         if (!ok) {
             if (!PyErr_Occurred())
                 PyErr_SetString(PyExc_TypeError, "native_tables(): input bounds must be "
@@ -187,7 +190,7 @@ int inputs_in_range(Inst *in)
             PyErr_Clear();
             return 0;
         }
-        double d = PyFloat_AS_DOUBLE(v);
+        double d = PyFloat_AsDouble(v); /* an exact float: cannot fail */
         if (!(in->bound_lo[i] <= d && d <= in->bound_hi[i])) return 0;
     }
     return 1;
@@ -207,10 +210,11 @@ int build_vr_table(Inst *in)
         classes[t] = PyObject_GetAttrString(variables, TYPE_CLASS[t]);
         if (!classes[t]) rc = -1;
     }
-    Py_ssize_t n = items ? PyList_GET_SIZE(items) : 0;
+    Py_ssize_t n = items ? PyList_Size(items) : 0;
     size_t max_vr = 0;
     for (Py_ssize_t i = 0; rc == 0 && i < n; i++) {
-        unsigned long vr = PyLong_AsUnsignedLong(PyTuple_GET_ITEM(PyList_GET_ITEM(items, i), 0));
+        PyObject *key = PyTuple_GetItem(PyList_GetItem(items, i), 0); /* borrowed */
+        unsigned long vr = key ? PyLong_AsUnsignedLong(key) : 0;
         if (PyErr_Occurred() || vr > 100000000UL) rc = -1;
         else if (vr + 1 > max_vr) max_vr = vr + 1;
     }
@@ -221,9 +225,10 @@ int build_vr_table(Inst *in)
         if (!in->vr_type || !in->vr_name) rc = -1;
     }
     for (Py_ssize_t i = 0; rc == 0 && i < n; i++) {
-        PyObject *pair = PyList_GET_ITEM(items, i);
-        size_t vr = PyLong_AsUnsignedLong(PyTuple_GET_ITEM(pair, 0));
-        PyObject *var = PyTuple_GET_ITEM(pair, 1);
+        PyObject *pair = PyList_GetItem(items, i); /* borrowed, checked above */
+        size_t vr = PyLong_AsUnsignedLong(PyTuple_GetItem(pair, 0));
+        PyObject *var = PyTuple_GetItem(pair, 1);
+        if (!var) { rc = -1; break; }
         for (int t = T_REAL; t <= T_STRING; t++) {
             int is = PyObject_IsInstance(var, classes[t]);
             if (is < 0) { rc = -1; break; }
@@ -268,7 +273,7 @@ static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr)
     for (size_t i = 0; list && i < nvr; i++) {
         PyObject *v = PyLong_FromUnsignedLong(vr[i]);
         if (!v) { Py_CLEAR(list); break; }
-        PyList_SET_ITEM(list, (Py_ssize_t)i, v);
+        PyList_SetItem(list, (Py_ssize_t)i, v); /* steals v; cannot fail on a new list */
     }
     return list;
 }
@@ -311,14 +316,6 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
     if (type == T_REAL && all_direct(in->set_key, vr, nvr)) { /* set_real's dict[name] = v */
         const fmi2Real *v = values;
         for (size_t i = 0; i < nvr; i++) {
-            /* a float that only the dict references (refcount 1) takes the new value in
-             * place: nothing else can see it change, and no float is allocated per input */
-            PyObject *old = PyDict_GetItemWithError(in->dict, in->set_key[vr[i]]); /* borrowed */
-            if (old && PyFloat_CheckExact(old) && Py_REFCNT(old) == 1) {
-                ((PyFloatObject *)old)->ob_fval = v[i];
-                continue;
-            }
-            PyErr_Clear();
             PyObject *f = PyFloat_FromDouble(v[i]);
             int bad = !f || PyDict_SetItem(in->dict, in->set_key[vr[i]], f) < 0;
             Py_XDECREF(f);
@@ -335,7 +332,7 @@ static fmi2Status set_values(fmi2Component c, const char *fn, const char *method
     for (size_t i = 0; refs && vals && i < nvr; i++) {
         PyObject *v = value_item(type, values, i);
         if (!v) { Py_CLEAR(vals); break; }
-        PyList_SET_ITEM(vals, (Py_ssize_t)i, v);
+        PyList_SetItem(vals, (Py_ssize_t)i, v); /* steals v */
     }
     PyObject *res = (refs && vals) ? PyObject_CallMethod(in->slave, method, "(OO)", refs, vals)
                                    : NULL;
@@ -379,7 +376,7 @@ static int store_item(Inst *in, int type, PyObject *item, void *values, size_t i
             Py_XDECREF(bytes);
             return -1;
         }
-        ((fmi2String *)values)[i] = PyBytes_AS_STRING(bytes);
+        ((fmi2String *)values)[i] = PyBytes_AsString(bytes); /* kept alive by in->strings */
         Py_DECREF(bytes);
         return 0;
     }
@@ -417,11 +414,11 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
             PyObject *f = PyDict_GetItemWithError(in->dict, in->get_key[vr[i]]); /* borrowed */
             if (!f) break; /* a missing attribute: get_real raises its error */
             if (PyFloat_CheckExact(f)) {
-                v[i] = PyFloat_AS_DOUBLE(f);
+                v[i] = PyFloat_AsDouble(f); /* an exact float: cannot fail */
             } else {
                 PyObject *g = PyNumber_Float(f);
                 if (!g) break;
-                v[i] = PyFloat_AS_DOUBLE(g);
+                v[i] = PyFloat_AsDouble(g);
                 Py_DECREF(g);
             }
         }
@@ -435,15 +432,16 @@ static fmi2Status get_values(fmi2Component c, const char *fn, const char *method
             return status;
         }
     }
-    if (type == T_STRING) PyList_SetSlice(in->strings, 0, PyList_GET_SIZE(in->strings), NULL);
+    if (type == T_STRING) PyList_SetSlice(in->strings, 0, PyList_Size(in->strings), NULL);
     PyObject *refs = vr_list(vr, nvr);
     PyObject *res = refs ? PyObject_CallMethod(in->slave, method, "(O)", refs) : NULL;
-    PyObject *seq = res ? PySequence_Fast(res, "the slave's getter must return a sequence") : NULL;
-    if (seq && (size_t)PySequence_Fast_GET_SIZE(seq) != nvr)
+    /* the getter's values as a list (pythonfmu returns one; any other sequence is copied) */
+    PyObject *seq = !res ? NULL : PyList_CheckExact(res) ? Py_NewRef(res) : PySequence_List(res);
+    if (seq && (size_t)PyList_Size(seq) != nvr)
         PyErr_Format(PyExc_ValueError, "%s returned %zd values for %zu value references",
-                     method, PySequence_Fast_GET_SIZE(seq), nvr);
+                     method, PyList_Size(seq), nvr);
     for (size_t i = 0; seq && !PyErr_Occurred() && i < nvr; i++)
-        if (store_item(in, type, PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i), values, i) < 0)
+        if (store_item(in, type, PyList_GetItem(seq, (Py_ssize_t)i), values, i) < 0)
             break;
     if (!seq || PyErr_Occurred()) status = py_fail(in, fn);
     else drain_log(in);

@@ -21,6 +21,7 @@ typedef struct {
     Phase phase;
     double time;          /* end of the last successful step (start time before any) */
     PyObject *cls, *slave;
+    PyObject *do_step;    /* the slave's bound do_step */
     PyObject *strings;    /* keeps the UTF-8 bytes behind the last fmi2GetString alive */
     size_t n_vr;
     unsigned char *vr_type;
@@ -72,5 +73,10 @@ int build_vr_table(Inst *in);
 void clear_vr_table(Inst *in);
 void clear_fast_access(Inst *in);
 int inputs_in_range(Inst *in);
+
+/* requirements.c: resources/requirements.txt against the running Python. 0: every line met
+ * (or no file); 1: *message (malloc'ed) says what is missing and how to install it; -1: a
+ * Python exception. GIL held. */
+int requirements_problem(const char *resources, char **message);
 
 #endif

@@ -14,10 +14,14 @@ interpreter for C hosts (docs/model.md section 11): the Python prefix (default P
 its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
 ``$VIRTUAL_ENV``'s site-packages).
 
+Every file of the layer but ``pyhost_start.c`` (the interpreter start, PyConfig) uses only
+the limited API of CPython 3.10 (``-DPy_LIMITED_API=0x030A0000``, :data:`LIMITED_API`).
+
 ``make venv`` (``python -m foilcosim.nativebuild``) and ``make fmus`` compile the core's C
 kernel (``components/foilsim/_kernel.c``, the CPython extension ``foilsim._kernel``: the plant's
-RK4 and the wave sums, :func:`build_plant_kernel`) into the core package, so that the in-process
-loop and the FMUs (which bundle ``foilsim/``) use it; foilsim cannot be imported without it.
+RK4 and the wave sums, :func:`build_plant_kernel`) on the stable ABI into the core package
+(``_kernel.abi3.so``), so that the in-process loop and the FMUs (which bundle ``foilsim/``) use
+it in any CPython >= 3.10; foilsim cannot be imported without it.
 
 It also builds, on first use, the master's round of FMI calls
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
@@ -43,6 +47,8 @@ NATIVE_SOURCES = ROOT / "components" / "native"
 BUILD_DIR = ROOT / "build" / "native"
 LIBRARY_NAME = "libfoilcosim-fmi2.so"
 CFLAGS = ("-O2", "-g", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden")
+LIMITED_API = "0x030A0000"
+"""Py_LIMITED_API of the layer and the plant kernel: the stable ABI of CPython 3.10."""
 
 
 @dataclass(frozen=True)
@@ -122,6 +128,7 @@ def compile_command(output: Path) -> tuple[list[str] | None, str]:
         return None, "this Python has no shared libpython to link against"
     cmd = [
         cc, *CFLAGS, "-shared", f"-I{NATIVE_SOURCES}", f"-I{fmi}", f"-I{include}",
+        f"-DPy_LIMITED_API={LIMITED_API}",  # pyhost_start.c alone undefines it (PyConfig)
         f"-DFOIL_PYTHON_HOME={_c_string(home)}",
         f"-DFOIL_SITE_PACKAGES={_c_string(site_packages)}",
         *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
@@ -210,26 +217,39 @@ reassociation (no -ffast-math), sin/cos from the C library as Python's math call
 
 
 def plant_kernel_path() -> Path:
-    """Where the core's C kernel goes: ``components/foilsim/_kernel<EXT_SUFFIX>``, inside the
-    core package, so that the FMUs (which bundle ``foilsim/``) carry it."""
-    return PLANT_KERNEL_SOURCE.with_name("_kernel" + sysconfig.get_config_var("EXT_SUFFIX"))
+    """Where the core's C kernel goes: ``components/foilsim/_kernel.abi3.so`` (built on the
+    stable ABI of CPython 3.10, imported by every CPython >= 3.10), inside the core package, so
+    that the FMUs (which bundle ``foilsim/``) carry it."""
+    return PLANT_KERNEL_SOURCE.with_name("_kernel.abi3.so")
+
+
+def _remove_other_kernels(module: Path) -> None:
+    """Delete other builds of the kernel next to ``module`` (``_kernel.cpython-3XX-....so``):
+    the import system prefers a version-tagged file to ``.abi3.so``, and the FMUs would bundle
+    it too."""
+    for other in module.parent.glob("_kernel.*.so"):
+        if other != module:
+            other.unlink(missing_ok=True)
 
 
 def build_plant_kernel() -> tuple[Path | None, str]:
     """Compile the core's C kernel (``components/foilsim/_kernel.c``, the CPython extension
-    module ``foilsim._kernel``: the plant's RK4 and the wave sums) for this interpreter, only
-    when its source or command changed; (module, reason) or (None, reason). The module records
-    the sha256 of its source (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
+    module ``foilsim._kernel``: the plant's RK4 and the wave sums) on the stable ABI
+    (``Py_LIMITED_API`` 3.10, with this interpreter's headers), only when its source or command
+    changed; (module, reason) or (None, reason). The module records the sha256 of its source
+    (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
     cc, include = _compiler()
     if cc is None:
         return None, include
     module = plant_kernel_path()
     source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
-    cmd = [cc, *PLANT_KERNEL_CFLAGS, f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared",
-           f"-I{include}", str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
+    cmd = [cc, *PLANT_KERNEL_CFLAGS, f"-DPy_LIMITED_API={LIMITED_API}",
+           f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared", f"-I{include}",
+           str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
     digest = hashlib.sha256("\0".join(cmd).encode()).hexdigest()
     stamp = BUILD_DIR / (module.name + ".sha256")
     try:
+        _remove_other_kernels(module)
         if module.exists() and stamp.exists() and stamp.read_text() == digest:
             return module, f"up to date ({Path(cc).name})"
         BUILD_DIR.mkdir(parents=True, exist_ok=True)

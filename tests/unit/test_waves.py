@@ -546,22 +546,26 @@ def test_disturbance_grid_calm_and_bad_arguments():
 
 
 def test_kernel_wave_sums_check_their_buffers():
-    # the kernel's sums read raw buffers: wrong sizes or dtypes are refused, never read past
-    from foilsim.kernel import KERNEL
+    # the kernel's sums read raw float64 bytes: wrong sizes or types are refused, never read past
+    from foilsim.kernel import KERNEL, doubles, out_doubles
 
     wf = field()
     _, t_re, t_im, gains = wf._grid_tables(5e-4)
-    out = np.empty(10)
+    we, out = doubles(wf.omega_e), out_doubles(10)[0]
     with pytest.raises(ValueError, match="wave_grid: inconsistent sizes"):
-        KERNEL.wave_grid(0.0, 5e-4, 0, 11, wf.omega_e, t_re, t_im, gains, out, out)
+        KERNEL.wave_grid(0.0, 5e-4, 0, 11, we, t_re, t_im, gains, out, out)
     with pytest.raises(ValueError, match="wave_grid: inconsistent sizes"):
-        KERNEL.wave_grid(0.0, 5e-4, 0, 10, wf.omega_e, t_re, t_im, gains[:-1], out, out)
-    with pytest.raises(TypeError, match="float64"):
-        KERNEL.phase_sums(np.zeros(3, np.float32), wf.omega_e, wf.phase, wf.amplitude, True,
-                          np.empty(3))
+        KERNEL.wave_grid(0.0, 5e-4, 0, 10, we, t_re, t_im, gains[:-8], out, out)
+    with pytest.raises(TypeError, match="omega_e must be bytes or a bytearray of float64"):
+        KERNEL.wave_grid(0.0, 5e-4, 0, 10, wf.omega_e, t_re, t_im, gains, out, out)
+    with pytest.raises(TypeError, match="out_dz must be a bytearray of float64"):
+        KERNEL.wave_grid(0.0, 5e-4, 0, 10, we, t_re, t_im, gains, bytes(80), out)
+    with pytest.raises(TypeError, match="times must be bytes or a bytearray of float64"):
+        KERNEL.phase_sums(doubles(np.zeros(3))[:-4], we, doubles(wf.phase),
+                          doubles(wf.amplitude), True, out_doubles(3)[0])
     with pytest.raises(ValueError, match="phase_sums: inconsistent sizes"):
-        KERNEL.phase_sums(np.zeros(3), wf.omega_e, wf.phase[:-1], wf.amplitude, True,
-                          np.empty(3))
+        KERNEL.phase_sums(doubles(np.zeros(3)), we, doubles(wf.phase[:-1]),
+                          doubles(wf.amplitude), True, out_doubles(3)[0])
 
 
 def test_spectrum_of_an_array_is_the_spectrum_of_each_element():
