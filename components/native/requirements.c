@@ -7,9 +7,11 @@
  * Version rule: the numeric components of the release, compared as integer tuples padded with
  * zeros: the leading "N(.N)*" of the version after an optional epoch "E!", so "1.26.4" >= "1.24"
  * (1, 26, 4) >= (1, 24, 0), and "2.0.0rc1" counts as its release (2, 0, 0); a version with no
- * leading number passes. The check is Python code compiled once per process from the string
- * below (no module of its own: nothing is added to sys.modules); a requirements text that
- * passed once is not checked again.
+ * leading number passes. The check is Python code compiled from the string below by each
+ * loaded copy of this library (no module of its own: nothing is added to sys.modules). A
+ * requirements text that passed once with the same sys.path is not looked up again in the
+ * process: the set sys._foilcosim_requirements_met remembers it for every copy of the layer
+ * (every FMU, every extraction of one), since the lookups cost about 1 ms per package.
  *
  * One unmet line or more: one message naming each line with "not installed" or the version
  * found, the Python looked in (sys.executable, sys.prefix) and the pip command that installs
@@ -22,7 +24,7 @@
 
 static const char CHECK_SOURCE[] =
     "import os, re, sys\n"
-    "_SATISFIED = set()\n"
+    "_MET = '_foilcosim_requirements_met'\n"
     "def _release(version):\n"
     "    m = re.match(r'\\s*(?:\\d+!)?(\\d+(?:\\.\\d+)*)', version)\n"
     "    return tuple(int(p) for p in m.group(1).split('.')) if m else None\n"
@@ -48,7 +50,9 @@ static const char CHECK_SOURCE[] =
     "            text = f.read()\n"
     "    except FileNotFoundError:\n"
     "        return None\n"
-    "    if text in _SATISFIED:\n"
+    "    met = sys.__dict__.setdefault(_MET, set())\n"
+    "    key = (text, tuple(sys.path))\n"
+    "    if key in met:\n"
     "        return None\n"
     "    from importlib import metadata\n"
     "    failed = []\n"
@@ -65,14 +69,15 @@ static const char CHECK_SOURCE[] =
     "        if m.group(2) and not _at_least(found, m.group(2)):\n"
     "            failed.append((line, 'version ' + found + ' found'))\n"
     "    if not failed:\n"
-    "        _SATISFIED.add(text)\n"
+    "        met.add(key)\n"
     "        return None\n"
-    "    unmet = '; '.join(req + ': ' + why for req, why in failed)\n"
+    "    unmet = ', '.join(req + ' (' + why + ')' for req, why in failed)\n"
     "    args = ' '.join(\"'\" + req + \"'\" for req, _ in failed)\n"
-    "    return ('the Python running this FMU lacks packages of resources/requirements.txt: '\n"
-    "            + unmet + '. Python looked in: sys.executable = ' + (sys.executable or '?')\n"
-    "            + ', sys.prefix = ' + sys.prefix + '. Install them with: '\n"
-    "            + _pip_python() + ' -m pip install ' + args)\n";
+    "    return ('the Python that runs this FMU lacks packages the FMU needs '\n"
+    "            '(resources/requirements.txt): ' + unmet + '. Python looked in: '\n"
+    "            + (sys.executable or '?') + ' (sys.executable), prefix ' + sys.prefix\n"
+    "            + ' (sys.prefix). Install them with: ' + _pip_python() + ' -m pip install '\n"
+    "            + args)\n";
 
 static PyObject *check_fn = NULL; /* the compiled check(resources); the GIL guards it */
 
