@@ -9,17 +9,20 @@
  * (1, 26, 4) >= (1, 24, 0), and "2.0.0rc1" counts as its release (2, 0, 0); a version with no
  * leading number passes. The check is Python code compiled from the string below by each
  * loaded copy of this library (no module of its own: nothing is added to sys.modules). A
- * requirements text that passed once with the same sys.path is not looked up again in the
- * process: the set sys._foilcosim_requirements_met remembers it for every copy of the layer
- * (every FMU, every extraction of one), since the lookups cost about 1 ms per package.
+ * requirements text that passed once is not looked up again in the process: the set
+ * sys._foilcosim_requirements_met remembers it for every copy of the layer (every FMU, every
+ * extraction of one; each adds its resources folder to sys.path), since the lookups cost about
+ * 1 ms per package.
  *
  * One unmet line or more: one message naming each line with "not installed" or the version
  * found, the Python looked in (sys.executable, sys.prefix) and the pip command that installs
  * them all with that Python (sys.executable; in a C host whose sys.executable is the host
  * program: $VIRTUAL_ENV/bin/python, else sys.prefix/bin/python3).
  */
+#define _GNU_SOURCE
 #include "instance.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 
 static const char CHECK_SOURCE[] =
@@ -51,8 +54,7 @@ static const char CHECK_SOURCE[] =
     "    except FileNotFoundError:\n"
     "        return None\n"
     "    met = sys.__dict__.setdefault(_MET, set())\n"
-    "    key = (text, tuple(sys.path))\n"
-    "    if key in met:\n"
+    "    if text in met:\n"
     "        return None\n"
     "    from importlib import metadata\n"
     "    failed = []\n"
@@ -69,7 +71,7 @@ static const char CHECK_SOURCE[] =
     "        if m.group(2) and not _at_least(found, m.group(2)):\n"
     "            failed.append((line, 'version ' + found + ' found'))\n"
     "    if not failed:\n"
-    "        met.add(key)\n"
+    "        met.add(text)\n"
     "        return None\n"
     "    unmet = ', '.join(req + ' (' + why + ')' for req, why in failed)\n"
     "    args = ' '.join(\"'\" + req + \"'\" for req, _ in failed)\n"
@@ -104,9 +106,40 @@ static PyObject *compile_check(void)
     return fn;
 }
 
+/* 1 if the text of <resources>/requirements.txt is in sys._foilcosim_requirements_met (met
+ * before in this process), else 0 (no exception left). */
+static int met_before(const char *resources)
+{
+    PyObject *met = PySys_GetObject("_foilcosim_requirements_met"); /* borrowed */
+    if (!met || !PySet_Check(met)) return 0;
+    char *path = NULL, *text = NULL;
+    if (asprintf(&path, "%s/requirements.txt", resources) < 0) return 0;
+    FILE *f = fopen(path, "rb");
+    free(path);
+    if (!f) return 0;
+    size_t size = 0, cap = 0, got = 1;
+    while (got > 0) {
+        if (size + 4096 > cap) {
+            char *more = realloc(text, cap = size + 8192);
+            if (!more) break;
+            text = more;
+        }
+        got = fread(text + size, 1, cap - size, f);
+        size += got;
+    }
+    fclose(f);
+    PyObject *key = text ? PyUnicode_DecodeUTF8(text, (Py_ssize_t)size, "strict") : NULL;
+    free(text);
+    int found = key ? PySet_Contains(met, key) : 0;
+    Py_XDECREF(key);
+    PyErr_Clear();
+    return found == 1;
+}
+
 int requirements_problem(const char *resources, char **message)
 {
     *message = NULL;
+    if (met_before(resources)) return 0; /* no compile, no file parse in Python */
     if (!check_fn) check_fn = compile_check();
     if (!check_fn) return -1;
     PyObject *folder = PyUnicode_DecodeFSDefault(resources);
