@@ -8,7 +8,6 @@
 #define _GNU_SOURCE
 #include "pyhost.h"
 
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +23,7 @@ __attribute__((visibility("default"))) void foilcosim_layer_bind(const char *pat
                                                                   const char *python_note)
 {
     snprintf(binary_path, sizeof binary_path, "%s", path ? path : "");
-    snprintf(note, sizeof note, "%s; ", python_note ? python_note : "");
+    snprintf(note, sizeof note, "%s", python_note ? python_note : "");
 }
 
 int pyhost_ensure(char *err, size_t err_size)
@@ -38,11 +37,27 @@ int pyhost_ensure(char *err, size_t err_size)
 char *pyhost_str(PyObject *obj)
 {
     PyObject *s = obj ? PyObject_Str(obj) : NULL;
-    const char *utf8 = s ? PyUnicode_AsUTF8(s) : NULL;
+    PyObject *bytes = s ? PyUnicode_AsUTF8String(s) : NULL;
+    const char *utf8 = bytes ? PyBytes_AsString(bytes) : NULL;
     char *copy = strdup(utf8 ? utf8 : "<unprintable>");
     if (!utf8) PyErr_Clear();
+    Py_XDECREF(bytes);
     Py_XDECREF(s);
     return copy;
+}
+
+/* The exception class's __qualname__ (else __name__) for messages, malloc'ed. GIL held. */
+static char *type_name(PyObject *type)
+{
+    PyObject *name = PyObject_GetAttrString(type, "__qualname__");
+    if (!name) {
+        PyErr_Clear();
+        name = PyObject_GetAttrString(type, "__name__");
+    }
+    char *out = name ? pyhost_str(name) : strdup("<exception>");
+    if (!name) PyErr_Clear();
+    Py_XDECREF(name);
+    return out;
 }
 
 static char *join_traceback(PyObject *type, PyObject *value, PyObject *tb)
@@ -69,11 +84,12 @@ char *pyhost_exception_text(char **traceback_text)
     if (traceback_text) *traceback_text = NULL;
     if (!type) return strdup("unknown error (no Python exception set)");
     PyErr_NormalizeException(&type, &value, &tb);
-    const char *name = ((PyTypeObject *)type)->tp_name;
+    char *name = type_name(type);
     char *msg = pyhost_str(value);
-    size_t size = strlen(name) + strlen(msg) + 3;
+    size_t size = (name ? strlen(name) : 0) + (msg ? strlen(msg) : 0) + 3;
     char *line = malloc(size);
-    if (line) snprintf(line, size, "%s: %s", name, msg);
+    if (line) snprintf(line, size, "%s: %s", name ? name : "", msg ? msg : "");
+    free(name);
     free(msg);
     if (traceback_text) *traceback_text = join_traceback(type, value, tb);
     Py_XDECREF(type);

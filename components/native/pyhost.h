@@ -7,6 +7,8 @@
  *   section 11).
  * - every Python call of the FMI layer runs between PyGILState_Ensure and PyGILState_Release.
  * - pyhost_exception_text(): the pending Python exception as one line "Type: message" (cleared).
+ * Every file but pyhost_start.c is compiled with -DPy_LIMITED_API=0x030A0000 (the stable ABI of
+ * CPython 3.10): only calls of the 3.10 limited API.
  */
 #ifndef FOIL_PYHOST_H
 #define FOIL_PYHOST_H
