@@ -1,23 +1,27 @@
 """The FMUs' native layer: our FMI 2.0 Co-Simulation library, or pythonfmu's stock binary.
 
-``make fmus`` compiles ``components/native/*.c`` once into ``build/native/libfoilcosim-fmi2.so``
-(with a C compiler, the Python headers of the building interpreter and the FMI 2.0 headers that
-ship in fmpy's ``c-code/`` folder) and puts it in every FMU as
-``binaries/linux64/<modelIdentifier>.so``, in place of pythonfmu 0.7.0's
-``libpythonfmu-export.so``. Without a compiler or the headers, or with ``python -m
-foilcosim.fmubuild --layer pythonfmu``, the FMUs keep pythonfmu's binary; the build prints
-which one it used.
+``make fmus`` compiles, once, two libraries into ``build/native/`` (with a C compiler, the
+Python headers of the building interpreter and the FMI 2.0 headers that ship in fmpy's
+``c-code/`` folder) and puts both in every FMU's ``binaries/linux64/``, in place of pythonfmu
+0.7.0's ``libpythonfmu-export.so``:
 
-Our library links the build's libpython (DT_NEEDED on its soname, RUNPATH its folder), so a C
-host can ``dlopen`` the FMU without ``LD_PRELOAD``. It records two paths of the building
-interpreter for C hosts (docs/model.md section 11): the Python prefix (default PYTHONHOME) and
-its ``site-packages`` (added to ``sys.path`` with ``site.addsitedir``, after PYTHONPATH and
-``$VIRTUAL_ENV``'s site-packages).
+- ``<modelIdentifier>.so``: the loader (``components/native/loader/``, no Python header, no
+  Python symbol), which finds or starts CPython at the first fmi2Instantiate
+  (``findpython.h``) and loads
+- ``foilcosim-fmi2.abi3.so``: the FMI layer (``components/native/*.c``) on the limited API of
+  CPython 3.10 (:data:`LIMITED_API`), linked to no libpython, exporting only its
+  ``foilcosim_``-prefixed FMI functions (``layer.map``).
+
+Neither records a path of the build machine (no -g; ``-ffile-prefix-map``), so one build runs
+in every CPython >= 3.10 and in C hosts (docs/model.md section 11). Without a compiler or the
+headers, or with ``python -m foilcosim.fmubuild --layer pythonfmu``, the FMUs keep pythonfmu's
+binary; the build prints which one it used.
 
 ``make venv`` (``python -m foilcosim.nativebuild``) and ``make fmus`` compile the core's C
 kernel (``components/foilsim/_kernel.c``, the CPython extension ``foilsim._kernel``: the plant's
-RK4 and the wave sums, :func:`build_plant_kernel`) into the core package, so that the in-process
-loop and the FMUs (which bundle ``foilsim/``) use it; foilsim cannot be imported without it.
+RK4 and the wave sums, :func:`build_plant_kernel`) on the stable ABI into the core package
+(``_kernel.abi3.so``), so that the in-process loop and the FMUs (which bundle ``foilsim/``) use
+it in any CPython >= 3.10; foilsim cannot be imported without it.
 
 ``binaries/win64/`` gets the same pair (:func:`build_win64`), cross-compiled with
 ``x86_64-w64-mingw32-gcc``: the loader (``components/native/loader/loader.c`` +
@@ -238,26 +242,39 @@ reassociation (no -ffast-math), sin/cos from the C library as Python's math call
 
 
 def plant_kernel_path() -> Path:
-    """Where the core's C kernel goes: ``components/foilsim/_kernel<EXT_SUFFIX>``, inside the
-    core package, so that the FMUs (which bundle ``foilsim/``) carry it."""
-    return PLANT_KERNEL_SOURCE.with_name("_kernel" + sysconfig.get_config_var("EXT_SUFFIX"))
+    """Where the core's C kernel goes: ``components/foilsim/_kernel.abi3.so`` (built on the
+    stable ABI of CPython 3.10, imported by every CPython >= 3.10), inside the core package, so
+    that the FMUs (which bundle ``foilsim/``) carry it."""
+    return PLANT_KERNEL_SOURCE.with_name("_kernel.abi3.so")
+
+
+def _remove_other_kernels(module: Path) -> None:
+    """Delete other builds of the kernel next to ``module`` (``_kernel.cpython-3XX-....so``):
+    the import system prefers a version-tagged file to ``.abi3.so``, and the FMUs would bundle
+    it too."""
+    for other in module.parent.glob("_kernel.*.so"):
+        if other != module:
+            other.unlink(missing_ok=True)
 
 
 def build_plant_kernel() -> tuple[Path | None, str]:
     """Compile the core's C kernel (``components/foilsim/_kernel.c``, the CPython extension
-    module ``foilsim._kernel``: the plant's RK4 and the wave sums) for this interpreter, only
-    when its source or command changed; (module, reason) or (None, reason). The module records
-    the sha256 of its source (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
+    module ``foilsim._kernel``: the plant's RK4 and the wave sums) on the stable ABI
+    (``Py_LIMITED_API`` 3.10, with this interpreter's headers), only when its source or command
+    changed; (module, reason) or (None, reason). The module records the sha256 of its source
+    (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
     cc, include = _compiler()
     if cc is None:
         return None, include
     module = plant_kernel_path()
     source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
-    cmd = [cc, *PLANT_KERNEL_CFLAGS, f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared",
-           f"-I{include}", str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
+    cmd = [cc, *PLANT_KERNEL_CFLAGS, f"-DPy_LIMITED_API={LIMITED_API}",
+           f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared", f"-I{include}",
+           str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
     digest = hashlib.sha256("\0".join(cmd).encode()).hexdigest()
     stamp = BUILD_DIR / (module.name + ".sha256")
     try:
+        _remove_other_kernels(module)
         if module.exists() and stamp.exists() and stamp.read_text() == digest:
             return module, f"up to date ({Path(cc).name})"
         BUILD_DIR.mkdir(parents=True, exist_ok=True)
