@@ -7,9 +7,11 @@ Windows CPython can be had here, so the Python side is test doubles (``win64/fak
 calls the loader makes, an empty ``python3.dll`` and a ``foilcosim-fmi2.abi3.dll`` with the
 prefixed FMI functions. So these tests show the loader's search (each place, its order, its
 refusals and messages), its CreateProcess/pipe question, its DLL loading and its forwarding;
-they show nothing about a real CPython on Windows, nor about the FMI layer on Windows (not built
-for Windows). Also shown: pythonfmu's stock DLL, which the FMUs carry in ``binaries/win64``,
-does not even load where no ``python3.dll`` is on the DLL search path.
+they show nothing about a real CPython on Windows. The real FMI layer DLL (when
+``build_win64`` can make it) is checked only statically: what it imports (python3.dll, no
+other Python) and that it exports every function the loader resolves; it is never run here.
+Also shown: pythonfmu's stock DLL, which the FMUs carry in ``binaries/win64`` when our pair is
+not built, does not even load where no ``python3.dll`` is on the DLL search path.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -28,6 +31,7 @@ from foilcosim.nativebuild import (
     WIN64_LAYER_NAME,
     WIN64_LOADER_NAME,
     build_win64,
+    selected_layer,
     stock_library,
 )
 
@@ -112,21 +116,57 @@ def run_host(built, wine_env, folder: Path, scenario: str, *extra: str, dll: Pat
                           capture_output=True, text=True, env={**wine_env, **env}, timeout=120)
 
 
-def test_loader_imports_only_windows_dlls_exports_fmi2_and_names_no_build_path(built):
+def pe_tables(dll: Path) -> tuple[set[str], set[str]]:
+    """(the DLLs it imports, the names it exports), from objdump -p."""
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None:
         pytest.skip("no x86_64-w64-mingw32-objdump")
-    dump = subprocess.run([objdump, "-p", str(built["loader"])], capture_output=True, text=True,
+    dump = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True,
                           check=True).stdout
     imports = {line.split(":", 1)[1].strip() for line in dump.splitlines()
                if "DLL Name:" in line}
+    table = dump[dump.index("[Ordinal/Name Pointer] Table"):].split("\n\n")[0]
+    return imports, {line.split("]")[-1].strip() for line in table.splitlines()[1:]}
+
+
+def test_loader_imports_only_windows_dlls_exports_fmi2_and_names_no_build_path(built):
+    imports, names = pe_tables(built["loader"])
     assert imports == {"KERNEL32.dll", "msvcrt.dll"}, imports
-    exports = dump[dump.index("[Ordinal/Name Pointer] Table"):].split("\n\n")[0]
-    names = {line.split("]")[-1].strip() for line in exports.splitlines()[1:]}
     assert "fmi2Instantiate" in names and "fmi2DoStep" in names and "fmi2GetVersion" in names
     assert not [n for n in names if not n.startswith(("fmi2", "foilcosim_native_layer"))], names
     data = built["loader"].read_bytes()
     assert str(ROOT).encode() not in data and b"python3" in data
+
+
+def test_layer_imports_python3_dll_and_exports_what_the_loader_resolves(built):
+    files, reason = build_win64()
+    if not files:
+        pytest.skip(reason)
+    layer = dict(files)[WIN64_LAYER_NAME]
+    imports, names = pe_tables(layer)
+    assert imports == {"KERNEL32.dll", "msvcrt.dll", "python3.dll"}, imports
+    _, loader_names = pe_tables(built["loader"])
+    wanted = {f"foilcosim_{n}" for n in loader_names
+              if n.startswith("fmi2") and n not in ("fmi2GetVersion", "fmi2GetTypesPlatform")}
+    # the 34 functions of FMI 2.0 Co-Simulation but the two the loader answers itself
+    assert len(wanted) == 32 and wanted | {"foilcosim_layer_bind"} <= names, wanted - names
+    assert str(ROOT).encode() not in layer.read_bytes()
+
+
+def test_fmus_carry_the_win64_pair_or_the_stock_dll(fmu_dir):
+    layer = selected_layer()
+    with zipfile.ZipFile(fmu_dir / f"{MODEL}.fmu") as fmu:
+        win64 = {n for n in fmu.namelist() if n.startswith("binaries/win64/")}
+        if layer.win64:
+            assert win64 == {f"binaries/win64/{MODEL}.dll", f"binaries/win64/{WIN64_LAYER_NAME}"}
+            assert fmu.read(f"binaries/win64/{MODEL}.dll") == built_loader().read_bytes()
+        else:
+            assert win64 == {f"binaries/win64/{MODEL}.dll"}, (win64, layer.win64_reason)
+            assert fmu.read(f"binaries/win64/{MODEL}.dll") == stock_library("win64").read_bytes()
+
+
+def built_loader() -> Path:
+    return BUILD_DIR / "win64" / WIN64_LOADER_NAME
 
 
 def test_version_without_python(built, wine_env, tmp_path):
