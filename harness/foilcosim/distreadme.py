@@ -217,10 +217,11 @@ def _python_section(facts: list[FmuFacts]) -> list[str]:
                   "```"]
     if first.win64_stock is not None:
         lines += ["", "The win64 binary is "
-                  + ("pythonfmu 0.7.0's stock DLL; this project builds and tests none for "
-                     "Windows." if first.win64_stock else
-                     "not pythonfmu's stock DLL; see the project's documentation for what was "
-                     "tested.")]
+                  + ("pythonfmu 0.7.0's stock DLL; this project tests none for Windows."
+                     if first.win64_stock else
+                     "this project's loader and FMI layer for Windows, tested only under wine "
+                     "with stand-ins for Python (the `Windows:` part of externalDependencies.txt "
+                     "above).")]
     return lines
 
 

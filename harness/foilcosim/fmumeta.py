@@ -173,7 +173,30 @@ def _finding_python(layer_name: str) -> list[str]:
     ]
 
 
-def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
+WIN64_LAYER = "binaries/win64/foilcosim-fmi2.abi3.dll"
+"""Our win64 FMI layer in an FMU (foilcosim.nativebuild.WIN64_LAYER_NAME)."""
+
+
+def _windows(win64_ours: bool) -> list[str]:
+    """What binaries/win64 is and what of it was tested (tests/hosts/test_win64.py)."""
+    if not win64_ours:
+        return ["binaries/win64/{model}.dll is pythonfmu 0.7.0's stock DLL, not tested by this",
+                "project; it imports python3.dll, so a host can load it only with a 64-bit",
+                "CPython's folder on the DLL search path."]
+    return ["binaries/win64/{model}.dll is the same loader for Windows (cross-compiled with",
+            "mingw-w64), with the FMI layer foilcosim-fmi2.abi3.dll beside it (imports",
+            "python3.dll, the stable ABI). It looks for a python3XY.dll already in the process,",
+            "then FOILCOSIM_PYTHON (python.exe or its python3XY.dll), then",
+            "resources/foilcosim-python.txt, then python.exe or python3.exe on PATH; it needs a",
+            f"64-bit CPython {MIN_PYTHON[0]}.{MIN_PYTHON[1]} or newer for Windows with the same "
+            "packages.",
+            "Tested only under wine on Linux, with stand-ins for python.exe, the Python DLL and",
+            "the layer: the search, its messages and the forwarding of FMI calls. Never run on",
+            "Windows or with a Windows CPython."]
+
+
+def external_dependencies(model: str, reqs: list[str], layer_name: str,
+                          win64_ours: bool = False) -> str:
     """The text of ``documentation/externalDependencies.txt`` for ``model``."""
     modules = ", ".join(["sys", *(re.split(r"[<>=!~ ]", r)[0] for r in reqs)])
     oldest = f"{MIN_PYTHON[0]}.{MIN_PYTHON[1]}"
@@ -195,6 +218,9 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "",
         "How the FMU finds Python:",
         *(f"  {line.format(model=model)}" for line in _finding_python(layer_name)),
+        "",
+        "Windows:",
+        *(f"  {line.format(model=model)}" for line in _windows(win64_ours)),
         "",
         "One-line check (in the Python that will run the FMU):",
         f"  python3 -c \"import {modules}; assert sys.version_info[:2] >= "
@@ -245,7 +271,8 @@ def describe(fmu: Path, model: str, layer_name: str, project: ProjectInfo | None
         reqs = requirements(python_sources(archive), project)
         members = {
             REQUIREMENTS: "".join(f"{r}\n" for r in reqs).encode(),
-            EXTERNAL_DEPENDENCIES: external_dependencies(model, reqs, layer_name).encode(),
+            EXTERNAL_DEPENDENCIES: external_dependencies(
+                model, reqs, layer_name, WIN64_LAYER in archive.namelist()).encode(),
             MODEL_DESCRIPTION: _set_attributes(archive.read(MODEL_DESCRIPTION), {
                 "version": fmu_version(project, build_hash),
                 "author": project.author,
