@@ -70,9 +70,11 @@ WIN64_LAYER_NAME = "foilcosim-fmi2.abi3.dll"
 WIN64_LOADER_NAME = "foilcosim-loader.dll"
 WIN64_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-DNDEBUG", f"-ffile-prefix-map={ROOT}=.")
 WIN64_LDFLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp",
+                 "-Wl,--disable-auto-image-base",
                  "-Wl,--no-undefined")
-"""Stripped, no link timestamp: the same sources give the same bytes; libgcc linked in, so the
-DLLs need only Windows' own KERNEL32.dll and msvcrt.dll (the layer also python3.dll)."""
+"""Stripped, no link timestamp, a fixed image base (not one hashed from the output path): the
+same sources give the same bytes in any folder; libgcc linked in, so the DLLs need only
+Windows' own KERNEL32.dll and msvcrt.dll (the layer also python3.dll)."""
 PLATFORMS = ("linux64", "win64")
 WIN64_PYTHON = ROOT / "build" / "win64-python"
 """Where foilcosim.win64kit writes a Windows CPython's include/ and libs/python3.lib."""

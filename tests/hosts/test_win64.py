@@ -33,6 +33,7 @@ from foilcosim.nativebuild import (
     build_win64,
     selected_layer,
     stock_library,
+    win64_compile_commands,
 )
 
 HERE = Path(__file__).resolve().parent / "win64"
@@ -167,6 +168,13 @@ def test_fmus_carry_the_win64_pair_or_the_stock_dll(fmu_dir):
 
 def built_loader() -> Path:
     return BUILD_DIR / "win64" / WIN64_LOADER_NAME
+
+
+def test_the_dlls_are_the_same_bytes_from_another_folder(built, tmp_path):
+    cmds, _ = win64_compile_commands(tmp_path)
+    for name, cmd in cmds.items():
+        subprocess.run(cmd, check=True)
+        assert (tmp_path / name).read_bytes() == (BUILD_DIR / "win64" / name).read_bytes(), name
 
 
 def test_version_without_python(built, wine_env, tmp_path):
