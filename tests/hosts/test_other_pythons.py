@@ -98,10 +98,14 @@ def simulate(python_bin: Path, fmu: Path, out: Path) -> subprocess.CompletedProc
                           timeout=300, cwd=out.parent, env=env)
 
 
+BOOLEANS = {"True": 1.0, "False": 0.0}
+
+
 def read_csv(path: Path) -> tuple[list[str], list[list[float]]]:
+    """fmpy's CSV: a header row, then numbers (Booleans as True/False)."""
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
-    return rows[0], [[float(x) for x in r] for r in rows[1:]]
+    return rows[0], [[BOOLEANS[x] if x in BOOLEANS else float(x) for x in r] for r in rows[1:]]
 
 
 @pytest.fixture(scope="module")
