@@ -22,8 +22,9 @@ Written once here, used by every thin FMU script in ``components/``:
   (``initialization_error``) and fmi2Error for exceptions;
 - complete FMU state: registered variables + the core's evolving state (fractional memories,
   integrators) + the base's own bookkeeping (time index, failure), JSON-serialisable, bit-exact;
-  a state given to setFMUstate is validated whole (its model, every variable name and type, the
-  bookkeeping) and applied as one transaction: on any failure the instance is rolled back to
+  a state names the build that saved it (:data:`BUILD_ID`) and is restored only into that
+  build; a state given to setFMUstate is validated whole (its build and model, every variable
+  name and type, the bookkeeping) and applied as one transaction: on any failure the instance is rolled back to
   where it was, so nothing is partly applied;
 - calls the FMU cannot honour raise ValueError naming the FMU and the value reference: an
   unknown value reference, a variable of another type (get/set Real/Integer/Boolean/String), a
@@ -63,8 +64,27 @@ step would be 1e9 steps, an apparent hang). 1e5 steps are 100 s of simulated tim
 default 1 ms (about 10 s of wall time); a longer communication step is refused with a message
 giving this limit (split it into several doSteps)."""
 
-STATE_FORMAT = 1
-_STATE_KEYS = frozenset({"format", "model", "vars", "run", "core"})
+BUNDLE_PREFIX = "foilcosim_"
+"""A built FMU's code is the package ``foilcosim_<modelIdentifier>_<h>`` (foilcosim.fmubundle,
+whose PACKAGE_PREFIX this is; <h>: the hash of the bundled sources)."""
+
+SOURCE_BUILD = "source"
+"""The build id of the sources run in-process (``components/`` on sys.path, ``import fmu_base``)."""
+
+
+def build_id(package: str | None) -> str:
+    """The build id of FMU code in ``package``: ``<modelIdentifier>_<h>`` for a built FMU's
+    package ``foilcosim_<modelIdentifier>_<h>``, :data:`SOURCE_BUILD` outside a bundle."""
+    if package and package.startswith(BUNDLE_PREFIX):
+        return package[len(BUNDLE_PREFIX):]
+    return SOURCE_BUILD
+
+
+BUILD_ID = build_id(__package__)
+"""This code's build: every FMU state carries it, and a state of another build is refused."""
+
+STATE_FORMAT = 2
+_STATE_KEYS = frozenset({"format", "build", "model", "vars", "run", "core"})
 _RUN_KEYS = frozenset({"t0", "h_int", "n", "error", "built"})
 _FMAX = sys.float_info.max
 
@@ -184,6 +204,18 @@ def _hold_module_globals(cls) -> None:
     module = sys.modules.get(cls.__module__)
     if module is not None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
+
+
+def _check_build(state: dict, model: str) -> None:
+    """Raise ValueError naming both builds and the model unless ``state`` is of this build.
+
+    Another build's state may hold another version's variables and core memory, so it is
+    refused whole rather than decoded."""
+    if state.get("build") != BUILD_ID:
+        raise ValueError(
+            f"{model}: FMU state saved by build {state.get('build')!r} (model "
+            f"{state.get('model')!r}), this FMU is build {BUILD_ID!r}: a state is restored only "
+            f"into the build that saved it")
 
 
 _CAUSALITY = {
@@ -594,8 +626,8 @@ class FoilSlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict:
         values = {v.name: getattr(self, v.name) for v in self.VARIABLES}
         core = self.core_state() if self._run["built"] else None  # None: nothing built yet
-        return copy.deepcopy({"format": STATE_FORMAT, "model": self.modelName, "vars": values,
-                              "run": self._run, "core": core})
+        return copy.deepcopy({"format": STATE_FORMAT, "build": BUILD_ID, "model": self.modelName,
+                              "vars": values, "run": self._run, "core": core})
 
     def _check_fmu_state(self, state) -> None:
         """Raise ValueError (with the reason) unless `state` is a whole state of this FMU."""
@@ -605,6 +637,7 @@ class FoilSlave(Fmi2Slave):
         if state.get("format") != STATE_FORMAT:
             raise ValueError(f"{what} format {state.get('format')!r} unsupported "
                              f"(this FMU writes format {STATE_FORMAT})")
+        _check_build(state, self.modelName)
         if set(state) != _STATE_KEYS:
             raise ValueError(f"{what} has keys {sorted(state)}, expected {sorted(_STATE_KEYS)}")
         if state["model"] != self.modelName:
@@ -665,11 +698,12 @@ class FoilSlave(Fmi2Slave):
                 self._core_built = True
             self.restore_core_state(state["core"])
 
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict:
-        """Decode serialized state bytes (JSON); ValueError with the reason if they are not one.
+    @classmethod
+    def _fmu_state_from_bytes(cls, state: bytes) -> dict:
+        """Decode serialized state bytes (JSON); ValueError with the reason if they are not one
+        or were saved by another build.
 
-        Only the encoding is checked here (a static method: the instance is not known); the
+        Only the encoding and the build are checked here (the instance is not known); the
         content is validated whole by setFMUstate."""
         try:
             decoded = json.loads(bytes(state).decode("utf-8"))
@@ -679,6 +713,7 @@ class FoilSlave(Fmi2Slave):
         if not isinstance(decoded, dict) or decoded.get("format") != STATE_FORMAT:
             raise ValueError(f"FMU state bytes ({len(state)} bytes) decode to JSON that is not a "
                              f"foilcosim state of format {STATE_FORMAT}")
+        _check_build(decoded, cls.__name__)
         return decoded
 
     # -- hooks -----------------------------------------------------------------------------------

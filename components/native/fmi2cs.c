@@ -290,6 +290,7 @@ static void free_inst(Inst *in)
     free(in->name);
     free(in->resources);
     free(in->model);
+    free(in->package);
     free(in);
 }
 
@@ -357,6 +358,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free_inst(in);
         return NULL;
     }
+    const char *dot = strrchr(module_name, '.'); /* the bundle's package (foilcosim.fmubundle) */
+    in->package = strndup(module_name, dot ? (size_t)(dot - module_name + 1) : 0);
     char err[1024] = "";
     if (pyhost_ensure(err, sizeof err) != 0) {
         logf_(in, fmi2Error, "%s: fmi2Instantiate: %s", in->model, err);

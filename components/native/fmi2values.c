@@ -198,7 +198,10 @@ int build_vr_table(Inst *in)
 {
     clear_fast_access(in);
     clear_vr_table(in);
-    PyObject *variables = PyImport_ImportModule("pythonfmu.variables");
+    char qualified[512]; /* the pythonfmu bundled in the FMU's own package */
+    snprintf(qualified, sizeof qualified, "%spythonfmu.variables",
+             in->package ? in->package : "");
+    PyObject *variables = PyImport_ImportModule(qualified);
     PyObject *vars = PyObject_GetAttrString(in->slave, "vars");
     PyObject *items = (variables && vars) ? PyMapping_Items(vars) : NULL;
     PyObject *classes[5] = {NULL, NULL, NULL, NULL, NULL};

@@ -13,6 +13,7 @@ extern const char *const PHASE_NAME[];
 
 typedef struct {
     char *name, *resources, *model;
+    char *package;        /* slavemodule.txt's package part with its dot ("" for none) */
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     int logging_on, visible, terminated;

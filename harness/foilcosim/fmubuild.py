@@ -1,9 +1,12 @@
 """Build every FMU script in ``components/`` into ``fmus/`` (``make fmus``).
 
 Mechanical naming: ``components/hydrofoil_plant.py`` -> class ``HydrofoilPlant`` ->
-``fmus/HydrofoilPlant.fmu``. Every FMU carries the same support files, byte-identical (all
-pythonfmu FMUs in one process share one interpreter and one ``sys.modules``): ``fmu_base.py``
-and the core package ``foilsim/``. Each FMU is built in its own subprocess
+``fmus/HydrofoilPlant.fmu``. Every FMU carries the same support files (``fmu_base.py``,
+``controller_slave.py``, the core package ``foilsim/``) with its script and pythonfmu's slave
+API, all in one package named after the model and the sources' hash
+(``resources/foilcosim_<modelIdentifier>_<h>/``, imports rewritten: ``foilcosim.fmubundle``), so
+that FMUs of different builds in one process, which share one interpreter and one
+``sys.modules``, each run their own code. Each FMU is built in its own subprocess
 (``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``), and only
 when the FMU is older than its script, a support file or any file of the core package (its
 sources and the core's C kernel ``foilsim/_kernel*.so``, compiled first), or when its native
@@ -23,6 +26,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from foilcosim.fmubundle import build_hash, bundle, bundle_package
 from foilcosim.fmumeta import describe
 from foilcosim.nativebuild import (
     NativeLayer,
@@ -69,9 +73,9 @@ def _newest_mtime(paths) -> float:
 
 
 def is_stale(script: Path, fmu: Path, layer: NativeLayer | None = None) -> bool:
-    """True when ``fmu`` is missing, older than the script or any support file, or its
-    native binary is not ``layer`` (default: the selected one)."""
-    if not fmu.exists():
+    """True when ``fmu`` is missing, older than the script or any support file, not bundled
+    under its own package, or its native binary is not ``layer`` (default: the selected one)."""
+    if not fmu.exists() or bundle_package(fmu) is None:
         return True
     if fmu.stat().st_mtime < _newest_mtime([script, *support_files(script.parent)]):
         return True
@@ -94,8 +98,9 @@ def build_fmu(script: Path, dest: Path, layer: NativeLayer | None = None) -> Pat
             f"building {script.name} failed (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
         )
     layer = layer or selected_layer()
+    package = bundle(fmu, model_identifier(script))
     install(fmu, model_identifier(script), layer)
-    describe(fmu, model_identifier(script), layer.name)
+    describe(fmu, model_identifier(script), layer.name, build_hash=build_hash(package))
     return fmu
 
 
@@ -115,7 +120,8 @@ def build_all(dest: Path, force: bool = False, jobs: int = 2,
     for script in fmu_scripts():  # the others too: pyproject's metadata may have changed
         fmu = dest / f"{model_identifier(script)}.fmu"
         if fmu.exists() and script not in todo:
-            describe(fmu, model_identifier(script), layer.name)
+            describe(fmu, model_identifier(script), layer.name,
+                     build_hash=build_hash(bundle_package(fmu)))
     return built
 
 
