@@ -24,8 +24,8 @@ Written once here, used by every thin FMU script in ``components/``:
   integrators) + the base's own bookkeeping (time index, failure), JSON-serialisable, bit-exact;
   a state names the build that saved it (:data:`BUILD_ID`) and is restored only into that
   build; a state given to setFMUstate is validated whole (its build and model, every variable
-  name and type, the bookkeeping) and applied as one transaction: on any failure the instance is rolled back to
-  where it was, so nothing is partly applied;
+  name and type, the bookkeeping) and applied as one transaction: on any failure the instance
+  is rolled back to where it was, so nothing is partly applied;
 - calls the FMU cannot honour raise ValueError naming the FMU and the value reference: an
   unknown value reference, a variable of another type (get/set Real/Integer/Boolean/String), a
   rejected FMU state or undecodable state bytes. The instance is marked failed first (every later

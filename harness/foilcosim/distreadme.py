@@ -134,7 +134,7 @@ def fmu_facts(fmu: Path) -> FmuFacts:
             stock = _stock("linux64")
             facts.linux64_stock = None if stock is None else binary == stock
         for name in sorted(names):
-            tag = re.fullmatch(r"resources/foilsim/_kernel\.(.+)\.so", name)
+            tag = re.fullmatch(r"resources/(?:[^/]+/)?foilsim/_kernel\.(.+)\.so", name)
             facts.kernel_tag = tag.group(1) if tag else facts.kernel_tag
         for attr, member in (("requirements", "resources/requirements.txt"),
                              ("external", "documentation/externalDependencies.txt")):

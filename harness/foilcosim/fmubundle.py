@@ -1,4 +1,4 @@
-"""One Python package per FMU build: an FMU's code loads under a name unique to its model and sources.
+"""One Python package per FMU build: an FMU's code loads under a name unique to its sources.
 
 All FMUs in one process share one interpreter and one ``sys.modules``; under the names pythonfmu
 bundles them (``foilsim``, ``fmu_base``, ``controller_slave``, the script, ``pythonfmu``) the

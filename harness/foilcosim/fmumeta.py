@@ -5,10 +5,10 @@ An FMU gets, from one declaration each:
 - ``resources/requirements.txt``: the third-party distributions its bundled Python code imports
   at run time (read ``pythonfmu deploy``), found by scanning the imports of every ``.py`` under
   ``resources/`` (module and function level, :func:`third_party_imports`): standard-library
-  modules and modules the FMU bundles itself (``foilsim``, ``fmu_base``, ``pythonfmu``, the
-  script) are not requirements. Each has a minimum version: the ``>=`` bound of
-  ``pyproject.toml``'s ``[project] dependencies`` where it states one, else the version the
-  build runs, as ``>=``;
+  modules and the package the FMU bundles itself (``foilcosim_<model>_<h>``: ``foilsim``,
+  ``fmu_base``, ``pythonfmu``, the script; foilcosim.fmubundle) are not requirements. Each
+  has a minimum version: the ``>=`` bound of ``pyproject.toml``'s ``[project] dependencies``
+  where it states one, else the version the build runs, as ``>=``;
 - ``documentation/externalDependencies.txt`` (FMI 2.0.x section 2.3: "If the FMU depends on
   external resources ... to be loaded or simulated"): what to install, the CPython version the
   binary and the compiled kernel are built for, how the native layer finds Python (as
@@ -181,7 +181,7 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "",
         "Python versions supported today:",
         f"  CPython {minor} only. binaries/linux64/{model}.so and the compiled kernel",
-        f"  resources/foilsim/_kernel{_ext_suffix()} are built for the build's CPython minor",
+        f"  resources/*/foilsim/_kernel{_ext_suffix()} are built for the build's CPython minor",
         f"  version ({minor}); {_refusal(layer_name)}",
         "",
         "How the FMU finds Python:",

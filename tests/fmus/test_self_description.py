@@ -75,7 +75,7 @@ def test_modules_loaded_at_run_time_are_required(fmu, tmp_path):
     modules = sorted(
         ".".join(p.relative_to(resources).with_suffix("").parts).removesuffix(".__init__")
         for p in resources.rglob("*.py")
-        if p.parts[len(resources.parts)] != "pythonfmu" and p.name != "__main__.py"
+        if "pythonfmu" not in p.relative_to(resources).parts and p.name != "__main__.py"
     )
     probe = (
         "import sys, importlib, sysconfig\n"
