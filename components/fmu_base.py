@@ -637,11 +637,11 @@ class FoilSlave(Fmi2Slave):
         if state.get("format") != STATE_FORMAT:
             raise ValueError(f"{what} format {state.get('format')!r} unsupported "
                              f"(this FMU writes format {STATE_FORMAT})")
-        _check_build(state, self.modelName)
         if set(state) != _STATE_KEYS:
             raise ValueError(f"{what} has keys {sorted(state)}, expected {sorted(_STATE_KEYS)}")
         if state["model"] != self.modelName:
             raise ValueError(f"{what} belongs to FMU {state['model']!r}, not {self.modelName!r}")
+        _check_build(state, self.modelName)
         values = state["vars"]
         if not isinstance(values, dict) or set(values) != set(self._by_name):
             extra = sorted(set(values) - set(self._by_name)) if isinstance(values, dict) else []
