@@ -15,6 +15,7 @@ Every absolute import of a bundled top-level name is rewritten
 X``), the statements found with ``ast``; relative imports stay. Then :func:`bare_imports` scans
 every bundled module again and the build fails on any import of a bundled name left over:
 statements, and constant strings passed to ``importlib.import_module`` or ``__import__``.
+Each module's bytecode for the building interpreter goes beside it (:func:`bytecode`).
 ``resources/slavemodule.txt`` names the qualified script module, from which our FMI layer
 (components/native) takes the package of its ``pythonfmu.variables``; fmu_base derives the build
 id ``<modelIdentifier>_<h>`` from its package and writes it into every FMU state.
@@ -30,7 +31,10 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib.util
+import marshal
 import os
+import sys
 import zipfile
 from pathlib import Path, PurePosixPath
 
@@ -160,6 +164,24 @@ def rewrite_imports(source: bytes, names: set[str], package: str) -> bytes:
     return b"".join(out) + source[pos:]
 
 
+def bytecode_path(path: str) -> str:
+    """Where the import system looks for ``path``'s bytecode (``a/b.py`` ->
+    ``a/__pycache__/b.cpython-311.pyc``: this interpreter's tag; other versions compile)."""
+    parent, _, name = path.rpartition("/")
+    cached = f"__pycache__/{name[:-3]}.{sys.implementation.cache_tag}.pyc"
+    return f"{parent}/{cached}" if parent else cached
+
+
+def bytecode(source: bytes, path: str) -> bytes:
+    """A checked hash-based .pyc of ``source`` (PEP 552: magic, flags 0b11, the source's
+    siphash, the marshalled code): valid whatever the extracted file's mtime, and ignored
+    (the source compiled) if the source differs. Every FMU compiles its own copy of the code,
+    so shipping it saves each one the compile at its first instantiation."""
+    code = compile(source, path, "exec", dont_inherit=True)
+    return (importlib.util.MAGIC_NUMBER + (0b11).to_bytes(4, "little")
+            + importlib.util.source_hash(source) + marshal.dumps(code))
+
+
 def bundle_package(fmu: Path) -> str | None:
     """The package of ``fmu``'s bundle (slavemodule.txt's package part), None if it has none."""
     try:
@@ -196,6 +218,7 @@ def _bundled_members(members: dict[str, bytes], model: str) -> tuple[dict, str]:
             try:
                 data = rewrite_imports(data, names, package)
                 problems += [f"{path} {hit}" for hit in bare_imports(data, names)]
+                out[f"{RESOURCES}{package}/{bytecode_path(path)}"] = (bytecode(data, path), name)
             except (BundleError, SyntaxError) as exc:
                 problems.append(f"{path} {exc}")
         out[f"{RESOURCES}{package}/{path}"] = (data, name)
@@ -203,9 +226,11 @@ def _bundled_members(members: dict[str, bytes], model: str) -> tuple[dict, str]:
         raise BundleError(f"{model}: imports of bundled modules left after the rewrite (the "
                           f"FMU would share them with other builds): " + "; ".join(problems))
     out[SLAVE_MODULE] = (f"{package}.{script}".encode(), SLAVE_MODULE)
-    out[f"{RESOURCES}{package}/__init__.py"] = (
-        f'"""FMU {model}, build {model}_{build_hash(package)}: its Python code under one name '
-        f'(foilcosim.fmubundle)."""\n'.encode(), None)
+    init = (f'"""FMU {model}, build {model}_{build_hash(package)}: its Python code under one '
+            f'name (foilcosim.fmubundle)."""\n').encode()
+    out[f"{RESOURCES}{package}/__init__.py"] = (init, None)
+    out[f"{RESOURCES}{package}/{bytecode_path('__init__.py')}"] = (
+        bytecode(init, "__init__.py"), None)
     out[f"{RESOURCES}{package}.{script}.py"] = (
         STOCK_SHIM.format(package=package, script=script, model=model).encode(), None)
     return out, package

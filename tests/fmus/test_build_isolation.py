@@ -12,6 +12,8 @@ import shutil
 import zipfile
 from pathlib import Path
 
+from importlib.util import MAGIC_NUMBER, source_hash
+
 import pytest
 from fmu_driver import FMICallException, Instance
 
@@ -22,6 +24,7 @@ from foilcosim.fmubundle import (
     SLAVE_MODULE,
     bare_imports,
     bundle_package,
+    bytecode_path,
     top_level_names,
 )
 
@@ -130,6 +133,10 @@ def test_every_fmu_bundles_its_code_in_one_package_with_no_bare_import(fmu_dir, 
         for name in names:
             if name.startswith(RESOURCES) and name.endswith(".py"):
                 assert bare_imports(archive.read(name), bundled) == [], name
+        for path in (p for p in inside if p.endswith(".py")):  # checked hash-based bytecode
+            pyc = archive.read(f"{RESOURCES}{package}/{bytecode_path(path)}")
+            source = archive.read(f"{RESOURCES}{package}/{path}")
+            assert pyc[:16] == MAGIC_NUMBER + b"\x03\0\0\0" + source_hash(source), path
 
 
 def test_the_same_sources_give_the_same_package(fmu_dir, doubled_plant, tmp_path):
