@@ -5,10 +5,10 @@ An FMU gets, from one declaration each:
 - ``resources/requirements.txt``: the third-party distributions its bundled Python code imports
   at run time (read ``pythonfmu deploy``), found by scanning the imports of every ``.py`` under
   ``resources/`` (module and function level, :func:`third_party_imports`): standard-library
-  modules and modules the FMU bundles itself (``foilsim``, ``fmu_base``, ``pythonfmu``, the
-  script) are not requirements. Each has a minimum version: the ``>=`` bound of
-  ``pyproject.toml``'s ``[project] dependencies`` where it states one, else the version the
-  build runs, as ``>=``;
+  modules and the package the FMU bundles itself (``foilcosim_<model>_<h>``: ``foilsim``,
+  ``fmu_base``, ``pythonfmu``, the script; foilcosim.fmubundle) are not requirements. Each
+  has a minimum version: the ``>=`` bound of ``pyproject.toml``'s ``[project] dependencies``
+  where it states one, else the version the build runs, as ``>=``;
 - ``documentation/externalDependencies.txt`` (FMI 2.0.x section 2.3: "If the FMU depends on
   external resources ... to be loaded or simulated"): what to install, the CPython version the
   binary and the compiled kernel are built for, how the native layer finds Python (as
@@ -67,7 +67,7 @@ class ProjectInfo:
 
 def bundled_modules(names) -> set[str]:
     """Top-level module names the FMU carries under ``resources/`` (``foilsim/x.py`` ->
-    ``foilsim``, ``fmu_base.py`` -> ``fmu_base``, ``foilsim/_kernel.cpython-311-....so`` too)."""
+    ``foilsim``, ``fmu_base.py`` -> ``fmu_base``, ``foilsim/_kernel.abi3.so`` too)."""
     found = set()
     for name in names:
         parts = PurePosixPath(name).parts
@@ -207,7 +207,7 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
 def _versions(layer_name: str, oldest: str) -> list[str]:
     if layer_name == "foilcosim":
         return [f"  One build for CPython {oldest} and newer: the FMI layer and the compiled",
-                "  kernel (foilsim/_kernel.abi3.so under resources/) use the stable ABI (abi3).",
+                "  kernel (resources/*/foilsim/_kernel.abi3.so) use the stable ABI (abi3).",
                 f"  Tested with CPython {TESTED_PYTHONS}."]
     return ["  pythonfmu's stock binary runs in the host's Python; the compiled kernel",
             "  foilsim/_kernel.abi3.so needs CPython 3.10 or newer."]
