@@ -224,8 +224,10 @@ def _python_section(facts: list[FmuFacts]) -> list[str]:
                   f"{', '.join(first.needed) or 'none'}); how it finds Python is stated in each "
                   "FMU's `documentation/externalDependencies.txt` (below, when present)."]
     if first.kernel_tag:
+        abi = ("the stable ABI of CPython 3.10: it imports in CPython 3.10 and later"
+               if first.kernel_tag == "abi3" else "that ABI tag")
         lines += ["", f"The core's compiled plant kernel is `_kernel.{first.kernel_tag}.so` "
-                  "(a CPython extension of that ABI tag)."]
+                  f"(a CPython extension of {abi})."]
     if first.requirements:
         lines += ["", "Packages (`resources/requirements.txt`):", "", "```",
                   first.requirements, "```"]

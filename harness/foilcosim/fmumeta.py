@@ -67,7 +67,7 @@ class ProjectInfo:
 
 def bundled_modules(names) -> set[str]:
     """Top-level module names the FMU carries under ``resources/`` (``foilsim/x.py`` ->
-    ``foilsim``, ``fmu_base.py`` -> ``fmu_base``, ``foilsim/_kernel.cpython-311-....so`` too)."""
+    ``foilsim``, ``fmu_base.py`` -> ``fmu_base``, ``foilsim/_kernel.abi3.so`` too)."""
     found = set()
     for name in names:
         parts = PurePosixPath(name).parts
@@ -180,9 +180,10 @@ def external_dependencies(model: str, reqs: list[str], layer_name: str) -> str:
         "  pip install -r requirements.txt  (or: pythonfmu deploy " + model + ".fmu)",
         "",
         "Python versions supported today:",
-        f"  CPython {minor} only. binaries/linux64/{model}.so and the compiled kernel",
-        f"  resources/foilsim/_kernel{_ext_suffix()} are built for the build's CPython minor",
-        f"  version ({minor}); {_refusal(layer_name)}",
+        f"  CPython {minor} only. binaries/linux64/{model}.so is built for the build's CPython",
+        f"  minor version ({minor}); {_refusal(layer_name)} The compiled kernel",
+        f"  resources/foilsim/{_kernel_name()} is built on the stable ABI (CPython 3.10 and",
+        "  later).",
         "",
         "How the FMU finds Python:",
         *(f"  {line}" for line in _finding_python(layer_name)),
@@ -199,13 +200,13 @@ def _refusal(layer_name: str) -> str:
     """What happens in another CPython minor version."""
     if layer_name == "foilcosim":
         return "the binary refuses other minors at fmi2Instantiate with a message."
-    return "in other minors importing foilsim fails (its kernel is not built for them)."
+    return "pythonfmu's stock binary is not tested here in other minors."
 
 
-def _ext_suffix() -> str:
-    import sysconfig
+def _kernel_name() -> str:
+    from foilcosim.nativebuild import plant_kernel_path
 
-    return sysconfig.get_config_var("EXT_SUFFIX")
+    return plant_kernel_path().name
 
 
 def python_sources(archive: zipfile.ZipFile) -> dict[str, str]:

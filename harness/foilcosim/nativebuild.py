@@ -232,20 +232,29 @@ def _remove_other_kernels(module: Path) -> None:
             other.unlink(missing_ok=True)
 
 
+def plant_kernel_command(output: Path) -> tuple[list[str] | None, str]:
+    """The compiler command of the core's C kernel into ``output``, or None and the reason it
+    cannot be built here."""
+    cc, include = _compiler()
+    if cc is None:
+        return None, include
+    source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    return [cc, *PLANT_KERNEL_CFLAGS, f"-DPy_LIMITED_API={LIMITED_API}",
+            f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared", f"-I{include}",
+            str(PLANT_KERNEL_SOURCE), "-o", str(output), "-lm"], ""
+
+
 def build_plant_kernel() -> tuple[Path | None, str]:
     """Compile the core's C kernel (``components/foilsim/_kernel.c``, the CPython extension
     module ``foilsim._kernel``: the plant's RK4 and the wave sums) on the stable ABI
     (``Py_LIMITED_API`` 3.10, with this interpreter's headers), only when its source or command
     changed; (module, reason) or (None, reason). The module records the sha256 of its source
     (``SOURCE_SHA256``), which ``foilsim.kernel`` checks at import."""
-    cc, include = _compiler()
-    if cc is None:
-        return None, include
     module = plant_kernel_path()
-    source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
-    cmd = [cc, *PLANT_KERNEL_CFLAGS, f"-DPy_LIMITED_API={LIMITED_API}",
-           f'-DKERNEL_SOURCE_SHA256="{source_hash}"', "-shared", f"-I{include}",
-           str(PLANT_KERNEL_SOURCE), "-o", str(module), "-lm"]
+    cmd, reason = plant_kernel_command(module)
+    if cmd is None:
+        return None, reason
+    cc = cmd[0]
     digest = hashlib.sha256("\0".join(cmd).encode()).hexdigest()
     stamp = BUILD_DIR / (module.name + ".sha256")
     try:
