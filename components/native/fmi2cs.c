@@ -243,6 +243,14 @@ static char *last_sep(const char *path)
     return last;
 }
 
+/* The first n bytes of s as a new string (strndup, which Windows' C library lacks). */
+static char *copy_n(const char *s, size_t n)
+{
+    char *out = malloc(n + 1);
+    if (out) snprintf(out, n + 1, "%.*s", (int)n, s);
+    return out;
+}
+
 static char *model_identifier(const char *lib)
 {
     const char *base = last_sep(lib);
@@ -250,9 +258,7 @@ static char *model_identifier(const char *lib)
     size_t n = strlen(base);
     if (n > 3 && !strcmp(base + n - 3, ".so")) n -= 3;
     if (n > 4 && !strcmp(base + n - 4, ".dll")) n -= 4;
-    char *out = malloc(n + 1);
-    if (out) snprintf(out, n + 1, "%.*s", (int)n, base);
-    return out;
+    return copy_n(base, n);
 }
 
 static int hexval(char ch)
@@ -328,6 +334,7 @@ static void free_inst(Inst *in)
     free(in->name);
     free(in->resources);
     free(in->model);
+    free(in->package);
     free(in);
 }
 
@@ -397,6 +404,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free_inst(in);
         return NULL;
     }
+    const char *dot = strrchr(module_name, '.'); /* the bundle's package (foilcosim.fmubundle) */
+    in->package = copy_n(module_name, dot ? (size_t)(dot - module_name + 1) : 0);
     char err[1024] = "";
     if (pyhost_ensure(err, sizeof err) != 0) {
         logf_(in, fmi2Error, "%s: fmi2Instantiate: %s", in->model, err);
