@@ -8,8 +8,9 @@ calls the loader makes, an empty ``python3.dll`` and a ``foilcosim-fmi2.abi3.dll
 prefixed FMI functions. So these tests show the loader's search (each place, its order, its
 refusals and messages), its CreateProcess/pipe question, its DLL loading and its forwarding;
 they show nothing about a real CPython on Windows. The real FMI layer DLL (when
-``build_win64`` can make it) is checked only statically: what it imports (python3.dll, no
-other Python) and that it exports every function the loader resolves; it is never run here.
+``build_win64`` can make it) is checked for what it imports (python3.dll, no other Python) and
+exports (every function the loader resolves), and run under wine only up to its first Python
+call (its binding, the model's name, the resources' Windows path).
 Also shown: pythonfmu's stock DLL, which the FMUs carry in ``binaries/win64`` when our pair is
 not built, does not even load where no ``python3.dll`` is on the DLL search path.
 """
@@ -152,6 +153,26 @@ def test_layer_imports_python3_dll_and_exports_what_the_loader_resolves(built):
     # the 34 functions of FMI 2.0 Co-Simulation but the two the loader answers itself
     assert len(wanted) == 32 and wanted | {"foilcosim_layer_bind"} <= names, wanted - names
     assert str(ROOT).encode() not in layer.read_bytes()
+
+
+def test_the_real_layer_is_bound_and_reads_its_resources_by_their_windows_path(
+        built, wine_env, tmp_path):
+    """Our layer DLL beside the loader, the stand-in Python found: the loader loads the layer and
+    binds it, and the layer's fmi2Instantiate derives the model from the DLL's name and decodes
+    the file URI with its drive letter, then stops at the missing resources/slavemodule.txt,
+    before its first Python call. (Wine lets the layer load with the empty stand-in
+    python3.dll, giving its Python imports stubs; Windows would refuse that load.)"""
+    files, reason = build_win64()
+    if not files:
+        pytest.skip(reason)
+    folder = unzipped(tmp_path, built, layer=False)
+    shutil.copy(dict(files)[WIN64_LAYER_NAME], folder / "binaries" / "win64" / WIN64_LAYER_NAME)
+    proc = run_host(built, wine_env, folder, "instantiate",
+                    FOILCOSIM_PYTHON=winpath(built["python"]))
+    assert proc.returncode == 3, proc.stdout
+    resources = winpath(folder / "resources").replace("\\", "/")
+    assert (f"{MODEL}: fmi2Instantiate: cannot read {resources}/slavemodule.txt"
+            in proc.stdout), proc.stdout
 
 
 def test_fmus_carry_the_win64_pair_or_the_stock_dll(fmu_dir):
