@@ -65,7 +65,7 @@ def _newest_mtime(paths) -> float:
     newest = 0.0
     for path in paths:
         files = [path] if path.is_file() else [  # the sources and the plant's C kernel
-            f for f in path.rglob("*") if f.suffix in (".py", ".so", ".c")
+            f for f in path.rglob("*") if f.suffix in (".py", ".so", ".pyd", ".c")
             and "__pycache__" not in f.parts
         ]
         newest = max([newest] + [f.stat().st_mtime for f in files])

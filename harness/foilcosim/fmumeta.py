@@ -184,8 +184,9 @@ def _windows(win64_ours: bool) -> list[str]:
                 "project; it imports python3.dll, so a host can load it only with a 64-bit",
                 "CPython's folder on the DLL search path."]
     return ["binaries/win64/{model}.dll is the same loader for Windows (cross-compiled with",
-            "mingw-w64), with the FMI layer foilcosim-fmi2.abi3.dll beside it (imports",
-            "python3.dll, the stable ABI). It looks for a python3XY.dll already in the process,",
+            "mingw-w64), with the FMI layer foilcosim-fmi2.abi3.dll beside it and the core",
+            "kernel foilsim/_kernel.pyd under resources/ (both import python3.dll, the stable",
+            "ABI). It looks for a python3XY.dll already in the process,",
             "then FOILCOSIM_PYTHON (python.exe or its python3XY.dll), then",
             "resources/foilcosim-python.txt, then python.exe or python3.exe on PATH; it needs a",
             f"64-bit CPython {MIN_PYTHON[0]}.{MIN_PYTHON[1]} or newer for Windows with the same "

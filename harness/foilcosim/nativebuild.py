@@ -68,6 +68,8 @@ CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden
 WIN64_CC = "x86_64-w64-mingw32-gcc"
 WIN64_LAYER_NAME = "foilcosim-fmi2.abi3.dll"
 WIN64_LOADER_NAME = "foilcosim-loader.dll"
+WIN64_KERNEL_NAME = "_kernel.pyd"
+"""The core kernel for Windows CPython (any >= 3.10: abi3 extensions are plain ``.pyd``)."""
 WIN64_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror=implicit-function-declaration",
                 "-DNDEBUG", f"-ffile-prefix-map={ROOT}=.")
 """An undeclared function (a POSIX call Windows lacks) fails the build, not the link."""
@@ -333,8 +335,9 @@ def win64_python() -> tuple[Path | None, str]:
 
 def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]:
     """{DLL name: cross-compiler command} for the win64 loader and, with :func:`win64_python`'s
-    files, the win64 layer; or None and the reason the loader cannot be built here. The layer
-    links python3.lib with --no-undefined: a call outside the stable ABI fails the build. (It
+    files, the win64 layer and the core kernel (``_kernel.pyd``, as ``build_plant_kernel``
+    builds ``_kernel.abi3.so``); or None and the reason the loader cannot be built here. Both
+    link python3.lib with --no-undefined: a call outside the stable ABI fails the build. (It
     exports all its global functions: on Windows a DLL's exports are reached only through its
     handle, so nothing else in the process can bind to them.)"""
     cc = shutil.which(WIN64_CC)
@@ -354,25 +357,42 @@ def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None
              *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
              "-o", str(build_dir / WIN64_LAYER_NAME), *WIN64_LDFLAGS,
              str(python / "libs" / "python3.lib")]
-    return ({WIN64_LOADER_NAME: loader, WIN64_LAYER_NAME: layer},
+    source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    kernel = [cc, *(f for f in PLANT_KERNEL_CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")),
+              "-Werror=implicit-function-declaration", f"-DPy_LIMITED_API={LIMITED_API}",
+              f'-DKERNEL_SOURCE_SHA256="{source_hash}"', f"-I{python / 'include'}",
+              str(PLANT_KERNEL_SOURCE), "-o", str(build_dir / WIN64_KERNEL_NAME),
+              *WIN64_LDFLAGS, str(python / "libs" / "python3.lib")]
+    return ({WIN64_LOADER_NAME: loader, WIN64_LAYER_NAME: layer, WIN64_KERNEL_NAME: kernel},
             f"cross-compiled with {WIN64_CC} against {python.name}/include (stable ABI)")
 
 
 def build_win64(build_dir: Path = BUILD_DIR / "win64") -> tuple[tuple[tuple[str, Path], ...], str]:
-    """Cross-compile the win64 loader into ``build_dir`` (only when a source or the command
-    changed); (the FMU's win64 files, reason) when the pair (loader and layer) exists, else
-    ((), one line: why the FMUs keep pythonfmu's stock DLL). The loader alone is
-    ``build_dir/foilcosim-loader.dll`` (tests/hosts/test_win64.py runs it under wine)."""
+    """Cross-compile the win64 loader, layer and kernel into ``build_dir`` (only when a source
+    or the command changed); (the FMU's win64 files, reason) when all three exist, the kernel
+    then copied to ``components/foilsim/_kernel.pyd`` (bundled with the core, like
+    ``_kernel.abi3.so``); else ((), one line: why the FMUs keep pythonfmu's stock DLL), and no
+    ``_kernel.pyd`` stays in the core. The loader alone is ``build_dir/foilcosim-loader.dll``
+    (tests/hosts/test_win64.py runs it under wine)."""
+    core_kernel = PLANT_KERNEL_SOURCE.with_name(WIN64_KERNEL_NAME)
     cmds, reason = win64_compile_commands(build_dir)
     if cmds is None:
+        core_kernel.unlink(missing_ok=True)
         return (), f"pythonfmu's stock DLL: {reason}"
     build_dir.mkdir(parents=True, exist_ok=True)
     for name, cmd in cmds.items():  # the loader stays built when the layer fails
         error = _compile({name: cmd}, build_dir, build_dir / (name + ".sha256"))
         if error:
+            core_kernel.unlink(missing_ok=True)
             return (), f"pythonfmu's stock DLL: cross-compiling {name} failed: {error}"
     if WIN64_LAYER_NAME not in cmds:
+        core_kernel.unlink(missing_ok=True)
         return (), f"pythonfmu's stock DLL (our loader builds, not the layer: {reason})"
+    built = (build_dir / WIN64_KERNEL_NAME).read_bytes()
+    if not core_kernel.exists() or core_kernel.read_bytes() != built:  # mtime: FMUs' staleness
+        partial = core_kernel.with_name(core_kernel.name + ".partial")
+        partial.write_bytes(built)
+        os.replace(partial, core_kernel)
     return (("{model}.dll", build_dir / WIN64_LOADER_NAME),
             (WIN64_LAYER_NAME, build_dir / WIN64_LAYER_NAME)), f"foilcosim ({reason})"
 

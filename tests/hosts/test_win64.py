@@ -10,9 +10,11 @@ refusals and messages), its CreateProcess/pipe question, its DLL loading and its
 they show nothing about a real CPython on Windows. The real FMI layer DLL (when
 ``build_win64`` can make it) is checked for what it imports (python3.dll, no other Python) and
 exports (every function the loader resolves), and run under wine only up to its first Python
-call (its binding, the model's name, the resources' Windows path).
-Also shown: pythonfmu's stock DLL, which the FMUs carry in ``binaries/win64`` when our pair is
-not built, does not even load where no ``python3.dll`` is on the DLL search path.
+call (its binding, the model's name, the resources' Windows path). The core kernel for
+Windows (``foilsim/_kernel.pyd``) is checked for what it imports and exports and that the FMUs
+bundle it; it is never imported here. Also shown: pythonfmu's stock DLL, which the FMUs carry
+in ``binaries/win64`` when our pair is not built, does not even load where no ``python3.dll``
+is on the DLL search path.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from foilcosim.nativebuild import (
     BUILD_DIR,
     ROOT,
     WIN64_CC,
+    WIN64_KERNEL_NAME,
     WIN64_LAYER_NAME,
     WIN64_LOADER_NAME,
     build_win64,
@@ -38,6 +41,7 @@ from foilcosim.nativebuild import (
 )
 
 HERE = Path(__file__).resolve().parent / "win64"
+CORE_KERNEL = ROOT / "components" / "foilsim" / WIN64_KERNEL_NAME
 WINE = shutil.which("wine")
 MINGW = shutil.which(WIN64_CC)
 MODEL = "HydrofoilPlant"
@@ -153,6 +157,9 @@ def test_layer_imports_python3_dll_and_exports_what_the_loader_resolves(built):
     # the 34 functions of FMI 2.0 Co-Simulation but the two the loader answers itself
     assert len(wanted) == 32 and wanted | {"foilcosim_layer_bind"} <= names, wanted - names
     assert str(ROOT).encode() not in layer.read_bytes()
+    kernel_imports, kernel_names = pe_tables(CORE_KERNEL)
+    assert kernel_imports == {"KERNEL32.dll", "msvcrt.dll", "python3.dll"}, kernel_imports
+    assert kernel_names == {"PyInit__kernel"}, kernel_names
 
 
 def test_the_real_layer_is_bound_and_reads_its_resources_by_their_windows_path(
@@ -175,16 +182,19 @@ def test_the_real_layer_is_bound_and_reads_its_resources_by_their_windows_path(
             in proc.stdout), proc.stdout
 
 
-def test_fmus_carry_the_win64_pair_or_the_stock_dll(fmu_dir):
+def test_fmus_carry_the_win64_pair_and_kernel_or_the_stock_dll(fmu_dir):
     layer = selected_layer()
     with zipfile.ZipFile(fmu_dir / f"{MODEL}.fmu") as fmu:
         win64 = {n for n in fmu.namelist() if n.startswith("binaries/win64/")}
+        kernels = [n for n in fmu.namelist() if n.endswith(f"/foilsim/{WIN64_KERNEL_NAME}")]
         if layer.win64:
             assert win64 == {f"binaries/win64/{MODEL}.dll", f"binaries/win64/{WIN64_LAYER_NAME}"}
             assert fmu.read(f"binaries/win64/{MODEL}.dll") == built_loader().read_bytes()
+            assert len(kernels) == 1 and fmu.read(kernels[0]) == CORE_KERNEL.read_bytes()
         else:
             assert win64 == {f"binaries/win64/{MODEL}.dll"}, (win64, layer.win64_reason)
             assert fmu.read(f"binaries/win64/{MODEL}.dll") == stock_library("win64").read_bytes()
+            assert kernels == [], "a Windows kernel without our win64 binaries"
 
 
 def built_loader() -> Path:
