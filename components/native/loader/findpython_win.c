@@ -348,7 +348,8 @@ static int ask_named(const char *path, Candidate *c, char *why, size_t why_size)
     return ask_python(path, c, why, why_size);
 }
 
-/* A UTF-8 copy of an environment variable (into out): 1 when set and not empty. */
+/* A UTF-8 copy of an environment variable (into out, 32768 * 3 bytes hold any): 1 when set and
+ * not empty. */
 static int env(const wchar_t *name, char *out, size_t size)
 {
     static wchar_t w[32768];
@@ -358,12 +359,13 @@ static int env(const wchar_t *name, char *out, size_t size)
     return out[0] != '\0';
 }
 
+static char path_value[32768 * 3]; /* %PATH% as UTF-8, under the search's lock */
+
 /* python.exe, then python3.exe, in each folder of %PATH%: 1 found (path in exe), 0 not. */
 static int python_on_path(char *exe, size_t exe_size)
 {
-    static char path[32768 * 3];
-    if (!env(L"PATH", path, sizeof path)) return 0;
-    const char *p = path;
+    if (!env(L"PATH", path_value, sizeof path_value)) return 0;
+    const char *p = path_value;
     while (*p) {
         size_t len = strcspn(p, ";");
         for (int i = 0; len > 0 && i < 2; i++) {
@@ -485,9 +487,10 @@ static int search(const char *resources_dir, Text *err, Text *note)
             return start(&c, "python.exe on PATH", note, err->buf, err->size);
         add(&tried, "  (d) python.exe on PATH: %s\n", why);
     } else {
-        static char path[4096];
-        if (!env(L"PATH", path, sizeof path)) snprintf(path, sizeof path, "(unset)");
-        add(&tried, "  (d) python.exe or python3.exe on PATH: not found (PATH=%.300s)\n", path);
+        if (!env(L"PATH", path_value, sizeof path_value))
+            snprintf(path_value, sizeof path_value, "(unset)");
+        add(&tried, "  (d) python.exe or python3.exe on PATH: not found (PATH=%.300s)\n",
+            path_value);
     }
     add(err, "no usable Python found; looked in this order:\n%s", tried_buf);
     how_to(err);
