@@ -88,10 +88,12 @@ def built(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def wine_env(tmp_path_factory):
     """A fresh wine prefix with its wineserver kept running (-p) while the tests use it, so
-    that each host run does not start one; the server is ended (-k) afterwards."""
+    that each host run does not start one; the server is ended (-k) and the prefix (some
+    hundred MB) removed afterwards."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("FOILCOSIM_PYTHON", "DISPLAY", "WINEPATH", "PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(WINEPREFIX=str(tmp_path_factory.mktemp("wineprefix")), WINEDEBUG="-all")
+    prefix = tmp_path_factory.mktemp("wineprefix")
+    env.update(WINEPREFIX=str(prefix), WINEDEBUG="-all")
     wineserver = shutil.which("wineserver") or "wineserver"
     subprocess.run([wineserver, "-p"], env=env, check=True, timeout=60)
     try:
@@ -100,6 +102,7 @@ def wine_env(tmp_path_factory):
         yield env
     finally:
         subprocess.run([wineserver, "-k"], env=env, timeout=60)
+        shutil.rmtree(prefix, ignore_errors=True)
 
 
 def unzipped(folder: Path, built, layer: bool = True) -> Path:
