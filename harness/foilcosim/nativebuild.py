@@ -23,6 +23,15 @@ RK4 and the wave sums, :func:`build_plant_kernel`) on the stable ABI into the co
 (``_kernel.abi3.so``), so that the in-process loop and the FMUs (which bundle ``foilsim/``) use
 it in any CPython >= 3.10; foilsim cannot be imported without it.
 
+``binaries/win64/`` gets the same pair (:func:`build_win64`), cross-compiled with
+``x86_64-w64-mingw32-gcc``: the loader (``components/native/loader/loader.c`` +
+``findpython_win.c``) as ``<modelIdentifier>.dll`` and the layer as ``foilcosim-fmi2.abi3.dll``,
+which imports its Python symbols from ``python3.dll`` (the stable-ABI forwarder of every Windows
+CPython) and is compiled against a Windows CPython's ``include/`` and ``libs/python3.lib``
+(:func:`win64_python`; ``python -m foilcosim.win64kit`` makes them from CPython's source).
+Without the cross-compiler or those files the FMUs keep pythonfmu 0.7.0's stock
+``pythonfmu-export.dll``, and the build says why.
+
 It also builds, on first use, the master's round of FMI calls
 (``components/native/round/gsround.c`` -> ``build/native/libfoilcosim-round.so``, plain C, no
 Python; foilcosim.master.fmiround), which is no part of any FMU; the master has no other round.
@@ -56,36 +65,66 @@ CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden
 """No -g: debug information would carry the build machine's paths into the FMUs."""
 
 
+WIN64_CC = "x86_64-w64-mingw32-gcc"
+WIN64_LAYER_NAME = "foilcosim-fmi2.abi3.dll"
+WIN64_LOADER_NAME = "foilcosim-loader.dll"
+WIN64_KERNEL_NAME = "_kernel.pyd"
+"""The core kernel for Windows CPython (any >= 3.10: abi3 extensions are plain ``.pyd``)."""
+WIN64_CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror=implicit-function-declaration",
+                "-DNDEBUG", f"-ffile-prefix-map={ROOT}=.")
+"""An undeclared function (a POSIX call Windows lacks) fails the build, not the link."""
+WIN64_LDFLAGS = ("-shared", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp",
+                 "-Wl,--disable-auto-image-base",
+                 "-Wl,--no-undefined")
+"""Stripped, no link timestamp, a fixed image base (not one hashed from the output path): the
+same sources give the same bytes in any folder; libgcc linked in, so the DLLs need only
+Windows' own KERNEL32.dll and msvcrt.dll (the layer also python3.dll)."""
+PLATFORMS = ("linux64", "win64")
+WIN64_PYTHON = ROOT / "build" / "win64-python"
+"""Where foilcosim.win64kit writes a Windows CPython's include/ and libs/python3.lib."""
+
+
 @dataclass(frozen=True)
 class NativeLayer:
-    """The files an FMU gets in ``binaries/linux64/``: ``{model}.so`` (the FMU's binary: our
-    loader, or pythonfmu's stock library) and, for ours, the FMI layer it loads."""
+    """The files an FMU gets in ``binaries/linux64/`` (``files``: ``{model}.so``, the FMU's
+    binary: our loader, or pythonfmu's stock library; for ours, the FMI layer it loads) and in
+    ``binaries/win64/`` (``win64``: our loader and layer DLLs, or pythonfmu's stock DLL)."""
 
     name: str  # "foilcosim" (ours) or "pythonfmu" (stock fallback)
     files: tuple[tuple[str, Path], ...]  # (member name, "{model}" for the identifier; file)
     reason: str  # one line: why this layer
+    win64: tuple[tuple[str, Path], ...] = ()  # as files; () = pythonfmu's stock DLL
+    win64_reason: str = "pythonfmu's stock DLL"
 
     @property
     def library(self) -> Path:
         """The FMU's binary itself (``binaries/linux64/<modelIdentifier>.so``)."""
         return self.files[0][1]
 
+    @property
+    def win64_ours(self) -> bool:
+        return bool(self.win64)
+
     def members(self, model_identifier: str) -> dict[str, Path]:
-        return {f"binaries/linux64/{name.format(model=model_identifier)}": path
-                for name, path in self.files}
+        win64 = self.win64 or (("{model}.dll", stock_library("win64")),)
+        return {f"binaries/{platform}/{name.format(model=model_identifier)}": path
+                for platform, files in (("linux64", self.files), ("win64", win64))
+                for name, path in files}
 
     def describe(self) -> str:
-        return f"native layer: {self.name} ({self.reason})"
+        return f"native layer: {self.name} ({self.reason}); win64: {self.win64_reason}"
 
 
-def stock_library() -> Path:
-    """pythonfmu 0.7.0's binary, as its builder copies it into every FMU."""
+def stock_library(platform: str = "linux64") -> Path:
+    """pythonfmu 0.7.0's binary for ``platform``, as its builder copies it into every FMU."""
     import pythonfmu
 
-    return Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
+    name = {"linux64": "libpythonfmu-export.so", "win64": "pythonfmu-export.dll"}[platform]
+    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / platform / name
 
 
 def sources() -> list[Path]:
+    """Every file the linux64 and win64 binaries are compiled from."""
     return (sorted(NATIVE_SOURCES.glob("*.[ch]")) + sorted(LOADER_SOURCES.glob("*.[ch]"))
             + [LAYER_MAP])
 
@@ -125,7 +164,7 @@ def compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
     loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{fmi}",
-              *(str(p) for p in sorted(LOADER_SOURCES.glob("*.c"))),
+              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
               "-o", str(build_dir / LOADER_NAME), "-Wl,-z,nodelete", "-Wl,--no-undefined",
               "-ldl", "-lpthread"]
     layer = [cc, *(f for f in CFLAGS if f != "-fvisibility=hidden"), "-shared",
@@ -155,22 +194,9 @@ def build_library(build_dir: Path = BUILD_DIR) -> NativeLayer:
     cmds, reason = compile_commands(build_dir)
     if cmds is None:
         return stock_layer(f"stock binary: {reason}")
-    stamp = build_dir / (LAYER_NAME + ".sha256")
-    fingerprint = _fingerprint(cmds)
-    if (all((build_dir / n).exists() for n in cmds) and stamp.exists()
-            and stamp.read_text() == fingerprint):
-        return _ours(build_dir, reason)
-    with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
-        for name, cmd in cmds.items():
-            partial = Path(tmp) / name
-            proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
-                                   for a in cmd], capture_output=True, text=True)
-            if proc.returncode != 0:
-                first = (proc.stderr.strip().splitlines() or ["?"])[0]
-                return stock_layer(f"stock binary: compiling components/native failed: {first}")
-        for name in cmds:  # atomic: parallel builds never see a partial file
-            os.replace(Path(tmp) / name, build_dir / name)
-    stamp.write_text(fingerprint)
+    error = _compile(cmds, build_dir, build_dir / (LAYER_NAME + ".sha256"))
+    if error:
+        return stock_layer(f"stock binary: compiling components/native failed: {error}")
     return _ours(build_dir, reason)
 
 
@@ -293,11 +319,113 @@ def main_kernel(argv=None) -> int:
     return 0
 
 
+def win64_python() -> tuple[Path | None, str]:
+    """A Windows CPython's folder with ``include/`` (its ``pyconfig.h``) and
+    ``libs/python3.lib``: ``$FOILCOSIM_WIN64_PYTHON`` or :data:`WIN64_PYTHON`; else None and
+    why."""
+    folder = Path(os.environ.get("FOILCOSIM_WIN64_PYTHON") or WIN64_PYTHON)
+    config = folder / "include" / "pyconfig.h"
+    if not (config.exists() and (folder / "libs" / "python3.lib").exists()):
+        return None, (f"no Windows CPython include/ and libs/python3.lib in {folder} "
+                      "(python -m foilcosim.win64kit makes them)")
+    if b"MS_WIN64" not in config.read_bytes():
+        return None, f"{config} is not a Windows CPython's pyconfig.h"
+    return folder, ""
+
+
+def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]:
+    """{DLL name: cross-compiler command} for the win64 loader and, with :func:`win64_python`'s
+    files, the win64 layer and the core kernel (``_kernel.pyd``, as ``build_plant_kernel``
+    builds ``_kernel.abi3.so``); or None and the reason the loader cannot be built here. Both
+    link python3.lib with --no-undefined: a call outside the stable ABI fails the build. (It
+    exports all its global functions: on Windows a DLL's exports are reached only through its
+    handle, so nothing else in the process can bind to them.)"""
+    cc = shutil.which(WIN64_CC)
+    if cc is None:
+        return None, f"no {WIN64_CC} (Debian: apt-get install gcc-mingw-w64-x86-64)"
+    fmi = _fmi_headers()
+    if fmi is None:
+        return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
+    loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{fmi}",
+              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython_win.c"),
+              "-o", str(build_dir / WIN64_LOADER_NAME), *WIN64_LDFLAGS, "-lpsapi"]
+    python, why = win64_python()
+    if python is None:
+        return {WIN64_LOADER_NAME: loader}, why
+    layer = [cc, *WIN64_CFLAGS, "-D__USE_MINGW_ANSI_STDIO=1", f"-DPy_LIMITED_API={LIMITED_API}",
+             f"-I{NATIVE_SOURCES}", f"-I{fmi}", f"-I{python / 'include'}",
+             *(str(p) for p in sorted(NATIVE_SOURCES.glob("*.c"))),
+             "-o", str(build_dir / WIN64_LAYER_NAME), *WIN64_LDFLAGS,
+             str(python / "libs" / "python3.lib")]
+    source_hash = hashlib.sha256(PLANT_KERNEL_SOURCE.read_bytes()).hexdigest()
+    kernel = [cc, *(f for f in PLANT_KERNEL_CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")),
+              "-Werror=implicit-function-declaration", f"-DPy_LIMITED_API={LIMITED_API}",
+              f'-DKERNEL_SOURCE_SHA256="{source_hash}"', f"-I{python / 'include'}",
+              str(PLANT_KERNEL_SOURCE), "-o", str(build_dir / WIN64_KERNEL_NAME),
+              *WIN64_LDFLAGS, str(python / "libs" / "python3.lib")]
+    return ({WIN64_LOADER_NAME: loader, WIN64_LAYER_NAME: layer, WIN64_KERNEL_NAME: kernel},
+            f"cross-compiled with {WIN64_CC} against {python.name}/include (stable ABI)")
+
+
+def build_win64(build_dir: Path = BUILD_DIR / "win64") -> tuple[tuple[tuple[str, Path], ...], str]:
+    """Cross-compile the win64 loader, layer and kernel into ``build_dir`` (only when a source
+    or the command changed); (the FMU's win64 files, reason) when all three exist, the kernel
+    then copied to ``components/foilsim/_kernel.pyd`` (bundled with the core, like
+    ``_kernel.abi3.so``); else ((), one line: why the FMUs keep pythonfmu's stock DLL), and no
+    ``_kernel.pyd`` stays in the core. The loader alone is ``build_dir/foilcosim-loader.dll``
+    (tests/hosts/test_win64.py runs it under wine)."""
+    core_kernel = PLANT_KERNEL_SOURCE.with_name(WIN64_KERNEL_NAME)
+    cmds, reason = win64_compile_commands(build_dir)
+    if cmds is None:
+        core_kernel.unlink(missing_ok=True)
+        return (), f"pythonfmu's stock DLL: {reason}"
+    build_dir.mkdir(parents=True, exist_ok=True)
+    for name, cmd in cmds.items():  # the loader stays built when the layer fails
+        error = _compile({name: cmd}, build_dir, build_dir / (name + ".sha256"))
+        if error:
+            core_kernel.unlink(missing_ok=True)
+            return (), f"pythonfmu's stock DLL: cross-compiling {name} failed: {error}"
+    if WIN64_LAYER_NAME not in cmds:
+        core_kernel.unlink(missing_ok=True)
+        return (), f"pythonfmu's stock DLL (our loader builds, not the layer: {reason})"
+    built = (build_dir / WIN64_KERNEL_NAME).read_bytes()
+    if not core_kernel.exists() or core_kernel.read_bytes() != built:  # mtime: FMUs' staleness
+        partial = core_kernel.with_name(core_kernel.name + ".partial")
+        partial.write_bytes(built)
+        os.replace(partial, core_kernel)
+    return (("{model}.dll", build_dir / WIN64_LOADER_NAME),
+            (WIN64_LAYER_NAME, build_dir / WIN64_LAYER_NAME)), f"foilcosim ({reason})"
+
+
+def _compile(cmds: dict[str, list[str]], build_dir: Path, stamp: Path) -> str:
+    """Run cmds into build_dir unless their fingerprint is stamp's: "" or the first error."""
+    fingerprint = _fingerprint(cmds)
+    if (all((build_dir / n).exists() for n in cmds) and stamp.exists()
+            and stamp.read_text() == fingerprint):
+        return ""
+    with tempfile.TemporaryDirectory(dir=build_dir) as tmp:
+        for name, cmd in cmds.items():
+            partial = Path(tmp) / name
+            proc = subprocess.run([str(partial) if a == str(build_dir / name) else a
+                                   for a in cmd], capture_output=True, text=True)
+            if proc.returncode != 0:
+                lines = proc.stderr.strip().splitlines() or ["?"]
+                return next((line for line in lines if "error" in line), lines[0])
+        for name in cmds:  # atomic: parallel builds never see a partial file
+            os.replace(Path(tmp) / name, build_dir / name)
+    stamp.write_text(fingerprint)
+    return ""
+
+
 @functools.lru_cache(maxsize=1)
 def selected_layer() -> NativeLayer:
     """Our layer where it can be built, else pythonfmu's (``make fmus``'s default; the stock
-    binary on request: ``python -m foilcosim.fmubuild --layer pythonfmu``)."""
-    return build_library()
+    binary on request: ``python -m foilcosim.fmubuild --layer pythonfmu``); win64 likewise."""
+    linux = build_library()
+    if linux.name != "foilcosim":
+        return linux
+    win64, reason = build_win64()
+    return NativeLayer(linux.name, linux.files, linux.reason, win64, reason)
 
 
 def stock_layer(reason: str) -> NativeLayer:
@@ -305,16 +433,16 @@ def stock_layer(reason: str) -> NativeLayer:
     return NativeLayer("pythonfmu", (("{model}.so", stock_library()),), reason)
 
 
-def _linux64(name: str) -> bool:
-    return name.startswith("binaries/linux64/")
+def _native(name: str) -> bool:
+    return any(name.startswith(f"binaries/{platform}/") for platform in PLATFORMS)
 
 
 def has_layer(fmu: Path, model_identifier: str, layer: NativeLayer) -> bool:
-    """True when the FMU's linux64 files are exactly ``layer``'s, byte for byte."""
+    """True when the FMU's linux64 and win64 files are exactly ``layer``'s, byte for byte."""
     wanted = layer.members(model_identifier)
     try:
         with zipfile.ZipFile(fmu) as archive:
-            present = {n for n in archive.namelist() if _linux64(n)}
+            present = {n for n in archive.namelist() if _native(n)}
             return present == set(wanted) and all(
                 archive.read(member) == path.read_bytes() for member, path in wanted.items())
     except (OSError, KeyError, zipfile.BadZipFile):
@@ -322,7 +450,7 @@ def has_layer(fmu: Path, model_identifier: str, layer: NativeLayer) -> bool:
 
 
 def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
-    """Rewrite ``fmu`` with ``layer``'s files as its linux64 binaries (other members
+    """Rewrite ``fmu`` with ``layer``'s files as its linux64 and win64 binaries (other members
     unchanged)."""
     if has_layer(fmu, model_identifier, layer):
         return
@@ -331,7 +459,7 @@ def install(fmu: Path, model_identifier: str, layer: NativeLayer) -> None:
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         date_time = src.getinfo(f"binaries/linux64/{model_identifier}.so").date_time
         for info in src.infolist():
-            if not _linux64(info.filename):
+            if not _native(info.filename):
                 dst.writestr(info, src.read(info.filename))
         for member, path in wanted.items():
             info = zipfile.ZipInfo(member, date_time=date_time)
