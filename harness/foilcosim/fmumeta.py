@@ -138,7 +138,7 @@ def generation_tool(project: ProjectInfo) -> str:
 MIN_PYTHON = (3, 10)
 """The oldest CPython the FMUs run in: the FMI layer is built on its stable ABI (Py_LIMITED_API
 0x030A0000, foilcosim.nativebuild.LIMITED_API); the loader refuses older ones
-(components/native/loader/findpython.c, MIN_MINOR)."""
+(components/native/loader/findpython_platform.h, FP_MIN_MINOR)."""
 
 TESTED_PYTHONS = "3.10, 3.11, 3.12 and 3.13"
 """The CPython minors the test suite runs the FMUs in (tests/hosts/test_other_pythons.py)."""

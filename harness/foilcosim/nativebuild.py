@@ -25,7 +25,8 @@ it in any CPython >= 3.10; foilsim cannot be imported without it.
 
 ``binaries/win64/`` gets the same pair (:func:`build_win64`), cross-compiled with
 ``x86_64-w64-mingw32-gcc``: the loader (``components/native/loader/loader.c`` +
-``findpython_win.c``) as ``<modelIdentifier>.dll`` and the layer as ``foilcosim-fmi2.abi3.dll``,
+``findpython.c`` + ``findpython_win.c``) as ``<modelIdentifier>.dll`` and the layer as
+``foilcosim-fmi2.abi3.dll``,
 which imports its Python symbols from ``python3.dll`` (the stable-ABI forwarder of every Windows
 CPython) and is compiled against a Windows CPython's ``include/`` and ``libs/python3.lib``
 (:func:`win64_python`; ``python -m foilcosim.win64kit`` makes them from CPython's source).
@@ -165,6 +166,7 @@ def compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
     loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{fmi}",
               str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
+              str(LOADER_SOURCES / "findpython_posix.c"),
               "-o", str(build_dir / LOADER_NAME), "-Wl,-z,nodelete", "-Wl,--no-undefined",
               "-ldl", "-lpthread"]
     layer = [cc, *(f for f in CFLAGS if f != "-fvisibility=hidden"), "-shared",
@@ -347,7 +349,8 @@ def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
     loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{fmi}",
-              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython_win.c"),
+              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
+              str(LOADER_SOURCES / "findpython_win.c"),
               "-o", str(build_dir / WIN64_LOADER_NAME), *WIN64_LDFLAGS, "-lpsapi"]
     python, why = win64_python()
     if python is None:

@@ -1,4 +1,4 @@
-"""The win64 loader (components/native/loader: loader.c + findpython_win.c) under wine.
+"""The win64 loader (components/native/loader: loader.c, findpython.c, findpython_win.c), wine.
 
 What runs: the loader DLL as ``nativebuild.build_win64`` cross-compiles it, loaded by a small
 Windows FMI host (``win64/win64_host.c``, cross-compiled here) in a fresh wine prefix. No

@@ -1,6 +1,4 @@
-/* findpython_win.c: find or start CPython for the FMI layer (see findpython.h). Windows (win64).
- *
- * The same places, order, refusals and messages as findpython.c, with Windows' means:
+/* findpython_win.c: the win64 means of the search in findpython.c (findpython_platform.h):
  *   (a) a python3XY.dll (XY >= 10) already loaded in the process (EnumProcessModules);
  *   (b) $FOILCOSIM_PYTHON: python.exe, or a python3XY.dll whose python.exe lies beside it;
  *   (c) resources/foilcosim-python.txt (first line: a path as in (b));
@@ -12,44 +10,32 @@
  * Py_SetProgramName(sys.executable) + Py_InitializeEx(0) and PyEval_SaveThread. Paths are UTF-8
  * inside, wide at every Windows call. */
 #define WIN32_LEAN_AND_MEAN
-#include "findpython.h"
+#include "findpython_platform.h"
 
 #include <windows.h>
 #include <psapi.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <wchar.h>
 
-#define MIN_MINOR 10
-#define ASK_TIMEOUT_MS 30000
-#define PATH_BYTES 4096
+#define PATH_BYTES FP_PATH_BYTES
+#define ASK_TIMEOUT_MS FP_ASK_TIMEOUT_MS
+
+const char FP_PYTHON_ON_PATH[] = "python.exe or python3.exe";
+const char FP_EXAMPLE_PYTHON[] = "C:\\path\\to\\python.exe";
+const char FP_LIBRARY_KIND[] = "python3XY.dll";
+const char FP_NEEDS[] = "CPython 3.10 or newer (64-bit)";
 
 typedef int (*is_initialized_fn)(void);
 typedef const char *(*get_version_fn)(void);
-typedef void (*set_program_name_fn)(const wchar_t *);
-typedef void (*initialize_ex_fn)(int);
-typedef void *(*save_thread_fn)(void);
 
 static SRWLOCK lock = SRWLOCK_INIT;
-static int ready = 0;
-static char ready_note[2048] = "";
 
-typedef struct {
-    char *buf;
-    size_t size;
-} Text;
-
-static void add(Text *t, const char *fmt, ...)
-{
-    size_t used = strlen(t->buf);
-    if (used + 1 >= t->size) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(t->buf + used, t->size - used, fmt, ap);
-    va_end(ap);
-}
+void fp_lock(void) { AcquireSRWLockExclusive(&lock); }
+void fp_unlock(void) { ReleaseSRWLockExclusive(&lock); }
 
 /* UTF-8 -> wide (malloc'ed, NULL on failure) and wide -> UTF-8 (into out). */
 static wchar_t *wide(const char *s)
@@ -95,26 +81,6 @@ static void dir_of(const char *path, char *out, size_t size)
     snprintf(out, size, "%.*s", (int)(base_name(path) - path - (base_name(path) > path)), path);
 }
 
-int findpython_supported(const char *version, char *why, size_t why_size)
-{
-    int major = 0, minor = 0;
-    if (!version || sscanf(version, "%d.%d", &major, &minor) != 2) {
-        snprintf(why, why_size, "cannot read its version (\"%.40s\")", version ? version : "");
-        return -1;
-    }
-    if (major != 3 || minor < MIN_MINOR) {
-        snprintf(why, why_size, "it is Python %d.%d; the FMU needs CPython 3.%d or newer",
-                 major, minor, MIN_MINOR);
-        return -1;
-    }
-    if (strstr(version, "free-threading")) {
-        snprintf(why, why_size, "it is a free-threaded build of Python %d.%d (no GIL); the FMU's "
-                 "layer uses the stable ABI, which needs the standard build", major, minor);
-        return -1;
-    }
-    return 0;
-}
-
 /* Load `dir`\python3.dll by full path (the forwarder the layer imports): 0, or -1 (err set). */
 static int load_forwarder(const char *dir, const char *source, char *err, size_t err_size)
 {
@@ -155,14 +121,14 @@ static HMODULE loaded_python_dll(char *path, size_t path_size)
     return NULL;
 }
 
-static int from_process(Text *tried, Text *note, char *err, size_t err_size)
+int fp_from_process(Text *tried, Text *note, char *err, size_t err_size)
 {
     char lib[PATH_BYTES];
     HMODULE h = loaded_python_dll(lib, sizeof lib);
     FARPROC is_init = h ? GetProcAddress(h, "Py_IsInitialized") : NULL;
     FARPROC get_version = h ? GetProcAddress(h, "Py_GetVersion") : NULL;
     if (!is_init || !get_version) {
-        add(tried, "  (a) an interpreter in this process: none\n");
+        fp_add(tried, "  (a) an interpreter in this process: none\n");
         return 0;
     }
     const char *version = ((get_version_fn)(void (*)(void))get_version)();
@@ -180,16 +146,11 @@ static int from_process(Text *tried, Text *note, char *err, size_t err_size)
     char dir[PATH_BYTES];
     dir_of(lib, dir, sizeof dir);
     if (load_forwarder(dir, "the host's Python", err, err_size) != 0) return -1;
-    add(note, "the interpreter of the host process (Python %.20s, %s)", version, lib);
+    fp_add(note, "the interpreter of the host process (Python %.20s, %s)", version, lib);
     return 1;
 }
 
 /* ---- asking a python.exe about itself ----------------------------------------------------- */
-
-typedef struct {
-    int minor, gil_disabled;
-    char version[32], library[PATH_BYTES], executable[PATH_BYTES];
-} Candidate;
 
 /* One line, no double quote (it is one quoted argument of the command line); the paths are
  * written as UTF-8 whatever the console's code page. */
@@ -202,7 +163,7 @@ static const char ASK_SCRIPT[] =
     "sys.stdout.buffer.write(t.encode('utf-8'))";
 
 /* Run `exe -c ASK_SCRIPT` (stdout and stderr into one pipe, 30 s at most); its output in out. */
-static int run_python(const char *exe, char *out, size_t out_size, char *why, size_t why_size)
+int fp_run_python(const char *exe, char *out, size_t out_size, char *why, size_t why_size)
 {
     SECURITY_ATTRIBUTES sa = {sizeof sa, NULL, TRUE};
     HANDLE rd, wr;
@@ -278,7 +239,7 @@ static int run_python(const char *exe, char *out, size_t out_size, char *why, si
     return (!timed_out && code == 0) ? 0 : -1;
 }
 
-static int is_file(const char *path)
+int fp_is_executable(const char *path)
 {
     wchar_t *w = wide(path);
     DWORD attributes = w ? GetFileAttributesW(w) : INVALID_FILE_ATTRIBUTES;
@@ -286,229 +247,96 @@ static int is_file(const char *path)
     return attributes != INVALID_FILE_ATTRIBUTES && !(attributes & FILE_ATTRIBUTE_DIRECTORY);
 }
 
-static int ask_python(const char *exe, Candidate *c, char *why, size_t why_size)
-{
-    if (!is_file(exe)) {
-        snprintf(why, why_size, "%s is not an executable file", exe);
-        return -1;
-    }
-    char out[16384];
-    if (run_python(exe, out, sizeof out, why, why_size) != 0) return -1;
-    char *line = strstr(out, "FOILCOSIM\t");
-    char *field[4] = {0};
-    char *p = line ? line + strlen("FOILCOSIM\t") : NULL;
-    for (int i = 0; p && i < 4; i++) { /* version, Py_GIL_DISABLED, python3XY.dll, executable */
-        field[i] = p;
-        p = i < 3 ? strchr(p, '\t') : p + strcspn(p, "\r\n");
-        if (p && i == 3) *p = '\0';
-        else if (p) *p++ = '\0';
-    }
-    if (!field[3]) {
-        snprintf(why, why_size, "%s did not answer as CPython does (%.120s)", exe, out);
-        return -1;
-    }
-    memset(c, 0, sizeof *c);
-    snprintf(c->version, sizeof c->version, "%s", field[0]);
-    snprintf(c->library, sizeof c->library, "%s", field[2]);
-    snprintf(c->executable, sizeof c->executable, "%s", field[3]);
-    c->gil_disabled = strcmp(field[1], "0") != 0;
-    int major = 0;
-    sscanf(c->version, "%d.%d", &major, &c->minor);
-    char text[64], reason[300];
-    snprintf(text, sizeof text, "%s%s", c->version, c->gil_disabled ? " free-threading" : "");
-    if (findpython_supported(text, reason, sizeof reason) != 0) {
-        snprintf(why, why_size, "%s: %s", exe, reason);
-        return -1;
-    }
-    if (!c->library[0]) {
-        snprintf(why, why_size, "%s (Python %s) runs without a python3%d.dll (sys.dllhandle "
-                 "is 0): use a standard CPython build", exe, c->version, c->minor);
-        return -1;
-    }
-    return 0;
-}
-
-/* A path as $FOILCOSIM_PYTHON or the hint gives it: python.exe, or a python3XY.dll whose
- * python.exe lies beside it. */
-static int ask_named(const char *path, Candidate *c, char *why, size_t why_size)
+/* A python3XY.dll path: its python.exe lies beside it. */
+int fp_library_python(const char *path, char *exe, size_t exe_size, char *why, size_t why_size)
 {
     const char *base = base_name(path);
     size_t len = strlen(base);
-    if (_strnicmp(base, "python3", 7) == 0 && len > 4 && _stricmp(base + len - 4, ".dll") == 0) {
-        char dir[PATH_BYTES], exe[PATH_BYTES + 16];
-        dir_of(path, dir, sizeof dir);
-        snprintf(exe, sizeof exe, "%s\\python.exe", dir[0] ? dir : ".");
-        if (!is_file(exe)) {
-            snprintf(why, why_size, "%.600s is a Python DLL, but %.600s (its python, asked for "
-                     "its paths) does not exist: name the python executable instead", path, exe);
-            return -1;
-        }
-        return ask_python(exe, c, why, why_size);
-    }
-    return ask_python(path, c, why, why_size);
+    if (_strnicmp(base, "python3", 7) != 0 || len <= 4 || _stricmp(base + len - 4, ".dll") != 0)
+        return 0;
+    char dir[PATH_BYTES];
+    dir_of(path, dir, sizeof dir);
+    snprintf(exe, exe_size, "%s\\python.exe", dir[0] ? dir : ".");
+    if (fp_is_executable(exe)) return 1;
+    snprintf(why, why_size, "%.600s is a Python DLL, but %.600s (its python, asked for its "
+             "paths) does not exist: name the python executable instead", path, exe);
+    return -1;
 }
 
 /* A UTF-8 copy of an environment variable (into out, 32768 * 3 bytes hold any): 1 when set and
  * not empty. */
-static int env(const wchar_t *name, char *out, size_t size)
+int fp_getenv(const char *name, char *out, size_t size)
 {
     static wchar_t w[32768];
-    DWORD n = GetEnvironmentVariableW(name, w, 32768);
+    wchar_t *wname = wide(name);
+    DWORD n = wname ? GetEnvironmentVariableW(wname, w, 32768) : 0;
+    free(wname);
     if (n == 0 || n >= 32768) return 0;
     utf8(w, out, size);
     return out[0] != '\0';
 }
 
+FILE *fp_open_text(const char *path)
+{
+    wchar_t *w = wide(path);
+    FILE *f = w ? _wfopen(w, L"r") : NULL;
+    free(w);
+    return f;
+}
+
 static char path_value[32768 * 3]; /* %PATH% as UTF-8, under the search's lock */
 
 /* python.exe, then python3.exe, in each folder of %PATH%: 1 found (path in exe), 0 not. */
-static int python_on_path(char *exe, size_t exe_size)
+int fp_python_on_path(char *exe, size_t exe_size, char *searched, size_t searched_size)
 {
-    if (!env(L"PATH", path_value, sizeof path_value)) return 0;
+    if (!fp_getenv("PATH", path_value, sizeof path_value)) {
+        snprintf(searched, searched_size, "(unset)");
+        return 0;
+    }
+    snprintf(searched, searched_size, "%s", path_value);
     const char *p = path_value;
     while (*p) {
         size_t len = strcspn(p, ";");
         for (int i = 0; len > 0 && i < 2; i++) {
             snprintf(exe, exe_size, "%.*s\\%s", (int)len, p, i ? "python3.exe" : "python.exe");
-            if (is_file(exe)) return 1;
+            if (fp_is_executable(exe)) return 1;
         }
         p += len + (p[len] ? 1 : 0);
     }
     return 0;
 }
 
+void fp_no_library(const Candidate *c, const char *exe, char *why, size_t why_size)
+{
+    snprintf(why, why_size, "%.1000s (Python %s) runs without a python3%d.dll (sys.dllhandle "
+             "is 0): use a standard CPython build", exe, c->version, c->minor);
+}
+
 /* ---- starting the interpreter ------------------------------------------------------------- */
 
-static int start(const Candidate *c, const char *source, Text *note, char *err, size_t err_size)
+/* The DLL, then the python3.dll beside it (the stable-ABI forwarder the layer imports), both by
+ * full path, so that the layer's import of "python3.dll" binds to this Python. */
+void *fp_open_python(const Candidate *c, const char *source, char *err, size_t err_size)
 {
     wchar_t *w = wide(c->library);
     HMODULE h = w ? LoadLibraryExW(w, NULL, LOAD_WITH_ALTERED_SEARCH_PATH) : NULL;
     free(w);
     if (!h) {
         snprintf(err, err_size, "%s: opening %s failed: %s", source, c->library, last_error());
-        return -1;
+        return NULL;
     }
     char dir[PATH_BYTES];
     dir_of(c->library, dir, sizeof dir);
-    if (load_forwarder(dir, source, err, err_size) != 0) return -1;
-    get_version_fn get_version = (get_version_fn)(void (*)(void))GetProcAddress(h, "Py_GetVersion");
-    is_initialized_fn is_init =
-        (is_initialized_fn)(void (*)(void))GetProcAddress(h, "Py_IsInitialized");
-    set_program_name_fn set_name =
-        (set_program_name_fn)(void (*)(void))GetProcAddress(h, "Py_SetProgramName");
-    initialize_ex_fn initialize =
-        (initialize_ex_fn)(void (*)(void))GetProcAddress(h, "Py_InitializeEx");
-    save_thread_fn save_thread =
-        (save_thread_fn)(void (*)(void))GetProcAddress(h, "PyEval_SaveThread");
-    if (!get_version || !is_init || !set_name || !initialize || !save_thread) {
-        snprintf(err, err_size, "%s: %s lacks the embedding API (Py_SetProgramName, "
-                 "Py_InitializeEx, ...)", source, c->library);
-        return -1;
-    }
-    char why[300];
-    if (findpython_supported(get_version(), why, sizeof why) != 0) {
-        snprintf(err, err_size, "%s: %s: %s", source, c->library, why);
-        return -1;
-    }
-    /* Py_SetProgramName keeps the pointer: the name lives as long as the process */
-    wchar_t *program = wide(c->executable);
-    if (!program) {
-        snprintf(err, err_size, "%s: cannot decode the path %s", source, c->executable);
-        return -1;
-    }
-    set_name(program);
-    initialize(0); /* 0: no signal handlers, the host keeps Ctrl-C */
-    if (!is_init()) {
-        snprintf(err, err_size, "%s: starting Python %s from %s failed", source, c->version,
-                 c->library);
-        return -1;
-    }
-    save_thread(); /* release the GIL: every FMI call takes it with PyGILState_Ensure */
-    add(note, "interpreter started by the FMU: Python %s of %s (%s), %s", c->version,
-        c->executable, source, c->library);
-    return 0;
+    return load_forwarder(dir, source, err, err_size) == 0 ? (void *)h : NULL;
 }
 
-/* ---- the search ----------------------------------------------------------------------------- */
-
-static void how_to(Text *t)
+void *fp_symbol(void *library, const char *name)
 {
-    add(t, "Point the FMU at a Python: set FOILCOSIM_PYTHON=C:\\path\\to\\python.exe (an "
-        "executable, or its python3XY.dll), or run `foilcosim deploy THIS.fmu --python "
-        "C:\\path\\to\\python.exe`, or put a python.exe on PATH (an activated virtual "
-        "environment). It needs CPython 3.%d or newer (64-bit) and the packages listed in the "
-        "FMU's resources/requirements.txt.", MIN_MINOR);
+    return (void *)(intptr_t)GetProcAddress((HMODULE)library, name);
 }
 
-static void read_hint(const char *resources_dir, char *hint, size_t hint_size, char *file,
-                      size_t file_size)
+wchar_t *fp_program_name(void *library, const char *executable)
 {
-    hint[0] = '\0';
-    snprintf(file, file_size, "%s/foilcosim-python.txt", resources_dir ? resources_dir : ".");
-    wchar_t *w = resources_dir ? wide(file) : NULL;
-    FILE *f = w ? _wfopen(w, L"r") : NULL;
-    free(w);
-    if (!f) return;
-    if (fgets(hint, (int)hint_size, f)) hint[strcspn(hint, "\r\n")] = '\0';
-    fclose(f);
-}
-
-static int search(const char *resources_dir, Text *err, Text *note)
-{
-    char tried_buf[6000] = "", first[1500] = "";
-    Text tried = {tried_buf, sizeof tried_buf};
-    int in_process = from_process(&tried, note, first, sizeof first);
-    if (in_process != 0) {
-        if (in_process < 0) add(err, "%s", first);
-        return in_process > 0 ? 0 : -1;
-    }
-    static Candidate c;
-    static char named[PATH_BYTES], hint[PATH_BYTES], hint_file[PATH_BYTES + 32], exe[PATH_BYTES];
-    char why[1500] = "";
-    read_hint(resources_dir, hint, sizeof hint, hint_file, sizeof hint_file);
-    if (env(L"FOILCOSIM_PYTHON", named, sizeof named)) {
-        if (ask_named(named, &c, why, sizeof why) == 0)
-            return start(&c, "FOILCOSIM_PYTHON", note, err->buf, err->size);
-        add(err, "no usable Python: FOILCOSIM_PYTHON=%s cannot be used: %s. ", named, why);
-        how_to(err);
-        return -1;
-    }
-    add(&tried, "  (b) FOILCOSIM_PYTHON: not set\n");
-    if (hint[0]) {
-        if (ask_named(hint, &c, why, sizeof why) == 0)
-            return start(&c, hint_file, note, err->buf, err->size);
-        add(err, "no usable Python: %s names %s, which cannot be used: %s. ", hint_file, hint, why);
-        how_to(err);
-        return -1;
-    }
-    add(&tried, "  (c) %s: none\n", hint_file);
-    if (python_on_path(exe, sizeof exe)) {
-        if (ask_python(exe, &c, why, sizeof why) == 0)
-            return start(&c, "python.exe on PATH", note, err->buf, err->size);
-        add(&tried, "  (d) python.exe on PATH: %s\n", why);
-    } else {
-        if (!env(L"PATH", path_value, sizeof path_value))
-            snprintf(path_value, sizeof path_value, "(unset)");
-        add(&tried, "  (d) python.exe or python3.exe on PATH: not found (PATH=%.300s)\n",
-            path_value);
-    }
-    add(err, "no usable Python found; looked in this order:\n%s", tried_buf);
-    how_to(err);
-    return -1;
-}
-
-int findpython_ready(const char *resources_dir, char *err, size_t err_size, char *note,
-                     size_t note_size)
-{
-    AcquireSRWLockExclusive(&lock);
-    int rc = 0;
-    if (!ready) {
-        Text e = {err, err_size}, n = {ready_note, sizeof ready_note};
-        err[0] = ready_note[0] = '\0';
-        rc = search(resources_dir, &e, &n);
-        ready = (rc == 0);
-    }
-    if (note && note_size) snprintf(note, note_size, "%s", ready_note);
-    ReleaseSRWLockExclusive(&lock);
-    return rc;
+    (void)library;
+    return wide(executable);
 }
