@@ -34,6 +34,7 @@
  */
 #define _GNU_SOURCE
 #include "instance.h"
+#include "fileuri.h"
 
 #ifndef _WIN32
 #include <dlfcn.h>
@@ -261,45 +262,12 @@ static char *model_identifier(const char *lib)
     return copy_n(base, n);
 }
 
-static int hexval(char ch)
-{
-    if (ch >= '0' && ch <= '9') return ch - '0';
-    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
-    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-    return -1;
-}
-
-/* fmuResourceLocation (file:///p, file:/p, file://localhost/p, %-escaped) -> path; when absent
- * or not a file URI: <FMU>/resources next to binaries/linux64/ of this library. */
+/* fmuResourceLocation as a path (fileuri.h); when absent or not a file URI: <FMU>/resources
+ * next to binaries/<platform>/ of the FMU's binary. */
 static char *resources_path(const char *uri, const char *lib)
 {
-    if (uri && !strncmp(uri, "file:", 5)) {
-        const char *p = uri + 5;
-        if (!strncmp(p, "//", 2)) {
-            p += 2;
-            p = strchr(p, '/'); /* skip the authority ("" or localhost) */
-        }
-#ifdef _WIN32
-        if (p && p[0] == '/' && p[1] && p[2] == ':') p++; /* "/C:/x" -> "C:/x" */
-        if (p && (*p == '/' || (p[0] && p[1] == ':'))) {
-#else
-        if (p && *p == '/') {
-#endif
-            char *out = malloc(strlen(p) + 1), *q = out;
-            if (!out) return NULL;
-            for (; *p; p++) {
-                if (*p == '%' && hexval(p[1]) >= 0 && hexval(p[2]) >= 0) {
-                    *q++ = (char)(hexval(p[1]) * 16 + hexval(p[2]));
-                    p += 2;
-                } else {
-                    *q++ = *p;
-                }
-            }
-            while (q > out + 1 && q[-1] == '/') q--;
-            *q = '\0';
-            return out;
-        }
-    }
+    char *path = foil_file_uri_path(uri);
+    if (path) return path;
     if (!lib) return NULL;
     char *dir = strdup(lib);
     for (int up = 0; dir && up < 3; up++) { /* .so -> linux64 -> binaries -> FMU root */

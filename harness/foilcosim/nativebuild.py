@@ -59,6 +59,10 @@ BUILD_DIR = ROOT / "build" / "native"
 LAYER_NAME = "foilcosim-fmi2.abi3.so"
 LOADER_NAME = "libfoilcosim-loader.so"
 LAYER_MAP = NATIVE_SOURCES / "layer.map"
+LOADER_FILES = (LOADER_SOURCES / "loader.c", LOADER_SOURCES / "findpython.c",
+                NATIVE_SOURCES / "fileuri.c")
+"""The loader's sources common to every platform (beside findpython_posix.c / _win.c);
+fileuri.c, which includes no Python header, is compiled into the layer too."""
 LIMITED_API = "0x030A0000"
 """The FMI layer's Python C API: the stable ABI of CPython 3.10 (Py_LIMITED_API)."""
 CFLAGS = ("-O2", "-std=gnu11", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-DNDEBUG",
@@ -164,9 +168,8 @@ def compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None, str]
     fmi = _fmi_headers()
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
-    loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{fmi}",
-              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
-              str(LOADER_SOURCES / "findpython_posix.c"),
+    loader = [cc, *CFLAGS, "-shared", f"-I{LOADER_SOURCES}", f"-I{NATIVE_SOURCES}", f"-I{fmi}",
+              *(str(p) for p in LOADER_FILES), str(LOADER_SOURCES / "findpython_posix.c"),
               "-o", str(build_dir / LOADER_NAME), "-Wl,-z,nodelete", "-Wl,--no-undefined",
               "-ldl", "-lpthread"]
     layer = [cc, *(f for f in CFLAGS if f != "-fvisibility=hidden"), "-shared",
@@ -348,9 +351,8 @@ def win64_compile_commands(build_dir: Path) -> tuple[dict[str, list[str]] | None
     fmi = _fmi_headers()
     if fmi is None:
         return None, "no FMI 2.0 headers (fmpy's c-code folder) found"
-    loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{fmi}",
-              str(LOADER_SOURCES / "loader.c"), str(LOADER_SOURCES / "findpython.c"),
-              str(LOADER_SOURCES / "findpython_win.c"),
+    loader = [cc, *WIN64_CFLAGS, f"-I{LOADER_SOURCES}", f"-I{NATIVE_SOURCES}", f"-I{fmi}",
+              *(str(p) for p in LOADER_FILES), str(LOADER_SOURCES / "findpython_win.c"),
               "-o", str(build_dir / WIN64_LOADER_NAME), *WIN64_LDFLAGS, "-lpsapi"]
     python, why = win64_python()
     if python is None:

@@ -53,7 +53,8 @@ def test_no_file_leaves_the_limited_api_and_the_loader_sees_no_python_header():
     outside = {p.name for p in NATIVE_SOURCES.glob("*.[ch]")
                if "#undef Py_LIMITED_API" in p.read_text()}
     assert outside == set()
-    assert not [p.name for p in LOADER_SOURCES.glob("*.[ch]") if "Python.h" in p.read_text()]
+    loader = [*LOADER_SOURCES.glob("*.[ch]"), *NATIVE_SOURCES.glob("fileuri.[ch]")]
+    assert len(loader) >= 7 and not [p.name for p in loader if "Python.h" in p.read_text()]
 
 
 def test_the_kernel_is_one_abi3_extension():

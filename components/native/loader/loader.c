@@ -37,6 +37,7 @@ static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 #define UNLOCK() pthread_mutex_unlock(&lock)
 #endif
 
+#include "fileuri.h"
 #include "findpython.h"
 #include "fmi2Functions.h"
 
@@ -178,32 +179,6 @@ static void model_of(const char *path, char *out, size_t size)
     if (dot) *dot = '\0';
 }
 
-/* "/x/resources" from "file:///x/resources" (or "file:/x/..."), "C:/x/resources" from
- * "file:///C:/x/resources"; "%XX" decoded; NULL if not a file URI. The layer does the same with
- * the same rules; here only the hint file needs it. */
-static char *resources_dir(const char *uri)
-{
-    if (!uri || strncmp(uri, "file:", 5) != 0) return NULL;
-    const char *p = uri + 5;
-    if (strncmp(p, "//", 2) == 0) p = strchr(p + 2, '/'); /* skip "" or "localhost" */
-    if (!p || *p != '/') return NULL;
-#ifdef _WIN32
-    if (p[1] && p[2] == ':') p++; /* a drive letter: "/C:/x" -> "C:/x" */
-#endif
-    char *out = malloc(strlen(p) + 1), *q = out;
-    for (; out && *p; p++) {
-        unsigned hi, lo;
-        if (*p == '%' && sscanf(p + 1, "%1x%1x", &hi, &lo) == 2) {
-            *q++ = (char)(hi * 16 + lo);
-            p += 2;
-        } else {
-            *q++ = *p;
-        }
-    }
-    if (out) *q = '\0';
-    return out;
-}
-
 /* Open the layer beside this file and resolve every function: 0, or -1 with why in err. */
 static int load_layer(const char *self, const char *note, char *err, size_t err_size)
 {
@@ -256,7 +231,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
         self = own_path();
         char model[256], note[2048];
         model_of(self, model, sizeof model);
-        char *resources = resources_dir(fmuResourceLocation);
+        char *resources = foil_file_uri_path(fmuResourceLocation);
         ok = findpython_ready(resources, err, sizeof err, note, sizeof note) == 0 && self &&
              load_layer(self, note, err, sizeof err) == 0;
         free(resources);
