@@ -31,6 +31,7 @@ from foilsim.controllers import (
     ControllerGains,
     FotsmcGains,
     FractionalGains,
+    LqrGains,
     TsmcGains,
 )
 
@@ -61,7 +62,13 @@ FRACTIONAL_OUTPUTS = COMMANDS + (
     ("gain_hat", "m/s^(1+alpha)", "gain of the tanh reaching term (K_hat for AFONTSMC), units of "
      "S per second: m s^-(1+alpha) on heave, the same number in rad s^-(1+alpha) on pitch"),
 )
-OUTPUTS = FRACTIONAL_OUTPUTS  # the port names are the same for the three controllers
+# The LQR baseline fills the slots of the sliding variables with its integrator state.
+LQR_OUTPUTS = COMMANDS + (
+    ("s_z", "m.s", "x_I, integral of the heave error z - z_ref (integral action on heave)"),
+    ("s_theta", "1", "always 0: the LQR baseline integrates the heave error only"),
+    ("gain_hat", "1", "always 0: the LQR baseline has no tanh gain"),
+)
+OUTPUTS = FRACTIONAL_OUTPUTS  # the port names are the same for every controller
 BIG = 1e6  # inputs beyond this are not physical for the craft
 _SERVO = ("excess_fore", "excess_aft")  # the excess inputs of each AntiWindupGains.excess
 _POSITION = ("limit_excess_fore", "limit_excess_aft")
@@ -76,16 +83,17 @@ def gains_from(slave, cls):
     return cls(**declared_values(slave, cls))
 
 
-def controller_variables(groups, outputs=FRACTIONAL_OUTPUTS) -> tuple[Var, ...]:
+def controller_variables(groups, outputs=FRACTIONAL_OUTPUTS, memory=True) -> tuple[Var, ...]:
     """Ports + the parameters of every gain group (``groups``: (dataclass, keyword) pairs);
-    ``outputs``: :data:`TSMC_OUTPUTS` or :data:`FRACTIONAL_OUTPUTS` (same names, units differ)."""
+    ``outputs``: :data:`TSMC_OUTPUTS`, :data:`FRACTIONAL_OUTPUTS` or :data:`LQR_OUTPUTS` (same
+    names, units differ); ``memory``: with the ``full_memory`` parameter (fractional laws)."""
     ports = tuple(Var(n, "input", 0.0, u, f"input {n}", low=-BIG, high=BIG) for n, u in INPUTS)
     ports += tuple(Var(n, "output", 0.0, u, d) for n, u, d in outputs)
     params = tuple(v for cls, _ in groups for v in gain_variables(cls))
-    memory = Var("full_memory", "parameter", False,
+    full = Var("full_memory", "parameter", False,
                  description="true = full-memory GL (reference, O(n) per step); false = bounded",
                  source="docs/model.md section 5")
-    return ports + params + (memory,)
+    return ports + params + ((full,) if memory else ())
 
 
 class ControllerSlave(SampledSlave):
@@ -99,8 +107,8 @@ class ControllerSlave(SampledSlave):
         return {kw: gains_from(self, cls) for cls, kw in self.GROUPS}
 
     def make_core(self, step):
-        return self.CORE(**self.config, step=step,
-                         memory="full" if self.full_memory else "bounded")
+        full = getattr(self, "full_memory", False)  # absent without a fractional memory
+        return self.CORE(**self.config, step=step, memory="full" if full else "bounded")
 
     def sample(self):
         v = self.__dict__
@@ -120,6 +128,7 @@ TSMC_GROUPS = COMMON + ((TsmcGains, "tsmc"),)
 FOTSMC_GROUPS = COMMON + (
     (FotsmcGains, "fotsmc"), (FractionalGains, "fractional"), (AdaptiveGains, "adaptive"),
 )
+LQR_GROUPS = ((LqrGains, "lqr"),)
 AFONTSMC_GROUPS = COMMON + (
     (FractionalGains, "fractional"), (AdaptiveGains, "adaptive"), (AntiWindupGains, "antiwindup"),
 )

@@ -104,6 +104,7 @@ BASE_UNITS = {
     "rad/m": {"rad": 1, "m": -1},
     "m/s3": {"m": 1, "s": -3},
     "rad/s3": {"rad": 1, "s": -3},
+    "m.s": {"m": 1, "s": 1},
     # fractional orders: non-integer exponents (alpha is a parameter), so no BaseUnit element
     "m/s^alpha": None,
     "rad/s^alpha": None,

@@ -55,6 +55,7 @@ from foilsim.controllers import (
     ControllerGains,
     FotsmcGains,
     FractionalGains,
+    LqrGains,
     TsmcGains,
     make_controller,
 )
@@ -85,7 +86,7 @@ class LoopOptions:
     Attributes
     ----------
     controller : str
-        'tsmc' | 'fotsmc' | 'afontsmc'. Default 'afontsmc'.
+        'tsmc' | 'fotsmc' | 'afontsmc' | 'lqr' (the linear baseline). Default 'afontsmc'.
     significant_wave_height : float
         Hs [m]; 0 = calm water. Default 1.5 (paper Sec. 4.1).
     encounter_angle : float
@@ -119,9 +120,9 @@ class LoopOptions:
     moment_scale : float
         Sensitivity factor on the wave pitch moment dM only (``foilsim.waves.SeaState``),
         default 1; never a default of a study.
-    common, tsmc, fractional, adaptive, antiwindup, fotsmc :
+    common, tsmc, fractional, adaptive, antiwindup, fotsmc, lqr :
         Controller gain groups (``foilsim.controllers``), defaults there; the variants are
-        ``tsmc.variant`` and ``fotsmc.variant``.
+        ``tsmc.variant`` and ``fotsmc.variant``; ``lqr`` is the LQR baseline's only group.
     observer : ObserverParameters
         Observer parameters (its ``fractional`` and ``memory`` are overridden by the two fields
         above). Default paper values.
@@ -156,6 +157,7 @@ class LoopOptions:
     adaptive: AdaptiveGains = field(default_factory=AdaptiveGains)
     antiwindup: AntiWindupGains = field(default_factory=AntiWindupGains)
     fotsmc: FotsmcGains = field(default_factory=FotsmcGains)
+    lqr: LqrGains = field(default_factory=LqrGains)
     moment_scale: float = 1.0
     observer: ObserverParameters = field(default_factory=ObserverParameters)
     sensor: SensorParameters = field(default_factory=SensorParameters)
@@ -211,7 +213,7 @@ def _build(opt: LoopOptions):
     observer = DisturbanceObserver(obs_params, opt.step)
     controller = make_controller(
         opt.controller, opt.step, opt.memory, opt.common, opt.tsmc, opt.fractional,
-        opt.adaptive, opt.antiwindup, nominal, opt.fotsmc,
+        opt.adaptive, opt.antiwindup, nominal, opt.fotsmc, opt.lqr,
     )
     servo = FlapServo(
         ActuatorParameters(

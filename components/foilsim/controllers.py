@@ -97,6 +97,7 @@ from foilsim.afontsmc import (
     FractionalGains,
 )
 from foilsim.fotsmc import FOTSMC_VARIANTS, Fotsmc, FotsmcGains
+from foilsim.lqr import Lqr, LqrGains
 from foilsim.plant import NOMINAL, Coefficients
 from foilsim.sliding_mode import (
     DEFAULT_COMMON,
@@ -118,6 +119,8 @@ __all__ = [
     "FractionalGains",
     "Fotsmc",
     "FotsmcGains",
+    "Lqr",
+    "LqrGains",
     "Tsmc",
     "TsmcGains",
     "CONTROLLER_KINDS",
@@ -132,13 +135,16 @@ __all__ = [
     "regularised_sig",
 ]
 
-CONTROLLER_KINDS = ("tsmc", "fotsmc", "afontsmc")
+CONTROLLER_KINDS = ("tsmc", "fotsmc", "afontsmc", "lqr")
+"""The controllers by name: the paper's three sliding-mode controllers and the LQR baseline
+(``foilsim.lqr``, a linear reference row beside them)."""
 
 _DEFAULT_TSMC = TsmcGains()
 _DEFAULT_FRACTIONAL = FractionalGains()
 _DEFAULT_ADAPTIVE = AdaptiveGains()
 _DEFAULT_ANTIWINDUP = AntiWindupGains()
 _DEFAULT_FOTSMC = FotsmcGains()
+_DEFAULT_LQR = LqrGains()
 
 
 def make_controller(
@@ -152,8 +158,10 @@ def make_controller(
     antiwindup: AntiWindupGains = _DEFAULT_ANTIWINDUP,
     coefficients: Coefficients = NOMINAL,
     fotsmc: FotsmcGains = _DEFAULT_FOTSMC,
+    lqr: LqrGains = _DEFAULT_LQR,
 ):
-    """Build a controller by name ('tsmc' | 'fotsmc' | 'afontsmc'); unused gain groups ignored.
+    """Build a controller by name ('tsmc' | 'fotsmc' | 'afontsmc' | 'lqr'); unused gain groups
+    ignored (the LQR baseline reads ``lqr`` only).
 
     The variants: ``tsmc.variant`` (0 full order, 1 first order), ``fotsmc.variant`` (0 fixed
     gain, 1 AFONTSMC without compensator, which uses ``adaptive``).
@@ -164,4 +172,6 @@ def make_controller(
         return Fotsmc(common, fractional, step, memory, coefficients, fotsmc, adaptive)
     if kind == "afontsmc":
         return Afontsmc(common, fractional, adaptive, antiwindup, step, memory, coefficients)
+    if kind == "lqr":
+        return Lqr(lqr, step, memory, coefficients)
     raise ValueError(f"make_controller: kind = {kind!r}: allowed values are {CONTROLLER_KINDS}")

@@ -52,6 +52,7 @@ CONTROLLERS = {
     "tsmc": "TsmcController",
     "fotsmc": "FotsmcController",
     "afontsmc": "AfontsmcController",
+    "lqr": "LqrController",  # the linear baseline (foilsim.lqr), a reference row
 }
 FIXED_COMPONENTS = {
     "reference": "HeightReference",
@@ -100,7 +101,7 @@ PARAMETER_SET_NAME = "initialValues"
 
 
 def model_identifiers(controller: str) -> dict[str, str]:
-    """Component name -> model identifier for a controller kind ('tsmc', 'fotsmc', 'afontsmc')."""
+    """Component name -> model identifier for a controller kind (a key of :data:`CONTROLLERS`)."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller {controller!r}: choose one of {sorted(CONTROLLERS)}")
     ids = dict(FIXED_COMPONENTS, controller=CONTROLLERS[controller])
@@ -153,11 +154,19 @@ def closed_loop(
     (component -> {parameter: value}).
     """
     merged = {k: dict(v) for k, v in SYSTEM_DEFAULTS.items()}
-    for comp, values in [*scenario_parameters(scenario).items(), *(parameters or {}).items()]:
+    mds = {name: read_model_description(str(Path(fmu_dir) / f"{ident}.fmu"))
+           for name, ident in model_identifiers(controller).items()}
+    declared = {v.name for v in mds["controller"].modelVariables if v.causality == "parameter"}
+    for comp, values in scenario_parameters(scenario).items():
+        if comp == "controller":  # a scenario's controller settings (the sliding-mode laws'
+            # zone rule) apply to the controllers that declare them; the LQR has no zones
+            values = {k: v for k, v in values.items() if k in declared}
+        merged.setdefault(comp, {}).update(values)
+    for comp, values in (parameters or {}).items():
         merged.setdefault(comp, {}).update(values)
     components, sets = [], {}
     for name, ident in model_identifiers(controller).items():
-        md = read_model_description(str(Path(fmu_dir) / f"{ident}.fmu"))
+        md = mds[name]
         components.append(Component(
             name=name, source=f"resources/{ident}.fmu", connectors=_connectors(md),
             parameter_source=f"resources/{name}.ssv",

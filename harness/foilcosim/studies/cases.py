@@ -337,13 +337,14 @@ class ControllerView:
     ``eps`` (heave, pitch) [units of S]: the half-widths of the zones where sig^(p/q)(e1) and the
     reaching law's sig^m(S) are replaced by C^1 cubics (regularised, i.e. linear near 0), per
     channel as the controller's ``zone_rule`` sets them for the run (parameter set, then
-    overrides).
+    overrides); both None for a controller without them (the LQR baseline: its zone metrics are
+    NaN).
     """
 
     z: str
     theta: str
-    terminal_eps: tuple[float, float]
-    eps: tuple[float, float]
+    terminal_eps: tuple[float, float] | None
+    eps: tuple[float, float] | None
 
 
 def controller_view(system, options) -> ControllerView:
@@ -354,8 +355,12 @@ def controller_view(system, options) -> ControllerView:
     sources = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
                for c in system.connections}
     values = system.parameter_sets["controller"].values
+    names = external_names(ControllerGains)
+    if not all(name in values for name in names):  # no sliding-mode zones (the LQR baseline)
+        return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
+                              None, None)
     given = {name: options.overrides.get(f"controller.{name}", values[name][1])
-             for name in external_names(ControllerGains)}
+             for name in names}
     gains = ControllerGains(**from_external(ControllerGains, given))
     return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
                           gains.terminal_eps_pair, gains.eps_pair)
