@@ -18,6 +18,7 @@ import os
 from pathlib import Path
 
 from foilcosim.fmubuild import ROOT
+from foilcosim.report.baseline import baseline_section
 from foilcosim.report.campaigns import campaigns_section
 from foilcosim.report.claims import CLAIM_CRITERIA, NOT_COMPARABLE, UNDECIDED, check_claims
 from foilcosim.report.markdown import ci, fmt, md_table, read_rows
@@ -156,9 +157,11 @@ def _headline(out: Path, scenarios: list[str]) -> str:
         first = next(iter(next(iter(cells.values())).values()))
         angles = [c[: -len("deg_mean")] for c in first if c.endswith("deg_mean")]
         body = []
-        for label, ctrl in (("AFONTSMC", "afontsmc"), ("FOTSMC", "fotsmc"), ("TSMC", "tsmc")):
-            body.append([label, "paper", *(fmt(PAPER[key]["rows"][ctrl][int(float(a))] * scale,
-                                                digits) for a in angles)])
+        for label, ctrl in (("AFONTSMC", "afontsmc"), ("FOTSMC", "fotsmc"), ("TSMC", "tsmc"),
+                            ("LQR", "lqr")):
+            if ctrl in PAPER[key]["rows"]:  # the LQR baseline is ours only
+                body.append([label, "paper", *(fmt(PAPER[key]["rows"][ctrl][int(float(a))]
+                                                   * scale, digits) for a in angles)])
             for sc, rows in cells.items():
                 r = rows.get(label)
                 body.append([label, f"ours, {sc}", *(
@@ -244,6 +247,7 @@ def _scenario_part(out: Path, scenario: str, claims: list[dict]) -> list[str]:
         if c.get("table"):
             header, rows = c["table"]
             parts += ["", f"**{c['claim']}**: {VERDICT[c['holds']]}", "", md_table(header, rows)]
+    parts += ["", *baseline_section(out / scenario)]
     parts += ["", "### Run settings", "", settings_section(out, scenario, STUDIES), ""]
     from foilcosim.studies.parameters import COMPARE_SCENARIOS
 

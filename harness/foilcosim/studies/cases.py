@@ -199,13 +199,15 @@ class CaseResult:
 # ---------------------------------------------------------------------------------------------
 # system of a case, one run
 # ---------------------------------------------------------------------------------------------
-def case_parameters(case: Case) -> dict[str, dict[str, Any]]:
+def case_parameters(case: Case, scenario: bool = True) -> dict[str, dict[str, Any]]:
     """Component -> parameter values of the case (written into the system's parameter sets).
 
-    The scenario's values first (:func:`foilcosim.scenarios.scenario_parameters`), then the
-    case's sea, seed and reference; ``case.overrides`` are applied later, by the master.
+    The scenario's values first (:func:`foilcosim.scenarios.scenario_parameters`; left out with
+    ``scenario = False``, for ``closed_loop(..., scenario=...)`` to apply them), then the case's
+    sea, seed and reference; ``case.overrides`` are applied later, by the master.
     """
-    params = {c: dict(v) for c, v in scenario_parameters(case.scenario).items()}
+    params = ({c: dict(v) for c, v in scenario_parameters(case.scenario).items()}
+              if scenario else {})
     params.setdefault("plant", {}).update({
         "significant_wave_height": float(case.hs),
         "encounter_angle": float(case.angle_deg) * DEG,
@@ -240,7 +242,7 @@ def case_system(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR):
     from foilcosim.ssd import ParameterSet
 
     system = closed_loop(case.controller, Path(fmu_dir), case.step, case.stop,
-                         case_parameters(case))
+                         case_parameters(case, scenario=False), scenario=case.scenario)
     if not case.feedforward:
         system = dataclasses.replace(system, connections=tuple(
             c for c in system.connections

@@ -103,7 +103,7 @@ def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
                 rs = groups[(ctrl, a)]
                 s = summarize(r.metrics[metric] for r in rs)
                 row += [*(s[c] for c in PAPER_TABLE_STATS),
-                        PAPER[key]["rows"][ctrl].get(a, math.nan),
+                        PAPER[key]["rows"].get(ctrl, {}).get(a, math.nan),
                         sum(r.status == "lost_control" for r in rs)]
             t.rows.append(row)
         tables[key] = t

@@ -30,7 +30,7 @@ def _save(fig, path: Path, files: list[Path]) -> None:
 # One colour per controller variant in every figure.
 COLOURS = {
     "tsmc": "C0", "tsmc_first_order": "C9", "fotsmc": "C2", "afontsmc": "C3",
-    "fotsmc_nocomp": "C1",
+    "fotsmc_nocomp": "C1", "lqr": "C7",
 }
 ZOOM_SPAN = 0.5  # [s] of the flap zoom windows: 100 macro steps at 5 ms, chattering visible
 

@@ -53,8 +53,12 @@ OBSERVER_GAINS = (  # g = diag(g_z, g_theta) [1/s], paper Table 2
 )
 IN_LOOP_GAIN = (10.0, 12.0)  # the observer in the loop, paper Sec. 4.1
 DOB_NAME = "obs_dob"  # DOB (no fractional term) at g = IN_LOOP_GAIN, paper Figs 4-6
-CONTROLLER_ORDER = ("tsmc", "fotsmc", "afontsmc")
-CONTROLLER_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC"}
+# The controllers every study runs: the paper's three and the LQR baseline (foilsim.lqr, a
+# linear reference row the paper does not have; docs/decisions.md, "LQR baseline").
+CONTROLLER_ORDER = ("tsmc", "fotsmc", "afontsmc", "lqr")
+SLIDING_MODE = ("tsmc", "fotsmc", "afontsmc")  # the paper's controllers (its tables and claims)
+REFERENCE_CONTROLLER = "lqr"  # the report compares each sliding-mode controller with it
+CONTROLLER_LABELS = {"tsmc": "TSMC", "fotsmc": "FOTSMC", "afontsmc": "AFONTSMC", "lqr": "LQR"}
 # Controller variants beyond the three defaults: name -> (controller kind,
 # FMU parameter overrides, label). The three defaults are variants of themselves.
 # 'fotsmc_nocomp' is the paper's "FOTSMC without saturation compensation" read literally: the
@@ -66,6 +70,7 @@ VARIANTS = {
     "fotsmc": ("fotsmc", {}, "FOTSMC"),
     "fotsmc_nocomp": ("fotsmc", {"controller.variant": 1}, "FOTSMC = AFONTSMC w/o compensator"),
     "afontsmc": ("afontsmc", {}, "AFONTSMC"),
+    "lqr": ("lqr", {}, "LQR"),
 }
 VARIANT_ANGLE_DEG = 60.0  # the comparison runs the extra variants at this angle [deg]
 COMPARISON_VARIANTS = ("tsmc_first_order", "fotsmc_nocomp")
