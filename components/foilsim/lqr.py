@@ -28,13 +28,15 @@ Control law, per sample (no computational delay: the command of the sample acts 
 step, as in the design model):
 
     u_ff = B2^-1 (x_d_ddot - A2 xi_d)           (A2, B2: the z_ddot, theta_ddot rows of A, B)
-    u    = u_ff - K [e; x_I],    then x_I <- x_I + h e_z,
+    u    = clip(u_ff - K [e; x_I], -u_max, u_max),    then x_I <- x_I + h e_z,
 
 xi_d = [z_ref, theta_ref, z_ref_dot, theta_ref_dot]: the nominal feed-forward that holds the
 linear model on the reference; the integrator removes the steady heave error the +-10 %
 coefficient perturbation leaves (docs/decisions.md). Information set: the states and the
 references with their derivatives, as TSMC (the paper's baseline without disturbance
-compensation): no observer estimate, no anti-windup input. Outputs: the commands [rad] and, in
+compensation): no observer estimate, no anti-windup input. The command is limited to the flap
+bound of the design, u_max (an unbounded linear command is no flap angle; with the ideal servo
+at the same limit the flaps are unchanged). Outputs: the commands [rad] and, in
 the slots of the sliding variables, s_z = x_I [m s] and s_theta = 0.
 
 Reproducibility: the design (expm, the doubling iteration, the 2x2 and 5x5 inverses) and the
@@ -307,6 +309,7 @@ class Lqr:
         self._k = tuple(tuple(row) + (0.0,) * (5 - len(row)) for row in k)
         self._ff = self.design.feedforward
         self._integral = bool(lqr.integral)
+        self._limit = float(lqr.max_flap)
         self.reset()
 
     def reset(self) -> None:
@@ -367,6 +370,8 @@ class Lqr:
         if not (math.isfinite(u0) and math.isfinite(u1)):
             raise ValueError(f"{COMPONENT}.step: non-finite command at sample {self._n} "
                              f"(cmd = [{u0!r}, {u1!r}]); inputs out of range")
+        lim = self._limit  # the command is bounded by the flap the design allows
+        u0, u1 = min(max(u0, -lim), lim), min(max(u1, -lim), lim)
         if self._integral:
             self._xi = xi + self.h * e0
         self._n += 1

@@ -137,7 +137,7 @@ def test_matched_estimator_is_told_the_case_sensor():
     ({"fixed": {"angle": 30}, "axes": {"angle": [30]}}, ["fixed.angle", "also"]),
     ({"fixed": {"stopp": 1}}, ["fixed", "'stopp'", "window_start"]),
     ({"campaign": {"metrics": ["rmse"]}}, ["campaign.metrics", "'rmse'", "heave_rmse"]),
-    ({"variants": {"x": {"base": "lqr"}}}, ["variants.x.base", "'lqr'"]),
+    ({"variants": {"x": {"base": "pid"}}}, ["variants.x.base", "'pid'"]),
     ({"variants": {"tsmc": {"base": "tsmc"}}}, ["variants.tsmc", "already"]),
     ({"axes": {"perturbation": [0.1], "override": {"plant.perturbation": [0.0, 0.2]}}},
      ["same run", "duplicate"]),
@@ -164,7 +164,8 @@ def test_file_errors_name_the_file(tmp_path):
 
 def test_comparison_example_is_the_comparison_study():
     """examples/campaign_comparison.toml names exactly the comparison study's main cases (the
-    three controllers x angles x 3 seeds, both scenarios): equal case keys, so equal runs."""
+    three controllers and LQR x angles x 3 seeds, both scenarios): equal case keys, so equal
+    runs."""
     import dataclasses
 
     from foilcosim.studies.comparison import comparison_cases
@@ -178,5 +179,5 @@ def test_comparison_example_is_the_comparison_study():
         for case in comparison_cases(settings):
             if case.tag in CONTROLLER_ORDER:
                 study.add(case_key(dataclasses.replace(case, keep_series=False)))
-    assert len(study) == 90
+    assert len(study) == 120
     assert {cc.key for cc in spec.cases} == study

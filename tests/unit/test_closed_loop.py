@@ -81,7 +81,7 @@ def test_time_grid_is_integer_and_ideal_flaps_are_the_saturated_command():
 
 def test_loop_options_are_validated():
     with pytest.raises(ValueError, match="controller"):
-        LoopOptions(controller="lqr")
+        LoopOptions(controller="pid")
     with pytest.raises(ValueError, match="internal_step"):
         LoopOptions(step=5e-3, internal_step=2e-3)
     with pytest.raises(ValueError, match="stop_time"):

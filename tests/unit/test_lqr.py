@@ -113,6 +113,12 @@ def test_runs_are_deterministic_and_state_round_trips():
     assert c2.step_values(*x) == after
 
 
+def test_command_is_limited_to_the_design_flap_bound():
+    c = Lqr(LqrGains(max_flap=0.1), step=H)
+    u0, u1, *_ = c.step_values((1.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    assert (u0, u1) == (0.1, 0.1)  # 1 m too deep: both flaps full lift
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"max_error": (0.0, 0.01)}, "max_error_z"),
     ({"max_flap": 2.0}, "max_flap"),

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from foilcosim.scenarios import scenario_parameters
 from foilcosim.studies.cases import Case, CaseResult
-from foilcosim.studies.parameters import CONTROLLER_ORDER, HS, VARIANTS
+from foilcosim.studies.parameters import HS, SLIDING_MODE, VARIANTS
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
 from foilcosim.studies.tables import Table, _long_table, interval_row, stat_columns
@@ -32,7 +32,7 @@ PARTS = {  # part -> components of the 'physical' scenario applied on top of 'pa
     "pitch zone only": ("controller",),
 }
 CHANGES = {  # label -> (overrides on top of 'physical', the controllers that have the parameter)
-    "physical, shared pitch zone": ({"controller.zone_rule": 0}, CONTROLLER_ORDER),
+    "physical, shared pitch zone": ({"controller.zone_rule": 0}, SLIDING_MODE),
     "physical, servo excess": ({"controller.antiwindup_excess": 0}, ("afontsmc",)),
 }
 """The 'physical' loop with one of its controller-side settings reverted: the pitch terminal
@@ -58,7 +58,7 @@ def attribution_cases(settings: StudySettings) -> list[Case]:
                     tag=tag)
 
     cases = [case(ctrl, seed, _overrides(part), "paper", part)
-             for part in PARTS for ctrl in CONTROLLER_ORDER for seed in settings.seeds]
+             for part in PARTS for ctrl in SLIDING_MODE for seed in settings.seeds]
     cases += [case(ctrl, seed, overrides, "physical", label)
               for label, (overrides, ctrls) in CHANGES.items() for ctrl in ctrls
               for seed in settings.seeds]

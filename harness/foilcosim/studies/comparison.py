@@ -1,6 +1,7 @@
 """Controller comparison: paper Tables 3-6 and Figs 7-14, plus the controller variants.
 
-TSMC, FOTSMC and AFONTSMC at every encounter angle x seed (regulation, Hs 1.5 m), and the extra
+TSMC, FOTSMC, AFONTSMC and the LQR baseline (the reference row, ``foilsim.lqr``) at every
+encounter angle x seed (regulation, Hs 1.5 m), and the extra
 variants of :data:`COMPARISON_VARIANTS` (TSMC's first-order sign law, AFONTSMC without its
 saturation compensation) at :data:`VARIANT_ANGLE_DEG`. A case's ``tag`` is its variant name.
 """
@@ -74,7 +75,8 @@ def _case(settings: StudySettings, variant: str, angle: float, seed: int, first:
 
 
 def comparison_cases(settings: StudySettings) -> list[Case]:
-    """The three controllers x angles x seeds, then the extra variants at one angle (in the
+    """The controllers (:data:`CONTROLLER_ORDER`) x angles x seeds, then the extra variants at
+    one angle (in the
     scenarios of :data:`VARIANT_SCENARIOS`)."""
     cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in CONTROLLER_ORDER
              for a in settings.angles for i, seed in enumerate(settings.seeds)]
@@ -205,7 +207,7 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
         ax2.set(xlabel="t [s]", title=f"Fig. {num + 1}: {VARIANTS[have[-1]][2]}")
         _save(fig, out_dir / f"fig{num}_{var.split('.')[1]}.png", files)
     for num, variant in ((11, "afontsmc"), (12, "tsmc"), (0, "fotsmc"),
-                         (0, "tsmc_first_order"), (0, "fotsmc_nocomp")):
+                         (0, "tsmc_first_order"), (0, "fotsmc_nocomp"), (0, "lqr")):
         key = next(((v, a) for (v, a) in reps if v == variant and a == angle), None)
         key = key or next(((v, a) for (v, a) in reps if v == variant), None)
         if key is not None:

@@ -33,7 +33,7 @@ from pathlib import Path
 
 from foilcosim.statistics import Interval, paired_difference, verdict
 from foilcosim.studies.cases import Case, CaseResult
-from foilcosim.studies.parameters import CONTROLLER_ORDER, HS, VARIANTS
+from foilcosim.studies.parameters import HS, SLIDING_MODE, VARIANTS
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
 from foilcosim.studies.tables import Table, _long_table
@@ -93,7 +93,7 @@ def perturbation_cases(settings: StudySettings) -> list[Case]:
         cases += [Case(controller=ctrl, angle_deg=PERTURBATION_ANGLE_DEG, hs=HS, seed=seed,
                        stop=settings.run_stop(), step=h, window_start=settings.run_window(),
                        overrides=overrides, scenario=settings.scenario, tag=variant)
-                  for ctrl in CONTROLLER_ORDER for seed in study_seeds(settings)]
+                  for ctrl in SLIDING_MODE for seed in study_seeds(settings)]
     return cases
 
 
@@ -161,7 +161,7 @@ def change_table(groups, seeds: Sequence[int]) -> tuple[Table, dict[str, float]]
         ["controller", "variant", "metric", "n", "median_rel", "max_rel", "change_mean",
          "change_low", "change_high"])
     chaos: dict[str, float] = {}
-    for ctrl in CONTROLLER_ORDER:
+    for ctrl in SLIDING_MODE:
         base = groups.get(("base", ctrl), [])
         for variant in list(PERTURBATIONS)[1:]:
             other = groups.get((variant, ctrl), [])

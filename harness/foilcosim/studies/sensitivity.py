@@ -33,7 +33,8 @@ METRICS = ("heave_rmse", "pitch_rmse", "pitch_mean_abs", "obs_moment_rmse",
 
 
 def sensitivity_cases(settings: StudySettings) -> list[Case]:
-    """The three controllers x :data:`MOMENT_SCALES` x seeds at one angle."""
+    """The controllers (:data:`CONTROLLER_ORDER`, with the LQR baseline) x :data:`MOMENT_SCALES` x
+    seeds at one angle."""
     return [
         Case(controller=ctrl, angle_deg=SENSITIVITY_ANGLE_DEG, hs=HS, seed=seed,
              stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
@@ -66,7 +67,7 @@ def sensitivity_study(settings: StudySettings) -> StudyOutput:
     for (scale, ctrl), rs in groups.items():
         row = [scale, VARIANTS[ctrl][2], sum(r.ok for r in rs)]
         row += interval_row(rs, METRICS)
-        row.append(PAPER["table5"]["rows"][ctrl].get(angle, math.nan))
+        row.append(PAPER["table5"]["rows"].get(ctrl, {}).get(angle, math.nan))
         table.rows.append(row)
     files: list[Path] = [long.write_csv(out_dir / "metrics.csv"),
                          table.write_csv(out_dir / "sensitivity.csv")]
@@ -88,8 +89,9 @@ def _sensitivity_figure(groups, out_dir: Path, files: list[Path], paper_rows, an
             st = [summarize(r.metrics[metric] for r in groups[(s, ctrl)]) for s in scales]
             interval_errorbar(ax, scales, st, fmt="o-", color=COLOURS[ctrl], capsize=3,
                               label=VARIANTS[ctrl][2])
-        axes[0].axhline(paper_rows[ctrl].get(angle, math.nan), color=COLOURS[ctrl], lw=0.8,
-                        ls="--")
+        if ctrl in paper_rows:  # the LQR baseline is not in the paper
+            axes[0].axhline(paper_rows[ctrl].get(angle, math.nan), color=COLOURS[ctrl], lw=0.8,
+                            ls="--")
     axes[0].set(xscale="log", yscale="log", xlabel="wave moment scale",
                 ylabel="pitch RMSE [deg]",
                 title=f"pitch RMSE, chi = {angle} deg (seed mean, 95 % interval; "

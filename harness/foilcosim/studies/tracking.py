@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time as _time
 from pathlib import Path
 
@@ -129,7 +130,7 @@ def _convergence_table(results: list[CaseResult], n_seeds: int) -> Table:
         for metric in ("reach_time", "peak_error", "track_rmse"):
             st = summarize(r.metrics[metric] for r in rs)
             row += [st[s] for s in STATS]
-        row.append(PAPER["convergence"][name][ctrl])
+        row.append(PAPER["convergence"][name].get(ctrl, math.nan))  # LQR: not in the paper
         conv.rows.append(row)
     return conv
 
