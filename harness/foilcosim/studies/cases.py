@@ -199,13 +199,15 @@ class CaseResult:
 # ---------------------------------------------------------------------------------------------
 # system of a case, one run
 # ---------------------------------------------------------------------------------------------
-def case_parameters(case: Case) -> dict[str, dict[str, Any]]:
+def case_parameters(case: Case, scenario: bool = True) -> dict[str, dict[str, Any]]:
     """Component -> parameter values of the case (written into the system's parameter sets).
 
-    The scenario's values first (:func:`foilcosim.scenarios.scenario_parameters`), then the
-    case's sea, seed and reference; ``case.overrides`` are applied later, by the master.
+    The scenario's values first (:func:`foilcosim.scenarios.scenario_parameters`; left out with
+    ``scenario = False``, for ``closed_loop(..., scenario=...)`` to apply them), then the case's
+    sea, seed and reference; ``case.overrides`` are applied later, by the master.
     """
-    params = {c: dict(v) for c, v in scenario_parameters(case.scenario).items()}
+    params = ({c: dict(v) for c, v in scenario_parameters(case.scenario).items()}
+              if scenario else {})
     params.setdefault("plant", {}).update({
         "significant_wave_height": float(case.hs),
         "encounter_angle": float(case.angle_deg) * DEG,
@@ -240,7 +242,7 @@ def case_system(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR):
     from foilcosim.ssd import ParameterSet
 
     system = closed_loop(case.controller, Path(fmu_dir), case.step, case.stop,
-                         case_parameters(case))
+                         case_parameters(case, scenario=False), scenario=case.scenario)
     if not case.feedforward:
         system = dataclasses.replace(system, connections=tuple(
             c for c in system.connections
@@ -337,13 +339,14 @@ class ControllerView:
     ``eps`` (heave, pitch) [units of S]: the half-widths of the zones where sig^(p/q)(e1) and the
     reaching law's sig^m(S) are replaced by C^1 cubics (regularised, i.e. linear near 0), per
     channel as the controller's ``zone_rule`` sets them for the run (parameter set, then
-    overrides).
+    overrides); both None for a controller without them (the LQR baseline: its zone metrics are
+    NaN).
     """
 
     z: str
     theta: str
-    terminal_eps: tuple[float, float]
-    eps: tuple[float, float]
+    terminal_eps: tuple[float, float] | None
+    eps: tuple[float, float] | None
 
 
 def controller_view(system, options) -> ControllerView:
@@ -354,8 +357,12 @@ def controller_view(system, options) -> ControllerView:
     sources = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
                for c in system.connections}
     values = system.parameter_sets["controller"].values
+    names = external_names(ControllerGains)
+    if not all(name in values for name in names):  # no sliding-mode zones (the LQR baseline)
+        return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
+                              None, None)
     given = {name: options.overrides.get(f"controller.{name}", values[name][1])
-             for name in external_names(ControllerGains)}
+             for name in names}
     gains = ControllerGains(**from_external(ControllerGains, given))
     return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
                           gains.terminal_eps_pair, gains.eps_pair)
