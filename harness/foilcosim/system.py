@@ -37,6 +37,7 @@ from fmpy import read_model_description
 
 from foilcosim.fmubuild import ROOT
 from foilcosim.scenarios import scenario_parameters
+from foilcosim.sspfiles.validate import _fmu_unit
 from foilcosim.ssd import (
     Component,
     Connection,
@@ -100,11 +101,47 @@ PARAMETER_SET_NAME = "initialValues"
 
 
 def model_identifiers(controller: str) -> dict[str, str]:
-    """Component name -> model identifier for a controller kind ('tsmc', 'fotsmc', 'afontsmc')."""
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller {controller!r}: choose one of {sorted(CONTROLLERS)}")
-    ids = dict(FIXED_COMPONENTS, controller=CONTROLLERS[controller])
+    """Component name -> model identifier for a controller: a key of :data:`CONTROLLERS` or
+    the path of a controller FMU (:mod:`foilcosim.controller_fmu`, its modelIdentifier)."""
+    from foilcosim.controller_fmu import ControllerError, inspect_controller, is_controller_path
+
+    if is_controller_path(controller):
+        ident = inspect_controller(controller).model_identifier
+        if ident in FIXED_COMPONENTS.values():
+            raise ControllerError(f"controller FMU {controller}: its modelIdentifier {ident!r} "
+                                  "is that of another component of the loop; rename it")
+    else:
+        ident = CONTROLLERS[controller]
+    ids = dict(FIXED_COMPONENTS, controller=ident)
     return {name: ids[name] for name in ORDER}
+
+
+def component_fmu(name: str, ident: str, controller: str, fmu_dir: Path) -> Path:
+    """The FMU file of component ``name``: a path controller's own file, else fmu_dir/ID.fmu."""
+    from foilcosim.controller_fmu import controller_path, is_controller_path
+
+    if name == "controller" and is_controller_path(controller):
+        return controller_path(controller)
+    return Path(fmu_dir) / f"{ident}.fmu"
+
+
+def _controller_contract(controller: str, mds: Mapping, merged: dict) -> tuple[Connection, ...]:
+    """A path controller: checked against the port contract (units: ours are the source
+    connectors'), the connections into it limited to the inputs it has, and the scenario's
+    controller settings limited to the parameters it declares."""
+    from foilcosim.controller_fmu import inspect_controller, standard_inputs
+
+    units = {}
+    for name, source in standard_inputs():
+        comp, var = source.split(".")
+        v = next(x for x in mds[comp].modelVariables if x.name == var)
+        units[name] = _fmu_unit(v)
+    ctrl = inspect_controller(controller, units)
+    if "controller" in merged:
+        merged["controller"] = {k: v for k, v in merged["controller"].items()
+                                if k in ctrl.parameters}
+    return tuple(c for c in CONNECTIONS
+                 if c.end_element != "controller" or c.end_connector in ctrl.inputs)
 
 
 def _connectors(md) -> tuple[Connector, ...]:
@@ -148,6 +185,10 @@ def closed_loop(
 ) -> System:
     """The closed-loop system with the given controller, as typed records.
 
+    ``controller``: a key of :data:`CONTROLLERS` or the path of a controller FMU (checked
+    against the port contract, :mod:`foilcosim.controller_fmu`; only the inputs it has are
+    wired; the component's source is ``resources/<modelIdentifier>.fmu``).
+
     Parameter values, later ones winning: :data:`SYSTEM_DEFAULTS`, then the overrides of the
     named ``scenario`` (:mod:`foilcosim.scenarios`: 'paper' | 'physical'), then ``parameters``
     (component -> {parameter: value}).
@@ -155,16 +196,22 @@ def closed_loop(
     merged = {k: dict(v) for k, v in SYSTEM_DEFAULTS.items()}
     for comp, values in [*scenario_parameters(scenario).items(), *(parameters or {}).items()]:
         merged.setdefault(comp, {}).update(values)
+    ids = model_identifiers(controller)
+    mds = {name: read_model_description(str(component_fmu(name, ident, controller, fmu_dir)))
+           for name, ident in ids.items()}
+    connections = CONNECTIONS
+    if controller not in CONTROLLERS:
+        connections = _controller_contract(controller, mds, merged)
     components, sets = [], {}
-    for name, ident in model_identifiers(controller).items():
-        md = read_model_description(str(Path(fmu_dir) / f"{ident}.fmu"))
+    for name, ident in ids.items():
+        md = mds[name]
         components.append(Component(
             name=name, source=f"resources/{ident}.fmu", connectors=_connectors(md),
             parameter_source=f"resources/{name}.ssv",
         ))
         sets[name] = _parameter_set(name, md, merged.get(name, {}))
     return System(
-        name=SYSTEM_NAME, components=tuple(components), connections=CONNECTIONS,
+        name=SYSTEM_NAME, components=tuple(components), connections=connections,
         experiment=DefaultExperiment(start_time=0.0, stop_time=stop, step_size=step),
         parameter_sets=sets,
     )

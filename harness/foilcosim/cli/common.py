@@ -101,6 +101,43 @@ def angle_list(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"--angles {text!r}: comma-separated degrees") from None
 
 
+def controller(option: str):
+    """Option type of a controller: one of our names or the path of a controller FMU (made
+    absolute, so that worker processes and result files find it)."""
+    def parse(text: str) -> str:
+        from foilcosim.controller_fmu import ControllerError, controller_path, is_controller_path
+
+        if not is_controller_path(text):
+            return text
+        try:
+            return str(controller_path(text).resolve())
+        except ControllerError as e:
+            raise argparse.ArgumentTypeError(f"{option}: {e}") from None
+
+    return parse
+
+
+def controller_help() -> str:
+    from foilcosim.system import CONTROLLERS
+
+    return (f"{', '.join(CONTROLLERS)} or the path of a controller FMU (docs/controllers.md)")
+
+
+def check_controllers(controllers, fmu_dir: Path) -> None:
+    """Check each path controller against the port contract in the loop (after the build) and
+    print one line per FMU: what it reads, which standard inputs it left unconnected."""
+    from foilcosim.controller_fmu import ControllerError, inspect_controller, is_controller_path
+    from foilcosim.system import closed_loop
+
+    for c in dict.fromkeys(controllers):
+        if is_controller_path(c):
+            try:
+                closed_loop(c, fmu_dir)
+            except ControllerError as e:
+                raise UsageError(str(e)) from None
+            print(inspect_controller(c).summary(), flush=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------------

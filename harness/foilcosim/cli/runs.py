@@ -15,7 +15,10 @@ from foilcosim.master import ORDERINGS
 from .common import (
     UsageError,
     assignment,
+    check_controllers,
     common_fmu,
+    controller,
+    controller_help,
     ensure_fmus,
     number,
     quantity,
@@ -47,10 +50,10 @@ def add_parsers(sub, fmt) -> None:
                "  foilcosim run --hs 0 --step-time 10 --stop 30 --output step.csv\n"
                "  foilcosim run --set actuator.rate_limit=0.5 --ordering jacobi\n")
     from foilcosim.studies.ranges import QUANTITIES
-    from foilcosim.system import CONTROLLERS
 
-    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="afontsmc",
-                   help="controller (default %(default)s)")
+    p.add_argument("--controller", type=controller("--controller"), default="afontsmc",
+                   metavar="NAME|PATH.fmu",
+                   help=f"controller: {controller_help()} (default %(default)s)")
     for option, name in (("--angle", "angle"), ("--hs", "hs"), ("--seed", "seed"),
                          ("--step", "step")):
         p.add_argument(option, type=quantity(option, name), default=QUANTITIES[name].default,
@@ -214,6 +217,7 @@ def cmd_run(args) -> int:
     try:
         if not args.no_build:
             ensure_fmus(args.fmu_dir)
+        check_controllers([case.controller], args.fmu_dir)
         wall0 = _time.perf_counter()
         try:
             data = _simulate_streaming(case, args.fmu_dir, observers) if recorder else (

@@ -27,7 +27,13 @@ from foilcosim.studies.parameters import (
     WINDOW_START,
 )
 from foilcosim.studies.ranges import QUANTITIES
-from foilcosim.system import CONTROLLERS, closed_loop
+from foilcosim.controller_fmu import (
+    ControllerError,
+    controller_label,
+    controller_path,
+    is_controller_path,
+)
+from foilcosim.system import CONTROLLERS, closed_loop, component_fmu
 
 
 # ---------------------------------------------------------------------------------------------
@@ -51,7 +57,10 @@ class Case:
 
     Parameters
     ----------
-    controller : {'tsmc', 'fotsmc', 'afontsmc'}
+    controller : str
+        A key of :data:`foilcosim.system.CONTROLLERS` or the path of a controller FMU (the
+        port contract: :mod:`foilcosim.controller_fmu`; results name it by its
+        modelIdentifier).
     angle_deg : float
         Encounter angle chi [deg], 0 following, 90 beam, 180 head seas.
     hs : float
@@ -108,10 +117,14 @@ class Case:
     tag: str = ""
 
     def __post_init__(self):
+        if not isinstance(self.controller, str):
+            raise ValueError(f"Case.controller = {self.controller!r}: choose one of "
+                             f"{', '.join(CONTROLLERS)} or give the path of an .fmu file")
         if self.controller not in CONTROLLERS:
-            raise ValueError(
-                f"Case.controller = {self.controller!r}: choose one of {sorted(CONTROLLERS)}"
-            )
+            try:
+                controller_path(self.controller)
+            except ControllerError as e:
+                raise ValueError(f"Case.controller: {e}") from None
         q = QUANTITIES
         q["angle"].check("Case.angle_deg", self.angle_deg)
         q["hs"].check("Case.hs", self.hs)
@@ -152,7 +165,7 @@ class Case:
         """Short text naming the case (used in progress and error messages)."""
         tag = f" [{self.tag}]" if self.tag else ""
         return (
-            f"{self.controller} chi={self.angle_deg:g}deg Hs={self.hs:g}m seed={self.seed} "
+            f"{controller_label(self.controller)} chi={self.angle_deg:g}deg Hs={self.hs:g}m seed={self.seed} "
             f"stop={self.stop:g}s {self.scenario}{tag}"
         )
 
@@ -293,9 +306,15 @@ def case_system(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR):
     return system, options
 
 
-def _fmu_resolver(fmu_dir: Path) -> Callable[[str], Path]:
+def _fmu_resolver(fmu_dir: Path, case: Case, system) -> Callable[[str], Path]:
+    """source -> FMU file: fmu_dir/NAME.fmu, a path controller's source -> its own file."""
+    own = {}
+    if is_controller_path(case.controller):
+        comp = system.component("controller")
+        own[comp.source] = component_fmu("controller", "", case.controller, fmu_dir)
+
     def resolve(source: str) -> Path:
-        return fmu_dir / PurePosixPath(source).name
+        return own.get(source) or fmu_dir / PurePosixPath(source).name
 
     return resolve
 
@@ -323,7 +342,7 @@ def simulate_system(case: Case, system, options, fmu_dir: str | os.PathLike = DE
     not grow with the run length."""
     from foilcosim.master import simulate
 
-    return simulate(system, _fmu_resolver(Path(fmu_dir)), options, start_time=case.start,
+    return simulate(system, _fmu_resolver(Path(fmu_dir), case, system), options, start_time=case.start,
                     stop_time=case.stop, observers=observers, memory=memory)
 
 
@@ -346,11 +365,15 @@ class ControllerView:
     eps: tuple[float, float]
 
 
-def controller_view(system, options) -> ControllerView:
-    """The :class:`ControllerView` of a case's system records and master options."""
+def controller_view(system, options) -> ControllerView | None:
+    """The :class:`ControllerView` of a case's system records and master options; None for a
+    controller without our gain parameters (a path controller: no zone metrics)."""
     from foilsim.controllers import ControllerGains
     from foilsim.declarations import external_names, from_external
 
+    values = system.parameter_sets["controller"].values
+    if any(name not in values for name in external_names(ControllerGains)):
+        return None
     sources = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
                for c in system.connections}
     values = system.parameter_sets["controller"].values

@@ -38,7 +38,10 @@ def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseRe
     try:
         system, options = case_system(case, fmu_dir)
         data = simulate_system(case, system, options, fmu_dir)
-        metrics = case_metrics(case, data, controller_view(system, options))
+        view = controller_view(system, options)
+        metrics = case_metrics(case, data, view)
+        if view is None:  # a controller without our zones: those metrics NaN, same columns
+            metrics = {**nan_metrics(case), **metrics}
     except SimulationError as e:
         status = "lost_control" if lost_control(e) else "error"
         metrics = lost_metrics(case, e.time) if status == "lost_control" else nan_metrics(case)
