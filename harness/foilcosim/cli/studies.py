@@ -17,7 +17,10 @@ from .common import (
     DEFAULT_SEEDS,
     UsageError,
     angle_list,
+    check_controllers,
     common_fmu,
+    controller,
+    controller_help,
     ensure_fmus,
     integer,
     quantity,
@@ -81,6 +84,10 @@ def add_study_parsers(sub, fmt) -> None:
             p.add_argument("--angles", type=angle_list, default=None,
                            help="encounter angles [deg], comma-separated "
                                 "(default 30,60,90,120,150; --quick: 60)")
+            p.add_argument("--controllers", nargs="+", type=controller("--controllers"),
+                           default=None, metavar="NAME|PATH.fmu",
+                           help=f"the comparison's controllers, each {controller_help()} "
+                                "(default: ours and their variants)")
 
 
 def add_report_parser(sub, fmt) -> None:
@@ -115,6 +122,7 @@ def _settings(args, study: str, scenario: str):
         seeds=seeds, stop=stop, step=args.step, window_start=window, jobs=args.jobs,
         out=args.out, fmu_dir=args.fmu_dir, angles=tuple(angles), quick=args.quick,
         scenario=scenario, progress=None if args.quiet else sys.stderr,
+        controllers=getattr(args, "controllers", None),
     )
     fixed_length = study in ("observer", "comparison", "sensitivity", "attribution",
                              "perturbation")
@@ -163,6 +171,7 @@ def _run_studies(args, studies: list[str]) -> tuple[int, float]:
         raise UsageError(f"--out: {e}") from None
     if not args.no_build:
         ensure_fmus(args.fmu_dir)
+    check_controllers(getattr(args, "controllers", None) or (), args.fmu_dir)
     for (_, study), s in settings.items():
         _check_cases(s, study)
     wall0 = _time.perf_counter()

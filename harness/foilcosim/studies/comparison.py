@@ -12,6 +12,7 @@ import time as _time
 from pathlib import Path
 from typing import Any
 
+from foilcosim.controller_fmu import controller_label
 from foilcosim.studies.cases import Case, CaseResult
 from foilcosim.studies.figures import (
     COLOURS,
@@ -66,19 +67,40 @@ VARIANT_METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_r
                    "flap_fore_max", "flap_aft_max", *ZONE_METRICS)
 
 
+def compared(settings: StudySettings) -> tuple[str, ...]:
+    """The controllers of the comparison's rows: ``settings.controllers`` (names and FMU
+    paths) or :data:`CONTROLLER_ORDER`."""
+    return tuple(settings.controllers or CONTROLLER_ORDER)
+
+
+def row_tag(controller: str) -> str:
+    """A row's tag: the variant name, or a path controller's modelIdentifier."""
+    return controller_label(controller)
+
+
+def row_label(tag: str) -> str:
+    """A row's label in tables and figures: the variant's label, else the tag."""
+    return VARIANTS[tag][2] if tag in VARIANTS else tag
+
+
 def _case(settings: StudySettings, variant: str, angle: float, seed: int, first: bool) -> Case:
-    kind, overrides, _ = VARIANTS[variant]
+    kind, overrides, _ = VARIANTS.get(variant, (variant, {}, ""))
     return Case(controller=kind, angle_deg=float(angle), hs=HS, seed=seed,
                 stop=settings.run_stop(), step=settings.step, window_start=settings.run_window(),
-                overrides=overrides, keep_series=first, scenario=settings.scenario, tag=variant)
+                overrides=overrides, keep_series=first, scenario=settings.scenario,
+                tag=row_tag(variant))
 
 
 def comparison_cases(settings: StudySettings) -> list[Case]:
-    """The three controllers x angles x seeds, then the extra variants at one angle (in the
-    scenarios of :data:`VARIANT_SCENARIOS`)."""
-    cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in CONTROLLER_ORDER
+    """The controllers (:func:`compared`) x angles x seeds, then, for the default three, the
+    extra variants at one angle (in the scenarios of :data:`VARIANT_SCENARIOS`)."""
+    tags = [row_tag(c) for c in compared(settings)]
+    if len(set(tags)) != len(tags):
+        raise ValueError(f"compare-controllers: two controllers have the same name {tags}; "
+                         "rename a modelIdentifier")
+    cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in compared(settings)
              for a in settings.angles for i, seed in enumerate(settings.seeds)]
-    if settings.scenario not in VARIANT_SCENARIOS:
+    if settings.scenario not in VARIANT_SCENARIOS or settings.controllers:
         return cases
     angle = VARIANT_ANGLE_DEG if VARIANT_ANGLE_DEG in settings.angles else settings.angles[0]
     cases += [_case(settings, v, angle, seed, i == 0) for v in COMPARISON_VARIANTS
@@ -97,13 +119,13 @@ def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
         t = Table(f"{title}, mean, 95 % interval (low, high), std and n over "
                   f"{len(settings.seeds)} seed(s), t >= {settings.run_window():g} s (runs that "
                   "lost control counted, not averaged); paper beside", cols)
-        for ctrl in CONTROLLER_ORDER:
-            row: list[Any] = [VARIANTS[ctrl][2]]
+        for ctrl in map(row_tag, compared(settings)):
+            row: list[Any] = [row_label(ctrl)]
             for a in angles:
                 rs = groups[(ctrl, a)]
                 s = summarize(r.metrics[metric] for r in rs)
                 row += [*(s[c] for c in PAPER_TABLE_STATS),
-                        PAPER[key]["rows"][ctrl].get(a, math.nan),
+                        PAPER[key]["rows"].get(ctrl, {}).get(a, math.nan),
                         sum(r.status == "lost_control" for r in rs)]
             t.rows.append(row)
         tables[key] = t
@@ -117,7 +139,7 @@ def _mean_table(title: str, by_variant: dict[str, list[CaseResult]],
     table = Table(title, ["variant", "label", "n", "lost", "seeds", *stat_columns(metrics)])
     for variant, rs in by_variant.items():
         stats = [seed_summary(rs, m) for m in metrics]
-        table.rows.append([variant, VARIANTS[variant][2], sum(r.ok for r in rs),
+        table.rows.append([variant, row_label(variant), sum(r.ok for r in rs),
                            sum(r.status == "lost_control" for r in rs),
                            stats[0]["n"] if stats else 0,
                            *(st[c] for st in stats for c in STATS)])
@@ -144,7 +166,8 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     tables = _paper_tables(groups, angles, settings)
     files += [t.write_csv(out_dir / f"{key}_{metric}.csv")
               for (key, metric, _), t in zip(COMPARISON_TABLES, tables.values(), strict=True)]
-    main = {c: [r for r in results if r.case.tag == c] for c in CONTROLLER_ORDER}
+    tags = tuple(map(row_tag, compared(settings)))
+    main = {c: [r for r in results if r.case.tag == c] for c in tags}
     tables["flaps"] = _mean_table(
         "Flaps (chattering): RMS angle [deg], RMS rate [deg/s], max [deg], fraction saturated; "
         "mean over seeds and angles, 95 % interval over seeds of their angle means", main,
@@ -177,7 +200,7 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     for (variant, a), r in reps.items():
         files.append(_write_series(out_dir / f"series_{variant}_{a:g}deg_seed{r.case.seed}.csv",
                                    r.series, cols, r.case.step))
-    _comparison_figures(reps, groups, angles, out_dir, files)
+    _comparison_figures(reps, groups, angles, out_dir, files, tags)
     return _finish("comparison", settings, results, tables, files, wall0,
                    {"angles_deg": angles, "hs_m": HS, "stop_s": settings.run_stop(),
                     "variant_angle_deg": angle_v,
@@ -185,10 +208,11 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
                                  for v, (k, o, lab) in VARIANTS.items()}})
 
 
-def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) -> None:
+def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path],
+                        tags: tuple[str, ...] = CONTROLLER_ORDER) -> None:
     plt = _plt()
     angle = OBSERVER_ANGLE_DEG if OBSERVER_ANGLE_DEG in angles else angles[0]
-    have = [c for c in CONTROLLER_ORDER if (c, angle) in reps]
+    have = [c for c in tags if (c, angle) in reps]
     for num, var, scale, unit, what in ((7, "plant.z", 1e3, "mm", "heave z"),
                                         (9, "plant.theta", 1 / DEG, "deg", "pitch theta")):
         if not have:
@@ -196,13 +220,13 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 3), gridspec_kw={"width_ratios": [3, 1]})
         for c in have:
             s = reps[(c, angle)].series
-            ax.plot(s["time"], s[var] * scale, COLOURS[c], lw=0.8, label=VARIANTS[c][2])
+            ax.plot(s["time"], s[var] * scale, color=COLOURS.get(c), lw=0.8, label=row_label(c))
         ax.set(xlabel="t [s]", ylabel=f"{what} [{unit}]",
                title=f"Fig. {num}: {what}, chi = {angle:g} deg, Hs = {HS:g} m")
         ax.legend(loc="upper right")
         s = reps[(have[-1], angle)].series
-        ax2.plot(s["time"], s[var] * scale, COLOURS[have[-1]], lw=0.8)
-        ax2.set(xlabel="t [s]", title=f"Fig. {num + 1}: {VARIANTS[have[-1]][2]}")
+        ax2.plot(s["time"], s[var] * scale, color=COLOURS.get(have[-1]), lw=0.8)
+        ax2.set(xlabel="t [s]", title=f"Fig. {num + 1}: {row_label(have[-1])}")
         _save(fig, out_dir / f"fig{num}_{var.split('.')[1]}.png", files)
     for num, variant in ((11, "afontsmc"), (12, "tsmc"), (0, "fotsmc"),
                          (0, "tsmc_first_order"), (0, "fotsmc_nocomp")):
@@ -216,10 +240,10 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path]) 
                                      (14, "pitch_rmse", 1.0, "deg")):
         fig, ax = plt.subplots(figsize=(5, 3))
         n, means = 0, []
-        for c in CONTROLLER_ORDER:
+        for c in tags:
             st = [summarize(r.metrics[metric] for r in groups[(c, a)]) for a in angles]
-            interval_errorbar(ax, angles, st, scale, fmt="o-", color=COLOURS[c], capsize=3,
-                              label=VARIANTS[c][2])
+            interval_errorbar(ax, angles, st, scale, fmt="o-", color=COLOURS.get(c), capsize=3,
+                              label=row_label(c))
             n = max([n, *(x["n"] for x in st)])
             means += [x["mean"] for x in st if x["mean"] > 0.0]
         log = bool(means) and max(means) > LOG_SPAN * min(means)

@@ -51,6 +51,9 @@ class StudySettings:
         Short horizons (tests): see :data:`QUICK`.
     progress : file or None
         Where to print per-case progress lines.
+    controllers : tuple of str or None
+        The controllers the comparison compares (names and controller FMU paths,
+        :mod:`foilcosim.controller_fmu`); None: our three and their variants.
     """
 
     seeds: tuple = (0, 1, 2, 3, 4)
@@ -64,6 +67,7 @@ class StudySettings:
     angles: tuple = ANGLES_DEG
     quick: bool = False
     progress: Any = None
+    controllers: tuple | None = None
 
     @classmethod
     def quick_settings(cls, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, jobs: int = 1,

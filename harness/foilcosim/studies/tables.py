@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from foilcosim.controller_fmu import controller_label
 from foilcosim.statistics import mean_interval
 from foilcosim.studies.cases import CaseResult
 from foilcosim.studies.parameters import SERIES_INTERVAL
@@ -136,7 +137,7 @@ def _long_table(title: str, results: Sequence[CaseResult], keys: Sequence[str],
     table = Table(title, [*keys, "status", *metrics])
     for r in results:
         c = r.case
-        vals = {"controller": c.controller, "angle_deg": c.angle_deg, "seed": c.seed,
+        vals = {"controller": controller_label(c.controller), "angle_deg": c.angle_deg, "seed": c.seed,
                 "variant": c.tag, "case": c.tag, "hs": c.hs}
         table.rows.append([*(vals[k] for k in keys), r.status,
                            *(r.metrics.get(m, math.nan) for m in metrics)])
