@@ -17,6 +17,8 @@ common to every case, and the metrics to keep::
 
     [axes]                              # any subset; an axis not given keeps its default
     variant = ["tsmc", "fotsmc", "afontsmc"]  # foilcosim.studies.parameters.VARIANTS or [variants]
+    # a variant may be a controller FMU path ("build/MyController.fmu", relative to the spec's
+    # folder), named by its modelIdentifier; also as a [variants.NAME] base
     scenario = ["paper", "physical"]
     angle = [30.0, 60.0]                # encounter angle [deg]
     hs = [1.5]                          # significant wave height [m]
@@ -80,6 +82,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
+from foilcosim.controller_fmu import ControllerError, controller_label, controller_path
 from foilcosim.scenarios import (
     PHYSICAL,
     SCENARIOS,
@@ -206,13 +209,39 @@ def _override_value(key: str, value):
     raise SpecError(f"{_where(key)} = {value!r}: a finite number, a boolean or a string")
 
 
-def _axis_values(name: str, values: list, variants: Mapping[str, tuple]) -> list:
+def _fmu_variant(key: str, value, variants: dict, base_dir: Path) -> str:
+    """A variant given as a controller FMU path (relative to the spec's folder): registered
+    under its modelIdentifier (its label in every table); returns that name."""
+    path = Path(value)
+    path = path if path.is_absolute() else Path(base_dir) / path
+    try:
+        path = controller_path(str(path)).resolve()
+        ident = controller_label(str(path))
+    except ControllerError as e:
+        raise SpecError(f"{_where(key)}: {e}") from None
+    if ident in variants and variants[ident][0] != str(path):
+        raise SpecError(f"{_where(key)}: {value!r}: its modelIdentifier {ident!r} is already a "
+                        "variant name")
+    variants[ident] = (str(path), {}, ident)
+    return ident
+
+
+def _is_fmu(value) -> bool:
+    return isinstance(value, str) and value.lower().endswith(".fmu")
+
+
+def _axis_values(name: str, values: list, variants: dict[str, tuple],
+                 base_dir: Path = Path()) -> list:
     key = f"axes.{name}"
     if name == "variant":
+        values = [_fmu_variant(key, v, variants, base_dir) if _is_fmu(v) else v
+                  for v in values]
+        if len(set(values)) != len(values):
+            raise SpecError(f"{_where(key)} = {values!r}: values must be distinct")
         for v in values:
             if v not in variants:
                 raise SpecError(f"{_where(key)}: {v!r} is not a variant; choose from "
-                                f"{', '.join(variants)}")
+                                f"{', '.join(variants)} or give the path of a controller FMU")
         return values
     if name == "scenario":
         for v in values:
@@ -233,7 +262,7 @@ def _seeds(value) -> list[int]:
             for s in _list("axes.seed", value)]
 
 
-def _variants(raw: Mapping) -> dict[str, tuple]:
+def _variants(raw: Mapping, base_dir: Path = Path()) -> dict[str, tuple]:
     variants = dict(VARIANTS)
     for name, entry in _table("variants", raw).items():
         key = f"variants.{name}"
@@ -242,6 +271,8 @@ def _variants(raw: Mapping) -> dict[str, tuple]:
         if name in variants:
             raise SpecError(f"{_where(key)}: the name is already a variant")
         base = entry.get("base")
+        if _is_fmu(base):
+            base = _fmu_variant(key + ".base", base, variants, base_dir)
         if base not in variants:
             raise SpecError(f"{_where(key + '.base')} = {base!r}: choose from "
                             f"{', '.join(variants)}")
@@ -343,8 +374,10 @@ def _case_overrides(point: Mapping[str, Any], variant: tuple, fixed_overrides: M
     return ov
 
 
-def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
-    """A spec from its parsed TOML (a dict); raises :class:`SpecError`."""
+def parse_spec(data: Mapping[str, Any], name: str = "campaign",
+               base_dir: str | os.PathLike = ".") -> CampaignSpec:
+    """A spec from its parsed TOML (a dict); raises :class:`SpecError`. Relative controller
+    FMU paths are relative to ``base_dir`` (:func:`load_spec`: the spec's folder)."""
     _unknown("top level", data, ("campaign", "fixed", "axes", "variants"))
     camp = _table("campaign", data.get("campaign", {}))
     _unknown("campaign", camp, CAMPAIGN_KEYS)
@@ -353,7 +386,7 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
     for k, v in (("campaign.name", name), ("campaign.description", description)):
         if not isinstance(v, str):
             raise SpecError(f"{_where(k)} = {v!r}: a string is required")
-    variants = _variants(data.get("variants", {}))
+    variants = _variants(data.get("variants", {}), Path(base_dir))
     fixed = _table("fixed", data.get("fixed", {}))
     _unknown("fixed", fixed, FIXED_KEYS)
     axes_raw = dict(_table("axes", data.get("axes", {})))
@@ -391,12 +424,13 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
         if axis in axes_raw:
             if axis in fixed:
                 raise SpecError(f"{_where('fixed.' + axis)}: also given as an axis")
-            values[axis] = _axis_values(axis, _list(f"axes.{axis}", axes_raw[axis]), variants)
+            values[axis] = _axis_values(axis, _list(f"axes.{axis}", axes_raw[axis]), variants,
+                                        Path(base_dir))
         else:
             one = [fixed[axis]] if axis in fixed else (
                 [_DEFAULTS[axis]] if axis in _DEFAULTS else [])
             if one:
-                values[axis] = _axis_values(axis, one, variants)
+                values[axis] = _axis_values(axis, one, variants, Path(base_dir))
     for oname, vals in override_axes.items():
         key = f"axes.override.{_override_name('axes.override', oname)}"
         vals = [_override_value(key, v) for v in _list(key, vals)]
@@ -441,7 +475,7 @@ def parse_spec(data: Mapping[str, Any], name: str = "campaign") -> CampaignSpec:
             raise SpecError(f"campaign spec: cases {seen[key]} and {len(spec.cases)} are the "
                             f"same run ({case.describe()}); remove the duplicate axis value")
         seen[key] = len(spec.cases)
-        axes = {"variant": point["variant"], "controller": variant[0],
+        axes = {"variant": point["variant"], "controller": controller_label(variant[0]),
                 **{a: point[a] for a in columns if a not in ("variant", "controller")}}
         spec.cases.append(CampaignCase(len(spec.cases), key, axes, case))
     return spec
@@ -457,6 +491,6 @@ def load_spec(path: str | os.PathLike) -> CampaignSpec:
     except tomllib.TOMLDecodeError as e:
         raise SpecError(f"campaign spec {path}: not valid TOML ({e})") from None
     try:
-        return parse_spec(data, name=path.stem)
+        return parse_spec(data, name=path.stem, base_dir=path.parent)
     except SpecError as e:
         raise SpecError(f"{path}: {e}") from None

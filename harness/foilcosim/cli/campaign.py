@@ -6,7 +6,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import DEFAULT_OUT, UsageError, common_fmu, ensure_fmus, integer
+from .common import (
+    DEFAULT_OUT,
+    UsageError,
+    check_controllers,
+    common_fmu,
+    ensure_fmus,
+    integer,
+)
 
 
 def add_parser(sub, fmt) -> None:
@@ -40,6 +47,7 @@ def cmd_campaign(args) -> int:
     out = args.out or DEFAULT_OUT / "campaigns" / spec.name
     if not args.no_build:
         ensure_fmus(args.fmu_dir)
+    check_controllers([c.case.controller for c in spec.cases], args.fmu_dir)
     try:
         run = run_campaign(spec, out, args.fmu_dir, args.workers, args.scheduler, args.resume,
                            progress=sys.stderr)
