@@ -112,7 +112,7 @@ def controller(option: str):
         try:
             return str(controller_path(text).resolve())
         except ControllerError as e:
-            raise argparse.ArgumentTypeError(f"{option}: {e}") from None
+            raise argparse.ArgumentTypeError(str(e)) from None
 
     return parse
 
