@@ -37,7 +37,6 @@ from fmpy import read_model_description
 
 from foilcosim.fmubuild import ROOT
 from foilcosim.scenarios import scenario_parameters
-from foilcosim.sspfiles.validate import _fmu_unit
 from foilcosim.ssd import (
     Component,
     Connection,
@@ -48,6 +47,7 @@ from foilcosim.ssd import (
     pack_ssp,
     write_ssp_folder,
 )
+from foilcosim.sspfiles.validate import _fmu_unit
 
 CONTROLLERS = {
     "tsmc": "TsmcController",

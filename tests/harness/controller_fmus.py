@@ -195,7 +195,7 @@ def build_c_controller(out_dir: Path, ident: str = "CPdController", variant: str
     return fmu
 
 
-PY_SOURCE = '''"""A third-party controller with stock pythonfmu: state feedback on heave and pitch."""
+PY_SOURCE = '''"""A third-party controller (stock pythonfmu): state feedback on heave and pitch."""
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
 GAINS = {gains!r}

@@ -13,6 +13,12 @@ from typing import Any
 
 import numpy as np
 
+from foilcosim.controller_fmu import (
+    ControllerError,
+    controller_label,
+    controller_path,
+    is_controller_path,
+)
 from foilcosim.master import ORDERINGS
 from foilcosim.scenarios import SCENARIOS, scenario_parameters
 from foilcosim.studies.parameters import (
@@ -27,12 +33,6 @@ from foilcosim.studies.parameters import (
     WINDOW_START,
 )
 from foilcosim.studies.ranges import QUANTITIES
-from foilcosim.controller_fmu import (
-    ControllerError,
-    controller_label,
-    controller_path,
-    is_controller_path,
-)
 from foilcosim.system import CONTROLLERS, closed_loop, component_fmu
 
 
@@ -165,7 +165,8 @@ class Case:
         """Short text naming the case (used in progress and error messages)."""
         tag = f" [{self.tag}]" if self.tag else ""
         return (
-            f"{controller_label(self.controller)} chi={self.angle_deg:g}deg Hs={self.hs:g}m seed={self.seed} "
+            f"{controller_label(self.controller)} chi={self.angle_deg:g}deg Hs={self.hs:g}m "
+            f"seed={self.seed} "
             f"stop={self.stop:g}s {self.scenario}{tag}"
         )
 
@@ -342,8 +343,8 @@ def simulate_system(case: Case, system, options, fmu_dir: str | os.PathLike = DE
     not grow with the run length."""
     from foilcosim.master import simulate
 
-    return simulate(system, _fmu_resolver(Path(fmu_dir), case, system), options, start_time=case.start,
-                    stop_time=case.stop, observers=observers, memory=memory)
+    return simulate(system, _fmu_resolver(Path(fmu_dir), case, system), options,
+                    start_time=case.start, stop_time=case.stop, observers=observers, memory=memory)
 
 
 @dataclass(frozen=True)

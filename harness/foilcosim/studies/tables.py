@@ -137,8 +137,8 @@ def _long_table(title: str, results: Sequence[CaseResult], keys: Sequence[str],
     table = Table(title, [*keys, "status", *metrics])
     for r in results:
         c = r.case
-        vals = {"controller": controller_label(c.controller), "angle_deg": c.angle_deg, "seed": c.seed,
-                "variant": c.tag, "case": c.tag, "hs": c.hs}
+        vals = {"controller": controller_label(c.controller), "angle_deg": c.angle_deg,
+                "seed": c.seed, "variant": c.tag, "case": c.tag, "hs": c.hs}
         table.rows.append([*(vals[k] for k in keys), r.status,
                            *(r.metrics.get(m, math.nan) for m in metrics)])
     return table
