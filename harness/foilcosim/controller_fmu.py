@@ -12,7 +12,9 @@ The contract of a controller FMU (docs/controllers.md):
   reference and its derivatives, the observer's disturbance estimates and the actuator excess.
   The harness connects the standard inputs the FMU has (Real, causality ``input``, a unit equal
   or convertible to ours), leaves the others unconnected and says which; inputs of the FMU's own
-  keep their start values.
+  keep their start values. The commands must not depend directly (ModelStructure) on the
+  inputs the actuator feeds (``excess_*``, ``limit_excess_*``): the actuator's excess depends
+  directly on the commands, so that would be an algebraic loop.
 
 A path controller's results are labelled by its ``modelIdentifier``
 (:func:`controller_label`). Violations raise :class:`ControllerError` naming the FMU, the
@@ -142,6 +144,25 @@ def _check_commands(where: str, variables: dict, md) -> None:
         _check_unit(where, name, _unit(v), COMMAND_UNIT, md)
 
 
+def _check_feedthrough(where: str, md, connected: list[str]) -> None:
+    """The actuator's excess outputs depend directly on the commands, so a command that depends
+    directly on an input the actuator feeds closes an algebraic loop."""
+    from foilcosim.graph import output_dependencies
+
+    fed = [n for n, source in standard_inputs()
+           if source.startswith("actuator.") and n in connected]
+    deps = output_dependencies(md)
+    for cmd in COMMANDS:
+        loop = [n for n in fed if n in deps.get(cmd, ())]
+        if loop:
+            raise ControllerError(
+                f"{where}: output {cmd!r} depends directly on the input(s) {', '.join(loop)} "
+                "(its ModelStructure; no 'dependencies' attribute means every input), which the "
+                "actuator computes from the commands: an algebraic loop. Declare that the commands "
+                "do not depend on them (ModelStructure dependencies), or remove those inputs "
+                "(stock pythonfmu cannot declare dependencies)")
+
+
 def inspect_controller(controller: str | os.PathLike,
                        units: dict[str, str | None] | None = None) -> ControllerFmu:
     """Check a controller FMU against the contract (module docstring).
@@ -192,6 +213,7 @@ def _inspect(path_text: str, _mtime: int, _size: int, units: tuple) -> Controlle
         connected.append(name)
     for name in (*connected, *COMMANDS):
         declared.append((name, _unit(variables[name])))
+    _check_feedthrough(where, md, connected)
     standard = {n for n, _ in standard_inputs()}
     own = tuple(v.name for v in md.modelVariables
                 if v.causality == "input" and v.name not in standard)
