@@ -75,7 +75,7 @@ def compared(settings: StudySettings) -> tuple[str, ...]:
 
 def row_tag(controller: str) -> str:
     """A row's tag: the variant name, or a path controller's modelIdentifier."""
-    return controller_label(controller)
+    return controller if controller in VARIANTS else controller_label(controller)
 
 
 def row_label(tag: str) -> str:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import time as _time
 from pathlib import Path
 
+from foilcosim.controller_fmu import controller_label
 from foilcosim.studies.cases import Case, CaseResult
 from foilcosim.studies.figures import COLOURS, _plt, _save
 from foilcosim.studies.parameters import (
@@ -57,7 +59,7 @@ def tracking_cases(settings: StudySettings) -> list[Case]:
     cases = []
     for name, ts in steps.items():
         for cond, hs, ff in TRACKING_CONDITIONS[name]:
-            for ctrl in CONTROLLER_ORDER:
+            for ctrl in settings.controllers or CONTROLLER_ORDER:
                 for i, seed in enumerate(settings.seeds):
                     cases.append(Case(
                         controller=ctrl, angle_deg=TRACKING_ANGLE_DEG, hs=hs, seed=seed,
@@ -83,7 +85,7 @@ def tracking_study(settings: StudySettings) -> StudyOutput:
     reps: dict[str, dict[str, CaseResult]] = {}
     for r in results:
         if r.case.keep_series and r.ok:
-            reps.setdefault(r.case.tag, {})[r.case.controller] = r
+            reps.setdefault(r.case.tag, {})[controller_label(r.case.controller)] = r
     for tag, by in reps.items():
         any_r = next(iter(by.values()))
         series = {"time": any_r.series["time"], "z_ref": any_r.series["reference.z_ref"]}
@@ -118,10 +120,10 @@ def _convergence_table(results: list[CaseResult], n_seeds: int) -> Table:
          *stat_columns(("reach", "peak_error", "track_rmse")), "paper_time"])
     groups: dict[tuple, list[CaseResult]] = {}
     for r in results:
-        groups.setdefault((r.case.tag, r.case.controller), []).append(r)
+        groups.setdefault((r.case.tag, controller_label(r.case.controller)), []).append(r)
     for (tag, ctrl), rs in groups.items():
         name, cond = tag.split("/")
-        row = [name, cond, int(rs[0].case.feedforward), CONTROLLER_LABELS[ctrl],
+        row = [name, cond, int(rs[0].case.feedforward), CONTROLLER_LABELS.get(ctrl, ctrl),
                sum(r.ok for r in rs)]
         for key in TRACKING_BANDS:
             st = summarize(r.metrics[key] for r in rs)
@@ -129,7 +131,7 @@ def _convergence_table(results: list[CaseResult], n_seeds: int) -> Table:
         for metric in ("reach_time", "peak_error", "track_rmse"):
             st = summarize(r.metrics[metric] for r in rs)
             row += [st[s] for s in STATS]
-        row.append(PAPER["convergence"][name][ctrl])
+        row.append(PAPER["convergence"][name].get(ctrl, math.nan))
         conv.rows.append(row)
     return conv
 
@@ -148,13 +150,12 @@ def _tracking_figures(reps, out_dir: Path, files: list[Path], band: float) -> No
             s0 = next(iter(by.values())).series
             ax, ax_e = axes[0, j], axes[1, j]
             ax.plot(s0["time"], s0["reference.z_ref"], "k--", lw=1, label="z_ref")
-            for ctrl in CONTROLLER_ORDER:
-                if ctrl in by:
-                    s = by[ctrl].series
-                    ax.plot(s["time"], s["plant.z"], COLOURS[ctrl], lw=0.8,
-                            label=CONTROLLER_LABELS[ctrl])
-                    ax_e.plot(s["time"], 1e3 * (s["plant.z"] - s["reference.z_ref"]),
-                              COLOURS[ctrl], lw=0.8)
+            for ctrl, r in by.items():
+                s = r.series
+                ax.plot(s["time"], s["plant.z"], color=COLOURS.get(ctrl), lw=0.8,
+                        label=CONTROLLER_LABELS.get(ctrl, ctrl))
+                ax_e.plot(s["time"], 1e3 * (s["plant.z"] - s["reference.z_ref"]),
+                          color=COLOURS.get(ctrl), lw=0.8)
             for fraction, style in zip(TRACKING_BANDS.values(), (":", "-."), strict=True):
                 for sign in (-1, 1):
                     ax_e.axhline(sign * fraction * 2e3 * TRACKING_AMPLITUDE, color="grey",
