@@ -113,6 +113,19 @@ def test_compare_controllers_mixes_names_and_paths(third_party, fmu_dir, tmp_pat
     assert (folder / "series_CPdController_60deg_seed0.csv").is_file()
 
 
+def test_compare_runs_the_list_in_the_comparison_and_tracking(third_party, fmu_dir, tmp_path,
+                                                              capsys):
+    code, out, err = _main(["compare", "--quick", "--quiet", "--scenario", "paper",
+                            "--controllers", "tsmc", str(third_party["CPdController"]),
+                            "--out", str(tmp_path), "--fmu-dir", str(fmu_dir), "--jobs", "1",
+                            "--stop", "2", "--no-build"], capsys)
+    assert code == 0, err
+    for study in ("comparison", "tracking"):
+        rows = _rows(tmp_path / "paper" / study / "metrics.csv")
+        assert {r["controller"] for r in rows} == {"tsmc", "CPdController"}, study
+    assert (tmp_path / "report.md").is_file()
+
+
 def test_campaign_variant_names_an_fmu(third_party, fmu_dir, tmp_path, capsys):
     for ident in ("CPdController", "PyPdController"):
         (tmp_path / f"{ident}.fmu").write_bytes(third_party[ident].read_bytes())
