@@ -172,6 +172,14 @@ def test_not_a_controller(tmp_path, capsys):
         Case(controller=str(tmp_path / "text.fmu"))
 
 
+def test_two_fmus_with_one_identifier_are_refused(third_party, fmu_dir, tmp_path, capsys):
+    code, _, err = _main(["compare-controllers", "--quick", "--controllers",
+                          str(third_party["CPdController"]), str(third_party["bad"]["deg"]),
+                          "--out", str(tmp_path), "--fmu-dir", str(fmu_dir), "--no-build"],
+                         capsys)
+    assert code == 2 and "the same modelIdentifier 'CPdController'" in err, err
+
+
 def test_inspect_reports_what_it_connects(third_party):
     ctrl = inspect_controller(third_party["CPdController"])
     assert ctrl.model_identifier == "CPdController"

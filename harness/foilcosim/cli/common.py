@@ -129,7 +129,20 @@ def check_controllers(controllers, fmu_dir: Path) -> None:
     from foilcosim.controller_fmu import ControllerError, inspect_controller, is_controller_path
     from foilcosim.system import closed_loop
 
-    for c in dict.fromkeys(controllers):
+    unique = list(dict.fromkeys(controllers))
+    labels = {}
+    for c in unique:
+        if is_controller_path(c):
+            try:
+                ident = inspect_controller(c).model_identifier
+            except ControllerError as e:
+                raise UsageError(str(e)) from None
+            if ident in labels or ident in unique:
+                raise UsageError(f"controller FMUs {labels.get(ident, ident)} and {c}: the same "
+                                 f"modelIdentifier {ident!r}; results name a controller by it: "
+                                 "rename one")
+            labels[ident] = c
+    for c in unique:
         if is_controller_path(c):
             try:
                 closed_loop(c, fmu_dir)
