@@ -101,20 +101,17 @@ def angle_list(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"--angles {text!r}: comma-separated degrees") from None
 
 
-def controller(option: str):
+def controller(text: str) -> str:
     """Option type of a controller: one of our names or the path of a controller FMU (made
     absolute, so that worker processes and result files find it)."""
-    def parse(text: str) -> str:
-        from foilcosim.controller_fmu import ControllerError, controller_path, is_controller_path
+    from foilcosim.controller_fmu import ControllerError, controller_path, is_controller_path
 
-        if not is_controller_path(text):
-            return text
-        try:
-            return str(controller_path(text).resolve())
-        except ControllerError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
-
-    return parse
+    if not is_controller_path(text):
+        return text
+    try:
+        return str(controller_path(text).resolve())
+    except ControllerError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def controller_help() -> str:

@@ -51,7 +51,7 @@ def add_parsers(sub, fmt) -> None:
                "  foilcosim run --set actuator.rate_limit=0.5 --ordering jacobi\n")
     from foilcosim.studies.ranges import QUANTITIES
 
-    p.add_argument("--controller", type=controller("--controller"), default="afontsmc",
+    p.add_argument("--controller", type=controller, default="afontsmc",
                    metavar="NAME|PATH.fmu",
                    help=f"controller: {controller_help()} (default %(default)s)")
     for option, name in (("--angle", "angle"), ("--hs", "hs"), ("--seed", "seed"),

@@ -84,7 +84,7 @@ def add_study_parsers(sub, fmt) -> None:
             p.add_argument("--angles", type=angle_list, default=None,
                            help="encounter angles [deg], comma-separated "
                                 "(default 30,60,90,120,150; --quick: 60)")
-            p.add_argument("--controllers", nargs="+", type=controller("--controllers"),
+            p.add_argument("--controllers", nargs="+", type=controller,
                            default=None, metavar="NAME|PATH.fmu",
                            help=f"the comparison's controllers, each {controller_help()} "
                                 "(default: ours and their variants)")
