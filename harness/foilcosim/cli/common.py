@@ -101,6 +101,53 @@ def angle_list(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"--angles {text!r}: comma-separated degrees") from None
 
 
+def controller(text: str) -> str:
+    """Option type of a controller: one of our names or the path of a controller FMU (made
+    absolute, so that worker processes and result files find it)."""
+    from foilcosim.controller_fmu import ControllerError, controller_path, is_controller_path
+
+    if not is_controller_path(text):
+        return text
+    try:
+        return str(controller_path(text).resolve())
+    except ControllerError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def controller_help() -> str:
+    from foilcosim.system import CONTROLLERS
+
+    return (f"{', '.join(CONTROLLERS)} or the path of a controller FMU (docs/controllers.md)")
+
+
+def check_controllers(controllers, fmu_dir: Path) -> None:
+    """Check each path controller against the port contract in the loop (after the build) and
+    print one line per FMU: what it reads, which standard inputs it left unconnected."""
+    from foilcosim.controller_fmu import ControllerError, inspect_controller, is_controller_path
+    from foilcosim.system import closed_loop
+
+    unique = list(dict.fromkeys(controllers))
+    labels = {}
+    for c in unique:
+        if is_controller_path(c):
+            try:
+                ident = inspect_controller(c).model_identifier
+            except ControllerError as e:
+                raise UsageError(str(e)) from None
+            if ident in labels or ident in unique:
+                raise UsageError(f"controller FMUs {labels.get(ident, ident)} and {c}: the same "
+                                 f"modelIdentifier {ident!r}; results name a controller by it: "
+                                 "rename one")
+            labels[ident] = c
+    for c in unique:
+        if is_controller_path(c):
+            try:
+                closed_loop(c, fmu_dir)
+            except ControllerError as e:
+                raise UsageError(str(e)) from None
+            print(inspect_controller(c).summary(), flush=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------------
