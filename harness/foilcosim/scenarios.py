@@ -198,21 +198,36 @@ def _replace_external(obj, values: dict, what: str):
         raise ValueError(f"{what}: {e}") from None
 
 
-def loop_options(name: str, options=None):
-    """``LoopOptions`` of the in-process loop with scenario ``name`` applied.
+_PLANT_FIELDS = ("significant_wave_height", "encounter_angle", "seed", "n_waves", "perturbation",
+                 "moment_scale", "z0", "theta0")
+"""HydrofoilPlant parameters that are ``LoopOptions`` fields of the same name and unit."""
 
-    The actuator overrides map to ``rate_limit`` / ``time_constant`` (and ``limit_fore`` /
-    ``limit_aft`` to ``flap_limit`` when both are equal), the sensor overrides to
-    ``LoopOptions.sensor``, the estimator's to ``LoopOptions.estimator`` and the controller's
-    (FMU names) to the gain group that declares them; other components or parameters have no
-    in-process counterpart and raise.
+
+def loop_options(name: str, options=None, parameters: Mapping[str, Mapping] | None = None):
+    """``LoopOptions`` of the in-process loop with scenario ``name`` applied, then
+    ``parameters`` (component -> {FMU parameter: value}, e.g. a case's values and overrides).
+
+    The plant's parameters of :data:`_PLANT_FIELDS` map to the ``LoopOptions`` fields of the
+    same name, the reference's to ``LoopOptions.reference``, the actuator's to ``rate_limit`` /
+    ``time_constant`` (and ``limit_fore`` / ``limit_aft`` to ``flap_limit`` when both are
+    equal), the sensor's to ``LoopOptions.sensor``, the estimator's to
+    ``LoopOptions.estimator`` and the controller's (FMU names) to the gain group that declares
+    them; other components or parameters have no in-process counterpart and raise ValueError.
     """
     from foilsim.closed_loop import LoopOptions
     from foilsim.sensor import SensorParameters
 
     opt = LoopOptions() if options is None else options
     params = scenario_parameters(name)
+    for comp, values in (parameters or {}).items():
+        params.setdefault(comp, {}).update(values)
     changes: dict[str, object] = {}
+    plant = dict(params.pop("plant", {}))
+    for key in _PLANT_FIELDS:
+        if key in plant:
+            changes[key] = plant.pop(key)
+    reference = dict(params.pop("reference", {}))
+    changes["reference"] = _replace_external(opt.reference, reference, f"scenario {name!r}")
     act = dict(params.pop("actuator", {}))
     for key in ("rate_limit", "time_constant"):
         if key in act:
@@ -234,7 +249,8 @@ def loop_options(name: str, options=None):
     for group in _GROUPS:
         changes[group] = _replace_external(getattr(opt, group), controller,
                                            f"scenario {name!r}")
-    for comp, left in (("estimator", estimator), ("controller", controller)):
+    for comp, left in (("plant", plant), ("reference", reference), ("estimator", estimator),
+                       ("controller", controller)):
         if left:
             raise ValueError(f"scenario {name!r}: {comp} parameters {sorted(left)} have no "
                              "in-process counterpart")

@@ -124,39 +124,19 @@ def _simulate_parser(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_simulate(args) -> int:
+    from foilcosim.api import prepare_ssp
     from foilcosim.graph import AlgebraicLoopError
-    from foilcosim.master import (
-        ConfigurationError,
-        MasterOptions,
-        SimulationError,
-        simulate,
-        steps_between,
-    )
+    from foilcosim.master import ConfigurationError, SimulationError, simulate
     from foilcosim.observers import CsvRecorder, ProgressBar
-    from foilcosim.sspfiles import SspError, read_ssp
+    from foilcosim.sspfiles import SspError
 
     try:
-        system = read_ssp(args.archive, parameter_set=args.parameter_set)
-    except SspError as e:
+        system, options, stop, n = prepare_ssp(
+            args.archive, args.stop, args.step, args.parameter_set, args.ordering, args.record,
+            dict(args.set), names=("--stop", "--step"))
+    except ValueError as e:  # SspError, ConfigurationError: the file and what is missing
         raise UsageError(str(e)) from None
-    exp = system.experiment
-    step = args.step if args.step is not None else exp.step_size
-    if step is None:
-        raise UsageError(f"{args.archive}: no step size: give --step H [s] (the SSD has no OSP "
-                         "FixedStepAlgorithm baseStepSize annotation)")
-    stop = args.stop if args.stop is not None else exp.stop_time
-    if stop is None:
-        raise UsageError(f"{args.archive}: no stop time: give --stop T [s] (the SSD's "
-                         "DefaultExperiment has no stopTime)")
-    try:
-        n = steps_between(exp.start_time, stop, step)
-    except ConfigurationError as e:
-        raise UsageError(f"--stop/--step: {e}") from None
-    declared = [f"{c.name}.{k.name}" for c in system.components for k in c.connectors
-                if k.kind == "output"]
-    record = list(dict.fromkeys(declared + list(args.record)))
-    options = MasterOptions(step_size=step, ordering=args.ordering, record=record,
-                            overrides=dict(args.set))
+    exp, step = system.experiment, options.step_size
     observers = [ProgressBar()]
     if args.output is not None:
         observers.append(CsvRecorder(args.output))

@@ -20,6 +20,16 @@ from foilcosim.studies.cases import (
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR, SERIES_VARIABLES
 
 
+def simulate_and_measure(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR
+                         ) -> tuple[dict, dict[str, float]]:
+    """One FMI run of `case`: every recorded signal (``{'time': t, 'component.variable':
+    values}``) and its metrics (:func:`case_metrics`, with what the controller sees: the zone
+    fractions too). Raises what :func:`simulate_case` raises."""
+    system, options = case_system(case, fmu_dir)
+    data = simulate_system(case, system, options, fmu_dir)
+    return data, case_metrics(case, data, controller_view(system, options))
+
+
 def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseResult:
     """Run one case and compute its metrics; never raises for a failing run.
 
@@ -36,9 +46,7 @@ def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseRe
 
     wall0 = _time.perf_counter()
     try:
-        system, options = case_system(case, fmu_dir)
-        data = simulate_system(case, system, options, fmu_dir)
-        metrics = case_metrics(case, data, controller_view(system, options))
+        data, metrics = simulate_and_measure(case, fmu_dir)
     except SimulationError as e:
         status = "lost_control" if lost_control(e) else "error"
         metrics = lost_metrics(case, e.time) if status == "lost_control" else nan_metrics(case)
