@@ -83,7 +83,8 @@ class RunResult:
     engine : {'fmi', 'in-process'}
     status : {'ok', 'lost_control'}
         'lost_control': the craft left the plant's envelope (the controller failed); then the
-        metrics are NaN but ``lost_control_time`` [s], and ``signals`` is empty.
+        metrics are NaN but ``lost_control_time`` [s] (engine 'fmi': the macro step of the
+        loss; 'in-process': NaN, the time is in ``error``), and ``signals`` is empty.
     metrics : dict
         Metric name -> value, the campaign names and units (:data:`foilsim.metrics.METRICS`:
         ``heave_rmse`` [m], ``pitch_rmse`` [deg], ``flap_fore_rate_rms`` [deg/s], ...) over
@@ -124,6 +125,7 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
     from foilcosim.scenarios import SCENARIOS
     from foilcosim.studies import Case
     from foilcosim.studies.parameters import STEP, STOP, WINDOW_START
+    from foilcosim.studies.ranges import QUANTITIES
 
     _check_choice("scenario", scenario, tuple(SCENARIOS))
     if not isinstance(controller, str | os.PathLike):
@@ -138,10 +140,16 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
                              "required (e.g. 'actuator.rate_limit')")
     stop = STOP if stop is None else stop
     window = WINDOW_START if window is None else window
+    step = STEP if step is None else step
+    for arg, quantity, value in (("angle", "angle", angle), ("hs", "hs", hs),
+                                 ("seed", "seed", seed), ("stop", "stop", stop),
+                                 ("window", "time", window), ("step", "step", step)):
+        QUANTITIES[quantity].check(f"foilcosim.run: {arg}", value)
+    if window >= stop:
+        raise ValueError(f"foilcosim.run: window = {window!r}: must be < stop = {stop!r} s")
     try:
         return Case(controller=os.fspath(controller), scenario=scenario, angle_deg=angle, hs=hs,
-                    seed=seed, stop=stop, window_start=window,
-                    step=STEP if step is None else step, step_time=step_time,
+                    seed=seed, stop=stop, window_start=window, step=step, step_time=step_time,
                     overrides=dict(set), ordering=ordering)
     except ValueError as e:
         raise ValueError(f"foilcosim.run: {e}") from None
