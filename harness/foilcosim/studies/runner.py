@@ -20,6 +20,20 @@ from foilcosim.studies.cases import (
 from foilcosim.studies.parameters import DEFAULT_FMU_DIR, SERIES_VARIABLES
 
 
+def simulate_and_measure(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR
+                         ) -> tuple[dict, dict[str, float]]:
+    """One FMI run of `case`: every recorded signal (``{'time': t, 'component.variable':
+    values}``) and its metrics (:func:`case_metrics`, with what the controller sees: the zone
+    fractions too). Raises what :func:`simulate_case` raises."""
+    system, options = case_system(case, fmu_dir)
+    data = simulate_system(case, system, options, fmu_dir)
+    view = controller_view(system, options)
+    metrics = case_metrics(case, data, view)
+    if view is None:  # a controller without our zones: those metrics NaN, same columns
+        metrics = {**nan_metrics(case), **metrics}
+    return data, metrics
+
+
 def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseResult:
     """Run one case and compute its metrics; never raises for a failing run.
 
@@ -36,12 +50,7 @@ def run_case(case: Case, fmu_dir: str | os.PathLike = DEFAULT_FMU_DIR) -> CaseRe
 
     wall0 = _time.perf_counter()
     try:
-        system, options = case_system(case, fmu_dir)
-        data = simulate_system(case, system, options, fmu_dir)
-        view = controller_view(system, options)
-        metrics = case_metrics(case, data, view)
-        if view is None:  # a controller without our zones: those metrics NaN, same columns
-            metrics = {**nan_metrics(case), **metrics}
+        data, metrics = simulate_and_measure(case, fmu_dir)
     except SimulationError as e:
         status = "lost_control" if lost_control(e) else "error"
         metrics = lost_metrics(case, e.time) if status == "lost_control" else nan_metrics(case)
