@@ -59,7 +59,7 @@ class ProjectInfo:
         return cls(
             version=project["version"],
             author=", ".join(a["name"] for a in project["authors"]),
-            license=project["license"]["text"],
+            license=project["license"],  # an SPDX expression (PEP 639)
             copyright=data["tool"]["foilcosim"]["copyright"],
             dependencies=tuple(project.get("dependencies", ())),
         )
