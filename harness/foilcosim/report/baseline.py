@@ -53,9 +53,13 @@ def baseline_section(folder: Path) -> list[str]:
     table = baseline_rows(folder)
     if table is None:
         return []
+    runs = [r for r in read_rows(Path(folder) / "comparison" / "metrics.csv") or []
+            if r["variant"] == REFERENCE_CONTROLLER]
+    lost = sum(r["status"] == "lost_control" for r in runs)
     return ["### Against the LQR baseline", "",
             "Paired differences over seeds, sliding-mode controller minus LQR (mean [95 % "
             "interval]); better = the whole interval below 0 (smaller error than LQR), worse = "
             "above 0, undecided = it contains 0. LQR: Bryson weights fixed from the paper's "
-            "numbers before any run (docs/decisions.md, 'LQR baseline').", "",
+            "numbers before any run (docs/decisions.md, 'LQR baseline'). LQR runs that lost "
+            f"control: {lost} of {len(runs)} (no pairs where every LQR run was lost).", "",
             md_table(*table), ""]
