@@ -21,7 +21,7 @@ import pytest
 from foilcosim.master import WORKDIR_PREFIX
 
 pytestmark = pytest.mark.fmu
-N_CASES = 20  # --quick: one angle; 4 seeds x (3 controllers + 2 variants)
+N_CASES = 24  # --quick: one angle; 4 seeds x (4 controllers with LQR + 2 variants)
 
 
 def _children(pid: int) -> list[int]:

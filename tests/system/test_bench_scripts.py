@@ -28,7 +28,9 @@ def test_master_vs_libcosim_runs_tiny(fmu_dir, capsys):
     pytest.importorskip("libcosimpy")
     assert load("master_vs_libcosim").main(["--stop", "0.05", "--repeat", "1"]) == 0
     out = capsys.readouterr().out
-    assert out.count("ClosedLoop_") == 3 and "ratio" in out
+    from foilcosim.system import CONTROLLERS
+
+    assert out.count("ClosedLoop_") == len(CONTROLLERS) and "ratio" in out  # one per archive
 
 
 @pytest.mark.fmu
