@@ -132,16 +132,19 @@ def test_campaign_variant_names_an_fmu(third_party, fmu_dir, tmp_path, capsys):
     spec = tmp_path / "tiny.toml"
     spec.write_text('[campaign]\nmetrics = ["heave_rmse", "pitch_rmse"]\n'
                     '[fixed]\nstop = 2.0\nwindow_start = 1.0\n'
-                    '[axes]\nvariant = ["tsmc", "CPdController.fmu", "PyPdController.fmu"]\n'
-                    'seed = 1\n', encoding="utf-8")
+                    '[axes]\nvariant = ["tsmc", "CPdController.fmu", "PyPdController.fmu", '
+                    '"c_half"]\nseed = 1\n'
+                    '[variants.c_half]\nbase = "CPdController.fmu"\n'
+                    'overrides = { "controller.g00" = 0.035097 }\n', encoding="utf-8")
     code, out, err = _main(["campaign", str(spec), "--out", str(tmp_path / "out"),
                             "--workers", "1", "--fmu-dir", str(fmu_dir), "--no-build"], capsys)
     assert code == 0, err
     rows = _rows(tmp_path / "out" / "cases.csv")
     assert [(r["variant"], r["controller"], r["status"]) for r in rows] == [
         ("tsmc", "tsmc", "ok"), ("CPdController", "CPdController", "ok"),
-        ("PyPdController", "PyPdController", "ok")]
+        ("PyPdController", "PyPdController", "ok"), ("c_half", "CPdController", "ok")]
     assert rows[1]["heave_rmse"] == rows[2]["heave_rmse"]  # the same law, bit for bit
+    assert rows[3]["heave_rmse"] != rows[1]["heave_rmse"]  # the override reached the FMU
 
 
 @pytest.mark.parametrize("variant, message", [
