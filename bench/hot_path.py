@@ -36,7 +36,7 @@ import sys
 import time
 from pathlib import Path
 
-KINDS = ("tsmc", "fotsmc", "afontsmc")
+KINDS = ("tsmc", "fotsmc", "afontsmc", "lqr")
 PARTS = ("advance", "outputs", "reference", "observer", "controller", "actuator")
 
 

@@ -174,8 +174,9 @@ def run(controller: str = "afontsmc", scenario: str = "paper", angle: float = 60
 
     Parameters
     ----------
-    controller : str
-        'tsmc', 'fotsmc' or 'afontsmc' (or what ``foilcosim run --controller`` accepts).
+    controller : str or path
+        'tsmc', 'fotsmc', 'afontsmc', 'lqr' (:data:`foilcosim.system.CONTROLLERS`), or the path
+        of a controller FMU (the port contract of docs/controllers.md; engine 'fmi' only).
     scenario : str
         'paper' (default), 'physical', 'physical-unfiltered', 'physical-accel'
         (:mod:`foilcosim.scenarios`).

@@ -60,7 +60,8 @@ def test_run_in_process_scenario_and_set_are_applied():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"controller": "pid"}, r"Case.controller = 'pid': choose one of"),
+    ({"controller": "pid"}, r"Case.controller: controller 'pid': choose one of tsmc, fotsmc, "
+                            r"afontsmc, lqr or give the path of an \.fmu file"),
     ({"scenario": "stormy"}, r"scenario = 'stormy': choose one of paper, physical"),
     ({"angle": 400.0}, r"foilcosim.run: angle = 400.0: allowed range is \[0, 360\] deg"),
     ({"hs": -1.0}, r"foilcosim.run: hs = -1.0: allowed range is \[0, 15\] m"),

@@ -188,3 +188,17 @@ def test_inspect_reports_what_it_connects(third_party):
     assert ctrl.model_identifier == "CPdController"
     assert ctrl.inputs == ("z_ref", "theta_ref", "z", "theta", "z_dot", "theta_dot")
     assert "dhat_z" in ctrl.unconnected and ctrl.own_inputs == ()
+
+
+def test_python_api_runs_a_controller_fmu_by_path(third_party, fmu_dir):
+    """foilcosim.run takes a controller FMU path as the CLI does (same case, same code); the
+    in-process engine, which has no FMU, refuses it with the argument named."""
+    import foilcosim
+
+    fmu = third_party["CPdController"]
+    r = foilcosim.run(controller=fmu, stop=2.0, window=1.0, fmu_dir=fmu_dir)
+    assert r.status == "ok", r.message
+    assert 0.0 < r.metrics["heave_rmse"] < 1.0  # [m]; the bound test_run_by_path uses
+    assert r.signals["controller.cmd_fore"].shape == r.signals["time"].shape
+    with pytest.raises(ValueError, match="controller"):
+        foilcosim.run(controller=fmu, stop=2.0, window=1.0, engine="in-process")
