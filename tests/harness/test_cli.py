@@ -137,6 +137,23 @@ def test_a_failed_run_exits_1_with_component_time_and_fmu_message(capsys, fmu_di
 
 
 @pytest.mark.fmu
+def test_a_closed_stdout_ends_the_command_quietly(fmu_dir):
+    """`foilcosim run | head -1`: the reader closes the pipe; the command stops with 128 +
+    SIGPIPE and no traceback (here the pipe is closed before anything is written)."""
+    import signal
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-m", "foilcosim.cli", "run", "--stop", "1",
+                          "--window", "0.5", "--fmu-dir", str(fmu_dir), "--no-build"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdout.close()
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 128 + signal.SIGPIPE, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.fmu
 def test_ssp_writes_the_sources_and_one_archive_per_controller(capsys, fmu_dir, tmp_path):
     code, out, err = _main(["ssp", "--fmu-dir", str(fmu_dir), "--no-build", "--sources",
                             str(tmp_path / "src"), "--build-dir", str(tmp_path / "build")],

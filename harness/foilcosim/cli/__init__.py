@@ -49,6 +49,7 @@ helpers, ``limits.py`` the size limits.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 
@@ -155,10 +156,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"foilcosim {args.command}: interrupted by {signal.Signals(signum).name}",
               file=sys.stderr)
         return 128 + int(signum)
+    except BrokenPipeError:  # stdout closed by the reader (`foilcosim run | head`)
+        _silence_stdout()
+        return 128 + int(signal.SIGPIPE)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         clear_stop()
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush of the closed pipe
+    raises nothing (the recipe of the Python docs, 'Note on SIGPIPE')."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 def console() -> None:
