@@ -13,17 +13,22 @@ meet the same sea and the same noise. Two summaries (docs/decisions.md, "Statist
 A claim "a is smaller than b" is decided by :func:`verdict`: 'a < b' if the whole interval of
 a - b is below 0, 'a > b' if above, 'undecided' if it contains 0 or fewer than 2 pairs exist.
 Non-finite values (a run that lost control has NaN metrics) are left out and counted apart.
+
+:func:`family_level` is the Bonferroni level 1 - (1 - LEVEL)/m at which a claim over m cells
+tests each cell's FALSE side (any cell FALSE makes the claim FALSE: a union of m tests).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from scipy.stats import t as student_t
 
-__all__ = ["LEVEL", "Interval", "mean_interval", "paired_difference", "verdict"]
+__all__ = ["LEVEL", "Interval", "family_level", "mean_interval", "paired_difference",
+           "verdict"]
 
 LEVEL = 0.95
 """Two-sided confidence level of every interval in the tables and claims."""
@@ -69,6 +74,19 @@ class Interval:
 def _check_level(level: float) -> None:
     if not 0.0 < level < 1.0:
         raise ValueError(f"statistics: level = {level!r}: allowed range is (0, 1)")
+
+
+def family_level(m: int, level: float = LEVEL) -> float:
+    """Bonferroni level 1 - (1 - level)/m of each of m tests whose union decides one statement.
+
+    A claim over m cells is FALSE if any cell's interval lies above 0: m two-sided tests at this
+    level keep the chance of a FALSE by chance at most 1 - level under any dependence between
+    the cells (they share seeds). m = 1 gives ``level``; m must be an integer >= 1.
+    """
+    _check_level(level)
+    if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 1:
+        raise ValueError(f"statistics: family size m = {m!r}: allowed is an integer >= 1")
+    return 1.0 - (1.0 - level) / m
 
 
 def mean_interval(values: Iterable[float], level: float = LEVEL) -> Interval:

@@ -40,3 +40,19 @@ def test_no_section_without_an_lqr_row(tmp_path):
     write(tmp_path, [{"variant": "tsmc", "controller": "tsmc", "angle_deg": "60", "seed": "0",
                       "status": "ok", "heave_rmse": 1e-3, "pitch_rmse": 0.01}])
     assert baseline_rows(tmp_path) is None and baseline_section(tmp_path) == []
+
+
+def test_worse_needs_the_interval_at_the_bonferroni_level_of_the_row(tmp_path):
+    # TSMC - LQR heave: +1 mm on every seed at 30 deg (worse at any level); 0.4, 0.55, 0.25 mm
+    # at 60 deg: above 0 at 95 % ([0.027, 0.773] mm) but not at 1 - 0.05/2 ([-0.137, 0.937])
+    extra = {30.0: (1e-3,) * 3, 60.0: (0.4e-3, 0.55e-3, 0.25e-3)}
+    rows = [{"variant": c, "controller": c, "angle_deg": f"{a:g}", "seed": str(s),
+             "status": "ok", "heave_rmse": 2e-3 + 1e-4 * s + (d[s] if c == "tsmc" else 0.0),
+             "pitch_rmse": 0.01}
+            for c in ("tsmc", "lqr") for a, d in extra.items() for s in range(3)]
+    write(tmp_path, rows)
+    _, body = baseline_rows(tmp_path)
+    row = next(r for r in body if r[:2] == ["TSMC - LQR", "heave RMSE"])
+    assert row[2].endswith("mm (worse)") and row[3] == "0.4 [0.0274, 0.773] mm (undecided)"
+    assert row[-1] == "1 worse, 1 undecided"
+    assert "1 - 0.05/m above 0 (Bonferroni" in "\n".join(baseline_section(tmp_path))

@@ -4,7 +4,14 @@ import math
 
 import pytest
 
-from foilcosim.statistics import Interval, mean_interval, paired_difference, verdict
+from foilcosim.statistics import (
+    LEVEL,
+    Interval,
+    family_level,
+    mean_interval,
+    paired_difference,
+    verdict,
+)
 
 # t_{0.975, nu} from published tables (4 decimals): nu = 1, 4, 9
 T975 = {1: 12.7062, 4: 2.7764, 9: 2.2622}
@@ -52,3 +59,15 @@ def test_undecided_when_zero_inside_or_too_few():
 def test_bad_level_is_named():
     with pytest.raises(ValueError, match="level = 1.5"):
         mean_interval([1.0, 2.0], level=1.5)
+
+
+def test_family_level_is_bonferroni():
+    assert family_level(1) == LEVEL
+    # 1 - 0.95 is not 0.05 in binary: equal to rounding
+    assert family_level(12) == pytest.approx(1.0 - 0.05 / 12, rel=1e-15)
+    assert family_level(4, level=0.9) == pytest.approx(0.975)
+    for bad in (0, -3, 2.0, True, "6", None):
+        with pytest.raises(ValueError, match=f"family size m = {bad!r}: allowed is an integer"):
+            family_level(bad)
+    with pytest.raises(ValueError, match="level = 1.5"):
+        family_level(2, level=1.5)

@@ -189,6 +189,23 @@ def test_ordering_claim_is_decided_by_the_paired_interval(tmp_path, fotsmc_60, h
     assert any(c["holds"] is None for c in claims)  # the studies not run are 'not measured'
 
 
+@pytest.mark.parametrize("spread, holds", [
+    (0.0005, False),  # A - F = 2 -+ 0.5 mm: above 0 at 95 % and at 1 - 0.05/6
+    (0.001, report.UNDECIDED),  # 2 -+ 1 mm: above 0 at 95 % ([0.44, 3.16] mm), not at 99.17 %
+])
+def test_a_false_cell_needs_its_interval_at_the_bonferroni_level(tmp_path, spread, holds):
+    # 3 pairs x 2 angles = 6 cells; only A - F at 60 deg is not TRUE, its 95 % interval above 0
+    values = _constructed(lambda s, a: a - 0.002 + spread * (-1) ** s)
+    _write(tmp_path / "comparison" / "metrics.csv", *_metrics_rows(values))
+    first = report.check_claims(tmp_path)[0]
+    assert first["holds"] is holds
+    cell = first["table"][1][0][2]  # AFONTSMC - FOTSMC at 60 deg: the 95 % interval printed
+    low = float(cell.split("[")[1].split(",")[0])
+    assert low > 0.0 and cell.endswith("mm (FALSE)" if holds is False else "mm (undecided)")
+    note = "FALSE needs the interval at 1 - 0.05/m (Bonferroni, m = 6: 99.17 %) above 0"
+    assert first["note"] == note and first["evidence"].endswith(note)
+
+
 @pytest.mark.parametrize("factor, holds", [
     (lambda s: 3.0 + 0.1 * (-1) ** s, True),  # per-seed ratio 2.9-3.1: inside [2, 4]
     (lambda s: 1.5 + 0.1 * (-1) ** s, False),  # 1.4-1.6: wholly below 2
@@ -215,6 +232,14 @@ def test_verdict_helpers_combine_cells_and_ranges():
     assert v is True and diff.n == 3 and diff.high < 0.0
     v, _ = claims.less({"0": 1.0}, {"0": 2.0})  # one pair: no interval
     assert v is claims.UNDECIDED
+    # a - b = 0.4, 0.55, 0.25 (mean 0.4, s = 0.15): above 0 at 95 % (t_{0.975, 2} = 4.30:
+    # [0.027, 0.773]), not at 1 - 0.05/2 (t_{0.9875, 2} = 6.21: [-0.137, 0.937]): FALSE in a
+    # claim of 1 cell, undecided in a claim of 2
+    a, b = {"0": 1.4, "1": 2.55, "2": 3.25}, {"0": 1.0, "1": 2.0, "2": 3.0}
+    assert claims.less(a, b)[0] is False and claims.less(a, b, 1)[0] is False
+    v, diff = claims.less(a, b, 2)
+    assert v is claims.UNDECIDED and diff.level == 0.95 and diff.low > 0.0
+    assert claims.family_note(1) == ""
     assert claims.in_range(mean_interval([2.9, 3.0, 3.1]), 2.0, 4.0) is True
     assert claims.in_range(mean_interval([4.5, 4.6, 4.7]), 2.0, 4.0) is False
     assert claims.in_range(mean_interval([1.0, 3.0, 5.0]), 2.0, 4.0) is claims.UNDECIDED

@@ -226,8 +226,10 @@ def _claims_matrix(claims: dict[str, list[dict]]) -> str:
         "gives every controller the same waves, perturbation and sensor noise): 'A better "
         "(smaller) than B' in a cell is TRUE where the 95 % Student-t interval of the mean of "
         "A - B over the seeds lies below 0, FALSE where it lies above 0, and undecided where it "
-        "contains 0; a claim over several cells (every pair of the ordering, every angle, both "
-        "channels) is TRUE if every cell is TRUE, FALSE if any is FALSE, else undecided. "
+        "contains 0; a claim over m cells (every pair of the ordering, every angle, both "
+        "channels) is TRUE if every cell is TRUE, FALSE if any is FALSE, else undecided, where "
+        "a cell of it is FALSE only if its interval at 1 - 0.05/m lies above 0 (Bonferroni: "
+        "one FALSE cell suffices, a union of m tests). "
         f"'About 3 times': the per-seed ratio TSMC/AFONTSMC averaged over the angles, TRUE if "
         f"the 95 % interval of its mean over seeds lies inside [{lo:g}, {hi:g}], FALSE if "
         "wholly outside, else undecided. 'Not comparable': the quantities are equal by "
@@ -246,7 +248,9 @@ def _scenario_part(out: Path, scenario: str, claims: list[dict]) -> list[str]:
     for c in claims:
         if c.get("table"):
             header, rows = c["table"]
-            parts += ["", f"**{c['claim']}**: {VERDICT[c['holds']]}", "", md_table(header, rows)]
+            note = f" ({c['note']})" if c.get("note") else ""
+            parts += ["", f"**{c['claim']}**: {VERDICT[c['holds']]}{note}", "",
+                      md_table(header, rows)]
     parts += ["", *baseline_section(out / scenario)]
     parts += ["", "### Run settings", "", settings_section(out, scenario, STUDIES), ""]
     from foilcosim.studies.parameters import COMPARE_SCENARIOS

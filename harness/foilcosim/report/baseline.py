@@ -3,7 +3,9 @@
 Per scenario, metric (heave and pitch RMSE) and encounter angle, the paired difference
 SMC_i - LQR_i over the seeds both ran (:func:`foilcosim.statistics.paired_difference`, Student-t
 95 % interval of the mean), with the verdict rule of the claims (:func:`.claims.less`): "better"
-where the whole interval lies below 0, "worse" where above, "undecided" where it contains 0.
+where the whole interval lies below 0, "worse" where its interval at the Bonferroni level
+1 - 0.05/m lies above 0 (m = the angles of the row: the row's count is a statement over them),
+"undecided" else.
 The baseline is not tuned against the sliding-mode results (docs/decisions.md, "LQR baseline").
 """
 
@@ -39,7 +41,8 @@ def baseline_rows(folder: Path) -> tuple[list[str], list[list[str]]] | None:
         for ctrl in SLIDING_MODE:
             line, counts = [f"{CONTROLLER_LABELS[ctrl]} - {ref}", label], dict.fromkeys(WORD, 0)
             for a in angles:
-                v, diff = less(by.get((ctrl, a), {}), by.get((REFERENCE_CONTROLLER, a), {}))
+                v, diff = less(by.get((ctrl, a), {}), by.get((REFERENCE_CONTROLLER, a), {}),
+                               len(angles))
                 counts[v] += 1
                 line.append("no pairs" if diff.n == 0 else
                             f"{diff.text(scale)} {unit} ({WORD[v]})")
@@ -59,7 +62,8 @@ def baseline_section(folder: Path) -> list[str]:
     return ["### Against the LQR baseline", "",
             "Paired differences over seeds, sliding-mode controller minus LQR (mean [95 % "
             "interval]); better = the whole interval below 0 (smaller error than LQR), worse = "
-            "above 0, undecided = it contains 0. LQR: Bryson weights fixed from the paper's "
+            "the interval at 1 - 0.05/m above 0 (Bonferroni, m = the row's angles), undecided "
+            "else. LQR: Bryson weights fixed from the paper's "
             "numbers before any run (docs/decisions.md, 'LQR baseline'). LQR runs that lost "
             f"control: {lost} of {len(runs)} (no pairs where every LQR run was lost).", "",
             md_table(*table), ""]

@@ -8,9 +8,14 @@ paired_difference`, Student-t 95 % interval of their mean):
 
 - TRUE where the whole interval of A - B is below 0, FALSE where it is above 0, UNDECIDED where
   it contains 0 (or fewer than 2 pairs exist);
-- a claim over several cells (every pair of an ordering, every angle, both channels or flaps) is
-  TRUE if every cell is TRUE, FALSE if any cell is FALSE, else UNDECIDED (the undecided cells
-  are named in the evidence);
+- a claim over m cells (every pair of an ordering, every angle, both channels or flaps; m counted
+  in the claim) is TRUE if every cell is TRUE, FALSE if any cell is FALSE, else UNDECIDED (the
+  undecided cells are named in the evidence). TRUE needs all m cells (an intersection-union
+  test: level 95 % as it is); FALSE needs only one, a union of m tests, so a cell is FALSE only
+  where its interval at the Bonferroni level 1 - 0.05/m
+  (:func:`foilcosim.statistics.family_level`) lies above 0, valid under any dependence between
+  the cells (they share seeds). The tables print each cell's 95 % interval; with m = 1 the two
+  levels agree;
 - "about 3 times": per seed, the ratio TSMC/AFONTSMC averaged over the angles; the 95 % interval
   of its mean over seeds is TRUE inside [2, 4], FALSE wholly outside, else UNDECIDED.
 
@@ -29,9 +34,16 @@ from typing import Any
 
 from foilcosim.report.markdown import num, read_rows
 from foilcosim.report.paper import ANGLES, PAPER, paper_ratios
-from foilcosim.statistics import Interval, mean_interval, paired_difference, verdict
+from foilcosim.statistics import (
+    LEVEL,
+    Interval,
+    family_level,
+    mean_interval,
+    paired_difference,
+    verdict,
+)
 
-__all__ = ["CLAIM_CRITERIA", "NOT_COMPARABLE", "UNDECIDED", "check_claims"]
+__all__ = ["CLAIM_CRITERIA", "NOT_COMPARABLE", "UNDECIDED", "check_claims", "family_note"]
 
 CLAIM_CRITERIA = {
     "ratio_range": (2.0, 4.0),  # "approximately threefold": TSMC/AFONTSMC RMSE ratio in [2, 4]
@@ -51,10 +63,25 @@ Seeds = Mapping[str, float]  # seed (as written in the CSV) -> value
 
 
 # --- verdicts ------------------------------------------------------------------------------
-def less(a: Seeds, b: Seeds) -> tuple[Any, Interval]:
-    """Verdict of 'a smaller than b' (True, False or UNDECIDED) and the interval of a - b."""
+def less(a: Seeds, b: Seeds, m: int = 1) -> tuple[Any, Interval]:
+    """Verdict of 'a smaller than b' in one of the m cells of a claim, and the 95 % interval.
+
+    True if the 95 % interval of a - b lies below 0, False if its interval at
+    :func:`~foilcosim.statistics.family_level` (m) lies above 0, else UNDECIDED (the module
+    docstring says why)."""
     diff = paired_difference(a, b)
-    return {"a < b": True, "a > b": False}.get(verdict(diff), UNDECIDED), diff
+    v = verdict(diff)
+    if v == "a > b" and m > 1:  # the wider interval contains the 95 % one: 'a > b' or undecided
+        v = verdict(paired_difference(a, b, level=family_level(m)))
+    return {"a < b": True, "a > b": False}.get(v, UNDECIDED), diff
+
+
+def family_note(m: int) -> str:
+    """The evidence's statement of the FALSE side of a claim over m cells ('' for m = 1)."""
+    if m == 1:
+        return ""
+    return (f"FALSE needs the interval at 1 - {1.0 - LEVEL:g}/m (Bonferroni, m = {m}: "
+            f"{100.0 * family_level(m):.2f} %) above 0")
 
 
 def combine(verdicts: Iterable) -> Any:
@@ -100,11 +127,14 @@ class _Claims:
     def __init__(self):
         self.items: list[dict[str, Any]] = []
 
-    def add(self, claim: str, holds, evidence: str, paper=None, table=None) -> None:
+    def add(self, claim: str, holds, evidence: str, paper=None, table=None, m: int = 1) -> None:
         """holds / paper: True, False, UNDECIDED, NOT_COMPARABLE or None (not measured / not
-        applicable); table: None or (header, rows) of the paired intervals per cell."""
-        self.items.append({"claim": claim, "holds": holds, "evidence": evidence,
-                           "paper": paper, "table": table})
+        applicable); table: None or (header, rows) of the paired intervals per cell; m: the
+        number of cells the claim combines (its FALSE side is stated in the evidence)."""
+        note = family_note(m)
+        self.items.append({"claim": claim, "holds": holds,
+                           "evidence": f"{evidence}; {note}" if note else evidence,
+                           "paper": paper, "table": table, "note": note})
 
 
 def _counts(cells: Sequence[tuple[str, Any]], what: str, name_false: bool = True) -> str:
@@ -124,11 +154,11 @@ def _counts(cells: Sequence[tuple[str, Any]], what: str, name_false: bool = True
 def _ordering_claim(c: _Claims, values, angles, metric) -> None:
     key, label, unit, scale, table = metric
     by = _per_seed(values, lambda r: (r["variant"], num(r["angle_deg"])), key)
-    cells, rows = [], []
+    cells, rows, m = [], [], len(PAIRS) * len(angles)
     for a, b in PAIRS:
         row = [f"{LABELS[a]} - {LABELS[b]}"]
         for ang in angles:
-            v, diff = less(by.get((a, ang), {}), by.get((b, ang), {}))
+            v, diff = less(by.get((a, ang), {}), by.get((b, ang), {}), m)
             cells.append((f"{LABELS[a]} - {LABELS[b]} at {ang:g} deg", v))
             row.append(_cell(diff, v, scale, unit))
         rows.append(row)
@@ -139,7 +169,7 @@ def _ordering_claim(c: _Claims, values, angles, metric) -> None:
     c.add(f"AFONTSMC < FOTSMC < TSMC in {label} at every angle (paired over seeds)", holds,
           _counts(cells, f"pair-angle cells (seeds per cell: {', '.join(map(str, n))})", False),
           paper_ok,
-          (["difference", *(f"{a:g} deg" for a in angles)], rows))
+          (["difference", *(f"{a:g} deg" for a in angles)], rows), m)
 
 
 def _value(by, variant: str, angle: float, seed: str) -> float:
@@ -179,19 +209,20 @@ def _ratio_claim(c: _Claims, values, angles, metric) -> None:
 
 
 def _flap_claim(c: _Claims, values, angles) -> None:
-    cells, rows = [], []
-    for side in ("fore", "aft"):
+    sides = ("fore", "aft")
+    cells, rows, m = [], [], len(sides) * len(angles)
+    for side in sides:
         by = _per_seed(values, lambda r: (r["variant"], num(r["angle_deg"])),
                        f"flap_{side}_rate_rms")
         row = [f"{side}: AFONTSMC - TSMC"]
         for ang in angles:
-            v, diff = less(by.get(("afontsmc", ang), {}), by.get(("tsmc", ang), {}))
+            v, diff = less(by.get(("afontsmc", ang), {}), by.get(("tsmc", ang), {}), m)
             cells.append((f"{side} at {ang:g} deg", v))
             row.append(_cell(diff, v, 1.0, "deg/s"))
         rows.append(row)
     c.add("AFONTSMC flaps smoother than TSMC's (lower RMS flap rate, both flaps, every angle)",
           combine(v for _, v in cells), _counts(cells, "flap-angle cells", False), None,
-          (["RMS flap rate difference", *(f"{a:g} deg" for a in angles)], rows))
+          (["RMS flap rate difference", *(f"{a:g} deg" for a in angles)], rows), m)
 
 
 def _comparison_claims(c: _Claims, folder: Path) -> None:
@@ -208,11 +239,12 @@ def _comparison_claims(c: _Claims, folder: Path) -> None:
 
 
 # --- tracking, observer, saturation ----------------------------------------------------------
-def _pairs_text(by: Mapping[str, Seeds], pairs, scale: float, unit: str):
-    """(verdicts, 'A - B: mean [low, high] unit (verdict); ...') of the pairs of `by`."""
+def _pairs_text(by: Mapping[str, Seeds], pairs, scale: float, unit: str, m: int):
+    """(verdicts, 'A - B: mean [low, high] unit (verdict); ...') of the pairs of `by`, cells of
+    a claim over m cells."""
     vs, parts = [], []
     for a, b, name in pairs:
-        v, diff = less(by.get(a, {}), by.get(b, {}))
+        v, diff = less(by.get(a, {}), by.get(b, {}), m)
         vs.append((name, v))
         parts.append(f"{name}: {_cell(diff, v, scale, unit)}")
     return vs, "; ".join(parts)
@@ -239,12 +271,13 @@ def _tracking_claims(c: _Claims, folder: Path) -> None:
             finite = [x for v in by.values() for x in v.values() if math.isfinite(x)]
             settled = ", ".join(f"{LABELS[k]} {_finite(by.get(k, {}))}/{len(by.get(k, {}))}"
                                 for k in ORDER)
-            vs, text = _pairs_text(by, pairs, 1.0, "s")
+            vs, text = _pairs_text(by, pairs, 1.0, "s", len(pairs))
             holds = (NOT_COMPARABLE if finite and all(x == 0.0 for x in finite)
                      else combine(v for _, v in vs))
             paper = " / ".join(f"{PAPER['convergence'][case][k]:.1f}" for k in ORDER)
             c.add(f"{case}, {cond}: settling time ({band} band) AFONTSMC < FOTSMC < TSMC",
-                  holds, f"{text} (settled: {settled}); paper {paper} s", paper_ok.get(case))
+                  holds, f"{text} (settled: {settled}); paper {paper} s", paper_ok.get(case),
+                  m=len(pairs))
 
 
 def _observer_claims(c: _Claims, folder: Path) -> None:
@@ -256,27 +289,30 @@ def _observer_claims(c: _Claims, folder: Path) -> None:
         c.add("FNDOB estimates better than DOB (Figs 4, 6)", None, "observer study not run")
         return
     fn = _gain_name(*IN_LOOP_GAIN)
+    channels = (("force", "m/s^2"), ("moment", "rad/s^2"))
     cells, parts = [], []
-    for chan, unit in (("force", "m/s^2"), ("moment", "rad/s^2")):
+    for chan, unit in channels:
         by = _per_seed(rows, lambda r: r["observer"], f"{chan}_rmse")
-        vs, text = _pairs_text(by, [(fn, DOB_NAME, f"{chan}: FNDOB - DOB")], 1.0, unit)
+        vs, text = _pairs_text(by, [(fn, DOB_NAME, f"{chan}: FNDOB - DOB")], 1.0, unit,
+                               len(channels))
         cells += vs
         parts.append(text)
     c.add("FNDOB estimation error below DOB's in both channels (Figs 4, 6)",
-          combine(v for _, v in cells), "RMSE " + "; ".join(parts))
+          combine(v for _, v in cells), "RMSE " + "; ".join(parts), m=len(channels))
     cells = []
     others = [g for g in OBSERVER_GAINS if g != IN_LOOP_GAIN]
-    for chan in ("force", "moment"):
+    m = len(channels) * len(others)
+    for chan, _unit in channels:
         by = _per_seed(rows, lambda r: r["observer"], f"{chan}_rmse")
         for g in others:
-            v, diff = less(by.get(fn, {}), by.get(_gain_name(*g), {}))
+            v, diff = less(by.get(fn, {}), by.get(_gain_name(*g), {}), m)
             cells.append((f"{chan} vs ({g[0]:g}, {g[1]:g})", v))
     g, p = PAPER["table2"]["g"], PAPER["table2"]["rows"]
     paper_best = all(g[min(range(len(g)), key=lambda i, k=k: p[i][k])] == IN_LOOP_GAIN
                      for k in (0, 1))
     c.add("g = (10, 12) gives the smallest RMSE in both channels (Table 2; paired against each "
           "other gain)", combine(v for _, v in cells),
-          _counts(cells, "gain-channel cells"), paper_best)
+          _counts(cells, "gain-channel cells"), paper_best, m=m)
 
 
 def _saturation_claims(c: _Claims, folder: Path) -> None:
@@ -294,15 +330,16 @@ def _saturation_claims(c: _Claims, folder: Path) -> None:
             if not any(r["case"].endswith(f"/{other}") for r in mine):
                 continue
             cells, parts = [], []
-            for key, unit, scale in (("heave_rmse", "mm", 1e3), ("pitch_rmse", "deg", 1.0)):
+            metrics = (("heave_rmse", "mm", 1e3), ("pitch_rmse", "deg", 1.0))
+            for key, unit, scale in metrics:
                 by = _per_seed(mine, lambda r: r["case"].split("/")[1], key)
                 vs, text = _pairs_text(by, [("afontsmc", other, key.split("_")[0])], scale,
-                                       unit)
+                                       unit, len(metrics))
                 cells += vs
                 parts.append(text)
             c.add(f"Saturation '{task}': AFONTSMC heave and pitch RMSE {what}",
                   combine(v for _, v in cells),
-                  f"AFONTSMC - {VARIANTS[other][2]}: " + "; ".join(parts))
+                  f"AFONTSMC - {VARIANTS[other][2]}: " + "; ".join(parts), m=len(metrics))
 
 
 def check_claims(folder: str | Path) -> list[dict[str, Any]]:
@@ -318,8 +355,9 @@ def check_claims(folder: str | Path) -> list[dict[str, Any]]:
     list of dict
         ``claim`` (text), ``holds`` (True, False, :data:`UNDECIDED`, :data:`NOT_COMPARABLE` or
         None when the data are missing), ``evidence`` (the paired intervals, as text), ``paper``
-        (the verdict on the paper's own numbers, or None where it does not apply) and ``table``
-        (None or (header, rows): the paired interval of every cell of a multi-angle claim).
+        (the verdict on the paper's own numbers, or None where it does not apply), ``table``
+        (None or (header, rows): the paired interval of every cell of a multi-angle claim) and
+        ``note`` (the FALSE side of a claim over m > 1 cells, also ending the evidence; '').
     """
     folder = Path(folder)
     c = _Claims()
