@@ -131,7 +131,7 @@ class _Claims:
         """holds / paper: True, False, UNDECIDED, NOT_COMPARABLE or None (not measured / not
         applicable); table: None or (header, rows) of the paired intervals per cell; m: the
         number of cells the claim combines (its FALSE side is stated in the evidence)."""
-        note = family_note(m)
+        note = "" if holds == NOT_COMPARABLE else family_note(m)  # no cell decided it
         self.items.append({"claim": claim, "holds": holds,
                            "evidence": f"{evidence}; {note}" if note else evidence,
                            "paper": paper, "table": table, "note": note})
