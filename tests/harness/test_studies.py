@@ -252,9 +252,10 @@ def test_settling_claim_of_all_zero_times_is_not_comparable(tmp_path):
     rows += [["case1/calm_setpoint", c, s, "ok", t + 0.01 * s, t + 0.01 * s]
              for c, t in (("afontsmc", 1.0), ("fotsmc", 1.5), ("tsmc", 2.0)) for s in SEEDS]
     _write(tmp_path / "tracking" / "metrics.csv", cols, rows)
-    got = {c["claim"]: c["holds"] for c in report.check_claims(tmp_path)}
-    assert got["case1, waves: settling time (5 % band) AFONTSMC < FOTSMC < TSMC"] == \
-        report.NOT_COMPARABLE
+    claims = {c["claim"]: c for c in report.check_claims(tmp_path)}
+    got = {k: c["holds"] for k, c in claims.items()}
+    tie = claims["case1, waves: settling time (5 % band) AFONTSMC < FOTSMC < TSMC"]
+    assert tie["holds"] == report.NOT_COMPARABLE and tie["note"] == ""  # no cell decided it
     assert got["case1, calm_setpoint: settling time (2 % band) AFONTSMC < FOTSMC < TSMC"] is True
 
 
