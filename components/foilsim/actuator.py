@@ -258,6 +258,11 @@ class FlapServo:
         """Applied angles [fore, aft] [rad] (a copy)."""
         return np.array(self._flap)
 
+    @property
+    def flap_values(self) -> tuple[float, float]:
+        """Applied angles (fore, aft) [rad] as Python floats (the state, no copy to arrays)."""
+        return self._flap
+
     # -- evaluation --------------------------------------------------------------------------------
     def _outputs(self, flap, cmd, pos, rate) -> ActuatorOutputs:
         """Outputs from pairs of floats (flap, cmd) and pairs of flags."""

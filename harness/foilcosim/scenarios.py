@@ -7,7 +7,8 @@ No overrides: the FMUs' defaults and :data:`foilcosim.system.SYSTEM_DEFAULTS` ar
 lag; on the measured z, theta, z_dot, theta_dot the noise, resolution, update rate and latency of
 real height sensors and motion reference units; a state estimator (the StateEstimator FMU, a
 Kalman filter told the sensor's noise and schedule) between the sensor and the observer and
-controllers; the controllers' pitch terminal zone in pitch units (``zone_rule`` 'terminal').
+controllers; the controllers' pitch terminal zone in pitch units (``zone_rule`` 'terminal'); the
+LQR baseline's design told the servo it commands (``servo_time_constant``, ``servo_rate_limit``).
 Every value cites its source below and in docs/scenarios.md (which also says plainly where no
 source was found and why the value was chosen). The values were fixed before any controller was
 run with them and are the same for all three controllers.
@@ -99,11 +100,17 @@ ACCELEROMETER = {
     "period_acc_z": Setting(0.01, f"{_MRU}: 100 Hz output (MRU 5, XG6000)"),
 }
 """The sensor's acc_z channel on (noise and bias: the MotionSensor defaults, Kongsberg MRU)."""
+_TOLD = "(the LQR design is told the servo it commands)"
 CONTROLLER = {
     "zone_rule": Setting(ZONE_RULES.index("terminal"), "zone_rule = 'terminal': pitch e_c = "
                          f"terminal_eps x pitch_zone_scale; {_ZONES}"),
+    "servo_time_constant": Setting(SERVO["time_constant"].value,
+                                   f"= actuator.time_constant {_TOLD}"),
+    "servo_rate_limit": Setting(SERVO["rate_limit"].value, f"= actuator.rate_limit {_TOLD}"),
 }
-"""The per-channel zone rule (its FMU Integer index into ``foilsim.sliding_mode.ZONE_RULES``)."""
+"""The per-channel zone rule of the sliding-mode laws (its FMU Integer index into
+``foilsim.sliding_mode.ZONE_RULES``) and the servo the LQR baseline's design is told
+(``foilsim.lqr.LqrGains``); each applies to the controllers that declare it."""
 
 
 def matched_estimator(sensor: Mapping[str, Setting], use_acc_z: bool = False) -> dict:
@@ -179,7 +186,7 @@ def scenario_parameters(name: str) -> dict[str, dict[str, object]]:
     return _scenario(name).parameters()
 
 
-_GROUPS = ("common", "tsmc", "fractional", "adaptive", "antiwindup", "fotsmc")
+_GROUPS = ("common", "tsmc", "fractional", "adaptive", "antiwindup", "fotsmc", "lqr")
 """The controller gain groups of ``LoopOptions`` (one dataclass each)."""
 
 

@@ -201,7 +201,7 @@ def closed_loop(
     declared = {v.name for v in mds["controller"].modelVariables if v.causality == "parameter"}
     for comp, values in scenario_parameters(scenario).items():
         if comp == "controller":  # a scenario's controller settings (the sliding-mode laws'
-            # zone rule) apply to the controllers that declare them; the LQR has no zones
+            # zone rule, the servo the LQR is told) apply to the controllers that declare them
             values = {k: v for k, v in values.items() if k in declared}
         merged.setdefault(comp, {}).update(values)
     for comp, values in (parameters or {}).items():
