@@ -98,6 +98,13 @@ def test_fmi_run_equals_in_process_loop_in_every_physical_scenario(fmu_dir, kind
     system = closed_loop(kind, fmu_dir, scenario=scenario)
     assert system.parameter_sets["actuator"].values["rate_limit"][1] == pytest.approx(
         scenario_parameters(scenario)["actuator"]["rate_limit"], rel=0, abs=0)
+    # the servo the LQR is told reaches only the controller that declares it
+    told = {k: system.parameter_sets["controller"].values.get(k, (None, None))[1]
+            for k in ("servo_time_constant", "servo_rate_limit")}
+    servo = scenario_parameters(scenario)["actuator"]
+    assert told == ({"servo_time_constant": servo["time_constant"],
+                     "servo_rate_limit": servo["rate_limit"]} if kind == "lqr"
+                    else {"servo_time_constant": None, "servo_rate_limit": None})
     fmus = {c.source: Path(fmu_dir) / Path(c.source).name for c in system.components}
     fmi = simulate(system, fmus, MasterOptions(record=tuple(SIGNALS)), stop_time=stop)
     ref = run_closed_loop(loop_options(scenario, LoopOptions(controller=kind, stop_time=stop)))

@@ -3,15 +3,20 @@
 Tolerances: the doubling iteration stops at a relative change of 1e-14 of P and works in double
 precision on matrices with condition numbers of about 1e6 (Q spans 1/0.076^2 to
 1/(0.076 * 3.3)^2 and 0 on the rates), so P agrees with LAPACK's Schur-based solver to a few
-1e-12 relative; 1e-9 leaves room for other machines' rounding of scipy's own result.
+1e-12 relative; 1e-9 leaves room for other machines' rounding of scipy's own result. The same
+holds with the servo states and the rate weight (7 states, R about 1.3e3, measured agreement
+about 2e-13 relative).
 """
 
+import json
 import math
 
 import numpy as np
 import pytest
 import scipy.linalg
 
+from foilcosim.scenarios import SERVO, loop_options
+from foilsim.actuator import ActuatorParameters, FlapServo
 from foilsim.closed_loop import LoopOptions, run_closed_loop
 from foilsim.controllers import make_controller
 from foilsim.estimator import linear_model
@@ -20,6 +25,8 @@ from foilsim.reference import ReferenceParameters
 
 H = 0.005
 REL = 1e-9  # see the module docstring
+TAU, RATE = 0.05, math.radians(30.0)  # the physical scenarios' servo
+SERVO_GAINS = LqrGains(servo_time_constant=TAU, servo_rate_limit=RATE)
 
 
 def arrays(d):
@@ -138,3 +145,143 @@ def test_bad_inputs_and_state_are_refused():
         c.set_state({**c.get_state(), "x_int": math.inf})
     with pytest.raises(ValueError, match="step"):
         Lqr(step=0.0)
+
+
+# -------------------------------------------------------------------------------------------
+# the design told the servo it commands (lag states, Bryson rate weight)
+# -------------------------------------------------------------------------------------------
+def test_paper_design_is_the_documented_five_state_design():
+    # docs/decisions.md, "LQR baseline": K printed to 3 significant digits; each entry within
+    # half a unit of its last printed digit (the printing's rounding)
+    doc = [[-6.61, 36.1, -0.240, 2.19, -1.97], [-6.85, -26.4, -0.325, -1.78, -2.04]]
+    half = [[0.005, 0.05, 0.0005, 0.005, 0.005], [0.005, 0.05, 0.0005, 0.005, 0.005]]
+    told_nothing = LqrGains(servo_time_constant=0.0, servo_rate_limit=0.0)
+    assert told_nothing == LqrGains()
+    d = design(told_nothing, H)
+    assert np.all(np.abs(np.array(d.k) - doc) <= half)
+    assert np.array(d.cross).shape == (5, 2) and not np.any(d.cross)
+    c = Lqr(step=H)
+    assert c.servo_flap is None and c.get_state()["servo"] is None
+
+
+def _servo_blocks(gains):
+    """F, G, Q, R, N of the module docstring built with numpy from the 5-state design."""
+    base = design(LqrGains(), H)
+    f5, g5, q5, r = (np.array(x) for x in (base.f, base.g, base.q, base.r))
+    a = math.exp(-H / gains.servo_time_constant)
+    f = np.zeros((7, 7))
+    f[:5, :5], f[:5, 5:], f[5:, 5:] = f5, a * g5, a * np.eye(2)
+    g = np.vstack([(1 - a) * g5, (1 - a) * np.eye(2)])
+    q = np.zeros((7, 7))
+    q[:5, :5] = q5
+    n = np.zeros((7, 2))
+    if gains.servo_rate_limit > 0:  # y = C s + D u = c (u - delta), W = 1/r_max^2
+        c = (1 - a) / H
+        cm, dm = np.hstack([np.zeros((2, 5)), -c * np.eye(2)]), c * np.eye(2)
+        w = np.eye(2) / gains.servo_rate_limit ** 2
+        q, r, n = q + cm.T @ w @ cm, r + dm.T @ w @ dm, cm.T @ w @ dm
+    return f, g, q, r, n
+
+
+@pytest.mark.parametrize("gains", [SERVO_GAINS, LqrGains(servo_time_constant=TAU)],
+                         ids=["lag and rate", "lag only"])
+def test_servo_design_matches_scipy_with_the_cross_weight(gains):
+    d = design(gains, H)
+    f, g, q, r, n = _servo_blocks(gains)
+    # the same blocks: different operation order only (products of 2-3 factors, rounding)
+    for got, want in ((d.f, f), (d.g, g), (d.q, q), (d.r, r), (d.cross, n)):
+        assert np.allclose(got, want, rtol=1e-14, atol=1e-300)
+    p, k = np.array(d.p), np.array(d.k)
+    ref = scipy.linalg.solve_discrete_are(f, g, q, r, s=n)
+    assert np.abs(p - ref).max() <= REL * np.abs(ref).max()
+    k_ref = np.linalg.solve(r + g.T @ ref @ g, g.T @ ref @ f + n.T)
+    assert np.abs(k - k_ref).max() <= REL * np.abs(k_ref).max()
+    assert k.shape == (2, 7)
+    assert np.all(np.abs(np.linalg.eigvals(f - g @ k)) < 1.0)  # the sampled loop is stable
+
+
+def test_replica_servo_is_the_actuator_servo_driven_by_the_commands():
+    c = Lqr(SERVO_GAINS, step=H)
+    servo = FlapServo(ActuatorParameters(rate_limit=RATE, time_constant=TAU))
+    ref = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    limited = 0
+    for n in range(200):  # a 0.3 m heave offset then a pitch swing: the rate limit binds
+        x1 = (0.3, 0.0) if n < 100 else (0.0, 0.05 * math.sin(0.2 * n))
+        u0, u1, *_ = c.step_values(x1, (0.0, 0.0), *ref)
+        servo.step_values((u0, u1), H)
+        limited += any(servo.get_state()["rate_limited"])
+        assert c.servo_flap == servo.flap_values  # the same function, bit for bit
+        assert c.get_state()["servo"] == servo.get_state()
+    assert limited > 10
+
+
+def test_law_with_the_servo_feeds_back_the_replica_deviation_from_the_feedforward():
+    c = Lqr(SERVO_GAINS, step=H)
+    d = design(SERVO_GAINS, H)
+    ff, k = np.array(d.feedforward), np.array(d.k)
+    ref = ((0.2, 0.01), (0.05, -0.02), (0.3, 0.1))
+    r6 = np.array([*sum(ref, ())])
+    x1, x2 = (0.21, 0.012), (0.04, -0.01)
+    c.step_values(x1, x2, *ref)  # moves the replica and x_I
+    delta, xi = np.array(c.servo_flap), c.integral_state
+    u = c.step_values(x1, x2, *ref)[:2]
+    uff = ff @ r6
+    s = np.array([x1[0] - 0.2, x1[1] - 0.01, x2[0] - 0.05, x2[1] + 0.02, xi,
+                  *(delta - uff)])
+    assert u == pytest.approx(tuple(uff - k @ s), rel=1e-12, abs=1e-15)  # operation order
+
+
+def test_state_with_the_replica_round_trips_through_json_bit_exactly():
+    c = Lqr(SERVO_GAINS, step=H)
+    x = ((0.05, 0.004), (0.01, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    for _ in range(7):
+        c.step_values(*x)
+    saved = json.loads(json.dumps(c.get_state()))
+    assert saved["version"] == 2 and saved["servo"]["flap"] == list(c.servo_flap)
+    after = [c.step_values(*x) for _ in range(3)]
+    c2 = Lqr(SERVO_GAINS, step=H)
+    c2.set_state(saved)
+    assert c2.get_state() == saved
+    assert [c2.step_values(*x) for _ in range(3)] == after
+    c2.reset()
+    assert c2.servo_flap == (0.0, 0.0) and c2.integral_state == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"servo_time_constant": -0.05}, r"LqrGains\.servo_time_constant = -0\.05: allowed range "
+                                     r"is \[0, 10\]"),
+    ({"servo_time_constant": TAU, "servo_rate_limit": -1.0},
+     r"LqrGains\.servo_rate_limit = -1\.0: allowed range is \[0, 100\]"),
+    ({"servo_time_constant": math.inf}, "servo_time_constant"),
+    ({"servo_rate_limit": RATE}, r"servo_rate_limit .* with servo_time_constant = 0"),
+])
+def test_bad_servo_is_refused_with_the_name_and_range(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        LqrGains(**kwargs)
+
+
+@pytest.mark.parametrize("servo, match", [
+    (None, "servo = None"),
+    ({"flap": [0.0, 2.0], "position_limited": [False, False], "rate_limited": [False, False]},
+     "flap must be 2 floats within"),
+    ({"flap": [0.0, 0.0], "position_limited": [0, False], "rate_limited": [False, False]},
+     "position_limited must be 2 booleans"),
+])
+def test_bad_replica_state_is_refused_and_nothing_changes(servo, match):
+    c = Lqr(SERVO_GAINS, step=H)
+    c.step_values((0.05, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    before = c.get_state()
+    with pytest.raises(ValueError, match=match):
+        c.set_state({**before, "n": 0, "x_int": 1.0, "servo": servo})
+    assert c.get_state() == before
+    with pytest.raises(ValueError, match="must be null"):
+        Lqr(step=H).set_state({**Lqr(step=H).get_state(), "servo": before["servo"]})
+
+
+def test_physical_scenarios_tell_the_lqr_the_servo_and_it_keeps_control():
+    opt = loop_options("physical", LoopOptions(controller="lqr", stop_time=8.0, seed=0))
+    assert opt.lqr.servo_time_constant == SERVO["time_constant"].value == opt.time_constant
+    assert opt.lqr.servo_rate_limit == SERVO["rate_limit"].value == opt.rate_limit
+    assert loop_options("paper", LoopOptions()).lqr == LqrGains()
+    r = run_closed_loop(opt)  # the design without the servo left the envelope within 2-5 s
+    assert np.abs(r["z"]).max() < 0.5
