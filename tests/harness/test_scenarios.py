@@ -5,6 +5,7 @@ import math
 import pytest
 from afontsmc_controller import AfontsmcController as AfontsmcSlave
 from flap_actuator import FlapActuator as ActuatorSlave
+from lqr_controller import LqrController as LqrSlave
 from motion_sensor import MotionSensor as SensorSlave
 from state_estimator import StateEstimator as EstimatorSlave
 
@@ -19,8 +20,8 @@ from foilsim.closed_loop import LoopOptions
 from foilsim.sensor import SensorParameters
 
 PHYSICAL = ("physical", "physical-unfiltered", "physical-accel")
-SLAVES = {"sensor": SensorSlave, "estimator": EstimatorSlave, "actuator": ActuatorSlave,
-          "controller": AfontsmcSlave}
+SLAVES = {"sensor": (SensorSlave,), "estimator": (EstimatorSlave,), "actuator": (ActuatorSlave,),
+          "controller": (AfontsmcSlave, LqrSlave)}  # a controller setting: the laws declaring it
 
 
 def test_the_scenarios_paper_first():
@@ -41,13 +42,20 @@ def test_every_physical_value_has_a_source_and_is_inside_the_fmu_range(name):
         set() if name == "physical-unfiltered" else {"estimator"})
     assert set(scenario.settings) == expected
     for comp, settings in scenario.settings.items():
-        variables = {v.name: v for v in SLAVES[comp].VARIABLES}
+        declaring = [{v.name: v for v in slave.VARIABLES} for slave in SLAVES[comp]]
         for pname, setting in settings.items():
-            assert "docs/" in setting.source or "= sensor." in setting.source, (comp, pname)
-            variables[pname].check(setting.value, comp)  # raises if unknown or outside
+            assert ("docs/" in setting.source or "= sensor." in setting.source
+                    or "= actuator." in setting.source), (comp, pname)
+            found = [variables[pname] for variables in declaring if pname in variables]
+            assert found, (comp, pname)
+            for var in found:
+                var.check(setting.value, comp)  # raises if outside
     # a servo slower than ideal, and a sensor that is not exact
     act = scenario.parameters()["actuator"]
     assert act["rate_limit"] > 0 and act["time_constant"] > 0
+    ctrl = scenario.parameters()["controller"]  # the LQR design is told that servo
+    assert (ctrl["servo_time_constant"], ctrl["servo_rate_limit"]) == (
+        act["time_constant"], act["rate_limit"])
     assert not SensorParameters.from_flat(scenario.parameters()["sensor"]).ideal
 
 

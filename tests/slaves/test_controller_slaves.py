@@ -4,9 +4,18 @@ import importlib
 
 import numpy as np
 import pytest
-from slave_factory import initialized
+from slave_factory import initialized, state_round_trip
 
-from foilsim.controllers import Afontsmc, AntiWindupGains, Fotsmc, FotsmcGains, Tsmc, TsmcGains
+from foilsim.controllers import (
+    Afontsmc,
+    AntiWindupGains,
+    Fotsmc,
+    FotsmcGains,
+    Lqr,
+    LqrGains,
+    Tsmc,
+    TsmcGains,
+)
 
 H = 0.005
 
@@ -70,7 +79,7 @@ def test_bad_variant_is_refused_with_its_name():
 
 
 GAIN_CLASSES = ("ControllerGains", "TsmcGains", "FotsmcGains", "FractionalGains",
-                "AdaptiveGains", "AntiWindupGains")
+                "AdaptiveGains", "AntiWindupGains", "LqrGains")
 
 
 @pytest.mark.parametrize("name", GAIN_CLASSES)
@@ -155,4 +164,44 @@ def test_bad_zone_rule_is_refused_with_its_name():
     slave = make("fotsmc_controller", "FotsmcController", zone_rule=3)
     msgs = [m.msg for m in slave.log_queue if int(m.status) >= 3]
     assert any("zone_rule" in m for m in msgs)
+    assert not slave.do_step(0.0, H)
+
+
+SERVO = {"servo_time_constant": 0.05, "servo_rate_limit": 0.5236}  # the physical servo
+
+
+def _feed_lqr(slave, k):
+    slave.z, slave.theta = 0.05 * np.sin(0.05 * k), 0.01 * np.cos(0.07 * k)
+    slave.z_dot, slave.theta_dot = 0.1 * np.cos(0.05 * k), -0.02 * np.sin(0.07 * k)
+
+
+def test_lqr_fmu_told_the_servo_runs_the_core_with_its_replica_bit_for_bit():
+    slave = make("lqr_controller", "LqrController", **SERVO)
+    ref = Lqr(LqrGains(**SERVO), step=H)
+    for k in range(40):
+        _feed_lqr(slave, k)
+        assert slave.do_step(k * H, H)
+        out = ref.step_values((slave.z, slave.theta), (slave.z_dot, slave.theta_dot),
+                              (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+        assert (slave.cmd_fore, slave.cmd_aft, slave.s_z) == out[:3]
+    assert slave.core.servo_flap == ref.servo_flap != (0.0, 0.0)
+
+
+def test_lqr_fmu_state_with_the_replica_round_trips():
+    slave = make("lqr_controller", "LqrController", **SERVO)
+    ref, again, fresh = state_round_trip(slave, _feed_lqr, lambda s: (s.cmd_fore, s.cmd_aft),
+                                         split=25, end=40)
+    assert again == ref
+    assert fresh.core.get_state() == slave.core.get_state()
+
+
+@pytest.mark.parametrize("params, name", [
+    ({"servo_time_constant": -0.05}, "servo_time_constant"),
+    ({"servo_rate_limit": -1.0, "servo_time_constant": 0.05}, "servo_rate_limit"),
+    ({"servo_rate_limit": 0.5}, "servo_rate_limit"),  # a rate weight without the lag
+])
+def test_lqr_fmu_refuses_a_bad_servo_with_its_name(params, name):
+    slave = make("lqr_controller", "LqrController", **params)
+    msgs = [m.msg for m in slave.log_queue if int(m.status) >= 3]
+    assert any(name in m and "allowed" in m for m in msgs), msgs
     assert not slave.do_step(0.0, H)
