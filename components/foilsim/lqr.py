@@ -366,7 +366,8 @@ class Lqr:
     Parameters
     ----------
     lqr : LqrGains
-        The Bryson maxima (defaults: docs/decisions.md, "LQR baseline").
+        The Bryson maxima and the servo the controller is told (defaults: docs/decisions.md,
+        "LQR baseline"; the ideal servo).
     step : float
         Sample period h [s] (the macro step), finite and > 0.
     memory : str

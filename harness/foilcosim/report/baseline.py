@@ -60,6 +60,7 @@ def baseline_section(folder: Path) -> list[str]:
             "Paired differences over seeds, sliding-mode controller minus LQR (mean [95 % "
             "interval]); better = the whole interval below 0 (smaller error than LQR), worse = "
             "above 0, undecided = it contains 0. LQR: Bryson weights fixed from the paper's "
-            "numbers before any run (docs/decisions.md, 'LQR baseline'). LQR runs that lost "
+            "numbers before any run, its design model including the servo the scenario has "
+            "(lag and flap-rate weight; docs/decisions.md, 'LQR baseline'). LQR runs that lost "
             f"control: {lost} of {len(runs)} (no pairs where every LQR run was lost).", "",
             md_table(*table), ""]
