@@ -23,6 +23,8 @@ from foilcosim.studies.parameters import HS, SLIDING_MODE, VARIANTS
 from foilcosim.studies.runner import run_cases
 from foilcosim.studies.settings import StudyOutput, StudySettings, _finish
 from foilcosim.studies.tables import Table, _long_table, interval_row, stat_columns
+from foilsim.declarations import external_names
+from foilsim.lqr import LqrGains
 
 ATTRIBUTION_ANGLE_DEG = 60.0  # [deg], the paper's Sec. 4.1 sea
 PARTS = {  # part -> components of the 'physical' scenario applied on top of 'paper'
@@ -43,9 +45,13 @@ METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_rate_rms"
 
 
 def _overrides(part: str) -> dict[str, object]:
+    """The 'physical' settings of the part's components that the sliding-mode controllers have
+    (the servo the LQR baseline is told, ``LqrGains``, is no parameter of theirs)."""
     physical = scenario_parameters("physical")
+    lqr_only = set(external_names(LqrGains))
     return {f"{comp}.{name}": value for comp in PARTS[part]
-            for name, value in physical.get(comp, {}).items()}
+            for name, value in physical.get(comp, {}).items()
+            if not (comp == "controller" and name in lqr_only)}
 
 
 def attribution_cases(settings: StudySettings) -> list[Case]:
