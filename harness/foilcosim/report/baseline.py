@@ -63,7 +63,8 @@ def baseline_section(folder: Path) -> list[str]:
             "Paired differences over seeds, sliding-mode controller minus LQR (mean [95 % "
             "interval]); better = the whole interval below 0 (smaller error than LQR), worse = "
             "the interval at 1 - 0.05/m above 0 (Bonferroni, m = the row's angles), undecided "
-            "else. LQR: Bryson weights fixed from the paper's "
-            "numbers before any run (docs/decisions.md, 'LQR baseline'). LQR runs that lost "
+            "else. LQR: Bryson weights fixed from the paper's numbers before any run, its "
+            "design model including the servo the scenario has (lag and flap-rate weight; "
+            "docs/decisions.md, 'LQR baseline'). LQR runs that lost "
             f"control: {lost} of {len(runs)} (no pairs where every LQR run was lost).", "",
             md_table(*table), ""]
