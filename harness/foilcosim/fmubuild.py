@@ -1,21 +1,21 @@
 """Build every FMU script in ``components/`` into ``fmus/`` (``make fmus``).
 
 Mechanical naming: ``components/hydrofoil_plant.py`` -> class ``HydrofoilPlant`` ->
-``fmus/HydrofoilPlant.fmu``. Every FMU carries the same support files (``fmu_base.py``,
-``controller_slave.py``, the core package ``foilsim/``) with its script and pythonfmu's slave
-API, all in one package named after the model and the sources' hash
-(``resources/foilcosim_<modelIdentifier>_<h>/``, imports rewritten: ``foilcosim.fmubundle``), so
-that FMUs of different builds in one process, which share one interpreter and one
-``sys.modules``, each run their own code. Each FMU is built in its own subprocess
-(``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``), and only
-when the FMU is older than its script, a support file or any file of the core package (its
-sources and the core's C kernel ``foilsim/_kernel*.so``, compiled first), or when its native
-binary is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer compiled from
+``fmus/HydrofoilPlant.fmu``. Every FMU carries the same support files (``fmu_base.py`` and its parts
+``fmu_variables.py``, ``fmu_description.py``, ``fmu_state.py``; ``controller_slave.py``; the core
+package ``foilsim/``) with its script and pythonfmu's slave API, all in one package named after the
+model and the sources' hash (``resources/foilcosim_<modelIdentifier>_<h>/``, imports rewritten:
+``foilcosim.fmubundle``), so that FMUs of different builds in one process, which share one
+interpreter and one ``sys.modules``, each run their own code. Each FMU is built in its own
+subprocess (``python -m pythonfmu build ... --handle-state --serialize-state --no-external-tool``),
+and only when the FMU is older than its script, a support file or any file of the core package (its
+sources and the core's C kernel ``foilsim/_kernel*.so``, compiled first), or when its native binary
+is not the selected layer (``foilcosim.nativebuild``: our FMI 2.0 layer compiled from
 ``components/native/`` where a C compiler and the Python headers exist, else pythonfmu's stock
 binary), and then gets its self-description (``foilcosim.fmumeta``: requirements.txt,
-externalDependencies.txt, version, author, license, copyright, generationTool; rewritten in
-every FMU whenever it differs). ``--no-variable-step``: communication steps must be integer
-multiples of the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
+externalDependencies.txt, version, author, license, copyright, generationTool; rewritten in every
+FMU whenever it differs). ``--no-variable-step``: communication steps must be integer multiples of
+the internal step, so ``canHandleVariableCommunicationStepSize="false"``.
 """
 
 from __future__ import annotations
@@ -40,7 +40,9 @@ from foilcosim.nativebuild import (
 ROOT = Path(__file__).resolve().parents[2]
 COMPONENTS = ROOT / "components"
 CORE_PACKAGE = COMPONENTS / "foilsim"
-SUPPORT_MODULES = ("fmu_base.py", "controller_slave.py")
+SUPPORT_MODULES = (
+    "fmu_base.py", "fmu_variables.py", "fmu_description.py", "fmu_state.py", "controller_slave.py",
+)
 BUILD_OPTIONS = ("--no-external-tool", "--handle-state", "--serialize-state", "--no-variable-step")
 
 

@@ -1,14 +1,15 @@
 """One Python package per FMU build: an FMU's code loads under a name unique to its sources.
 
 All FMUs in one process share one interpreter and one ``sys.modules``; under the names pythonfmu
-bundles them (``foilsim``, ``fmu_base``, ``controller_slave``, the script, ``pythonfmu``) the
-first FMU loaded would run its code for every later one. So :func:`bundle` moves every file
-under the built FMU's ``resources/`` (the core ``foilsim/`` with its compiled kernel
-``_kernel*.so``, whose init function does not depend on the package, ``fmu_base.py``,
-``controller_slave.py``, the script and ``pythonfmu/``) into one package
-``resources/foilcosim_<modelIdentifier>_<h>/``, where ``<h>`` is the first 12 hex digits of the
-sha256 over the bundled files (each: its path under ``resources/``, NUL, its size, NUL, its
-bytes; sorted by path), so the same sources give the same name and any other byte another one.
+bundles them (``foilsim``, ``fmu_base`` and its parts ``fmu_*``, ``controller_slave``, the
+script, ``pythonfmu``) the first FMU loaded would run its code for every later one. So
+:func:`bundle` moves every file under the built FMU's ``resources/`` (the core ``foilsim/`` with
+its compiled kernel ``_kernel*.so``, whose init function does not depend on the package,
+``fmu_base.py`` and ``fmu_*.py``, ``controller_slave.py``, the script and ``pythonfmu/``) into
+one package ``resources/foilcosim_<modelIdentifier>_<h>/``, where ``<h>`` is the first 12 hex
+digits of the sha256 over the bundled files (each: its path under ``resources/``, NUL, its
+size, NUL, its bytes; sorted by path), so the same sources give the same name and any other byte
+another one.
 
 Every absolute import of a bundled top-level name is rewritten
 (``from foilsim.plant import X`` -> ``from foilcosim_HydrofoilPlant_<h>.foilsim.plant import

@@ -128,7 +128,8 @@ def test_every_fmu_bundles_its_code_in_one_package_with_no_bare_import(fmu_dir, 
         assert outside == {SLAVE_MODULE, "resources/requirements.txt",
                            f"resources/{package}.{script.stem}.py"}  # the stock binary's file
         bundled = top_level_names(inside)
-        assert {"foilsim", "fmu_base", "controller_slave", "pythonfmu", script.stem} <= bundled
+        assert {"foilsim", "fmu_base", "fmu_variables", "fmu_description", "fmu_state",
+                "controller_slave", "pythonfmu", script.stem} <= bundled
         assert any(re.fullmatch(r"foilsim/_kernel.*\.so", n) for n in inside)
         for name in names:
             if name.startswith(RESOURCES) and name.endswith(".py"):

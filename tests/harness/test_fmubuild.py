@@ -10,7 +10,9 @@ def test_mechanical_names_and_support_modules_excluded():
     names = {s.name: model_identifier(s) for s in fmu_scripts()}
     assert names["hydrofoil_plant.py"] == "HydrofoilPlant"
     assert names["afontsmc_controller.py"] == "AfontsmcController"
-    assert "fmu_base.py" not in names and "controller_slave.py" not in names
+    support = {"fmu_base.py", "fmu_variables.py", "fmu_description.py", "fmu_state.py",
+               "controller_slave.py"}
+    assert not support & set(names)
 
 
 def test_relative_destination_and_staleness(tmp_path, monkeypatch):
