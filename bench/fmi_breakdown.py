@@ -41,52 +41,67 @@ LAYERS = ("base", "advance")
 
 
 def _run(system, fmus, stop: float, instrument: bool):
-    """Seconds of the stepping loop and, if instrumented, seconds per (component, layer)."""
+    """Seconds of the stepping loop and, if instrumented, seconds per (component, layer).
+
+    The instrumented run wraps the slave classes BEFORE setup: the native layer binds each
+    instance's methods when it instantiates it, so the FMUs' modules must already be loaded
+    (a plain run first, :func:`main`)."""
     clock = time.process_time
     acc: dict = {}
-    master = Master(system, fmus, MasterOptions())
     restore = []
+
+    def wrap(owner, name, key_of):
+        orig = getattr(owner, name)
+
+        def timed(self, *args):
+            start = clock()
+            try:
+                return orig(self, *args)
+            finally:
+                key = key_of(self)
+                acc[key] = acc.get(key, 0.0) + clock() - start
+        restore.append((owner, name, owner.__dict__.get(name)))
+        setattr(owner, name, timed)
+
+    if instrument:
+        for base in _bases():
+            for name in ("set_real", "get_real", "do_step"):
+                wrap(base, name, lambda s: (s.instance_name, "py"))
+            for cls in _leaves(base):
+                wrap(cls, "advance", lambda s: (s.instance_name, "advance"))
+        wrap(fmiround.Round, "run", lambda s: ("", "round"))
+    master = Master(system, fmus, MasterOptions())
     try:
         master.setup()
         master.initialize()
-        if instrument:
-            base = sys.modules["fmu_base"].FoilSlave
-
-            def wrap(owner, name, key_of):
-                orig = getattr(owner, name)
-
-                def timed(self, *args):
-                    start = clock()
-                    try:
-                        return orig(self, *args)
-                    finally:
-                        key = key_of(self)
-                        acc[key] = acc.get(key, 0.0) + clock() - start
-                restore.append((owner, name, orig))
-                setattr(owner, name, timed)
-
-            for name in ("set_real", "get_real", "do_step"):
-                wrap(base, name, lambda s: (s.instance_name, "py"))
-            for sl in master._slaves:
-                cls = type(next(iter(_instances(sl.name))))
-                wrap(cls, "advance", lambda s: (s.instance_name, "advance"))
-            wrap(fmiround.Round, "run", lambda s: ("", "round"))
         start = clock()
         master.run(stop)
         total = clock() - start
     finally:
-        for owner, name, orig in restore:
-            setattr(owner, name, orig)
+        for owner, name, orig in reversed(restore):
+            if orig is None:
+                delattr(owner, name)
+            else:
+                setattr(owner, name, orig)
         master.terminate()
     return total, acc
 
 
-def _instances(name: str):
-    """The live slave object(s) of the instance ``name`` (found through the garbage collector)."""
-    import gc
+def _leaves(base: type) -> list[type]:
+    """The concrete slave classes under ``base`` (those without subclasses)."""
+    out, todo = [], [base]
+    while todo:
+        subs = todo.pop().__subclasses__()
+        out += [c for c in subs if not c.__subclasses__()]
+        todo += [c for c in subs if c.__subclasses__()]
+    return out
 
-    base = sys.modules["fmu_base"].FoilSlave
-    return [o for o in gc.get_objects() if isinstance(o, base) and o.instance_name == name]
+
+def _bases() -> tuple[type, ...]:
+    """The shared base class of every loaded FMU: each FMU imports its own copy of
+    ``fmu_base`` from its per-build package ``foilcosim_<model>_<h>`` (docs/model.md section 11)."""
+    return tuple(m.FoilSlave for key, m in list(sys.modules.items())
+                 if (key == "fmu_base" or key.endswith(".fmu_base")) and hasattr(m, "FoilSlave"))
 
 
 def main(argv=None) -> int:

@@ -46,3 +46,16 @@ def test_peak_rss_runs_tiny(fmu_dir, capsys):
     assert load("peak_rss").main(["--stop", "0.05"]) == 0
     out = capsys.readouterr().out
     assert out.count("in-process ") >= 3 and out.count("FMI ") >= 3
+
+
+@pytest.mark.fmu
+def test_fmi_breakdown_runs_tiny_and_times_every_slave(fmu_dir, capsys):
+    """Every component's shared-base time is measured (a wrapper the native layer never calls
+    would leave 'base' = -advance)."""
+    assert load("fmi_breakdown").main(["--stop", "0.05", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines()
+            if line.split() and line.split()[0] in ("plant", "observer", "controller",
+                                                    "actuator", "reference")]
+    assert len(rows) == 5, out
+    assert all(float(base) > 0.0 and float(adv) > 0.0 for _, base, adv in rows), out
