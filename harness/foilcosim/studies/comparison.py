@@ -239,7 +239,7 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path],
                          out_dir / f"fig{num or 'x'}_flaps_{variant}.png", files)
     for num, metric, scale, unit in ((13, "heave_rmse", 1e3, "mm"),
                                      (14, "pitch_rmse", 1.0, "deg")):
-        fig, ax = plt.subplots(figsize=(5, 3))
+        fig, ax = plt.subplots(figsize=(6.2, 3))
         n, means = 0, []
         for c in tags:
             st = [summarize(r.metrics[metric] for r in groups[(c, a)]) for a in angles]
@@ -254,7 +254,8 @@ def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path],
                ylabel=f"RMSE [{unit}]" + (", log scale" if log else ""),
                title=f"Fig. {num}: {metric.replace('_', ' ')} (seed mean, 95 % interval, "
                      f"n = {n})")
-        ax.legend()
+        ax.title.set_fontsize(9)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # off the data
         _save(fig, out_dir / f"fig{num}_{metric}.png", files)
 
 
