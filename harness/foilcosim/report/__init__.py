@@ -83,6 +83,13 @@ READING = """Where the paper's ordering does not appear, the sections below show
   verdicts listed there as holding across the perturbations are claims we make; per-run
   numbers of a chaotic loop are one sample of a distribution, and its tables' intervals say how
   wide.
+- The LQR baseline (not in the paper): linear state feedback on the same nominal model, Bryson
+  weights from the paper's numbers, fixed before any run; its design is told the scenario's
+  servo (docs/decisions.md, 'LQR baseline'). Each scenario's 'Against the LQR baseline' table
+  says where each sliding-mode controller beats it. With the ideal servo ('paper') nothing
+  prices flap rate; behind the physical servo Bryson's rule on its 30 deg/s rate limit makes
+  the LQR a slow, smooth loop (flap rates far below the limit): a conservative linear
+  reference, not a controller tuned to compete.
 """
 
 
