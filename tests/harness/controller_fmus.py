@@ -27,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 import fmpy
+from fmi2_c_stubs import NOT_SUPPORTED
 
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 GAINS = ((0.070194, -6.522914, -0.006129, -0.361778),
@@ -91,34 +92,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 NONE(fmi2Integer *, fmi2GetInteger) NONE(fmi2Boolean *, fmi2GetBoolean)
 NONE(fmi2String *, fmi2GetString) NONE(const fmi2Integer *, fmi2SetInteger)
 NONE(const fmi2Boolean *, fmi2SetBoolean) NONE(const fmi2String *, fmi2SetString)
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
-{ (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
-{ (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
-{ (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
-    const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
-{ (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error; }
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-    const fmi2Integer o[], const fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-    const fmi2Integer o[], fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 { (void)t; (void)noSetPrior; if (!(h > 0)) return fmi2Error; law((Model *)c); return fmi2OK; }
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
-#define STATUS(T, N) fmi2Status N(fmi2Component c, const fmi2StatusKind k, T *v) \
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-STATUS(fmi2Status, fmi2GetStatus) STATUS(fmi2Real, fmi2GetRealStatus)
-STATUS(fmi2Integer, fmi2GetIntegerStatus) STATUS(fmi2Boolean, fmi2GetBooleanStatus)
-STATUS(fmi2String, fmi2GetStringStatus)
-"""
+""" + NOT_SUPPORTED
 
 
 def model_description(ident: str, variant: str = "") -> str:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
+from fmi2_c_stubs import NOT_SUPPORTED
 
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 
@@ -164,43 +165,13 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     (void)vr; (void)v; if (n) { log_error((Model *)c, "no String variables"); return fmi2Error; }
     return fmi2OK;
 }
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
-{ (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
-{ (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
-{ (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
-    const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
-{ (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error; }
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-    const fmi2Integer o[], const fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-    const fmi2Integer o[], fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Model *m = (Model *)c; (void)noSetPrior;
     if (!(h > 0)) { log_error(m, "communication step must be > 0"); return fmi2Error; }
     do_step(m, t, h); compute(m);
     return fmi2OK;
 }
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-"""
+""" + NOT_SUPPORTED
 
 
 @dataclass(frozen=True)
