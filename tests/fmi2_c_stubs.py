@@ -1,9 +1,14 @@
-"""The FMI 2.0 Co-Simulation functions the tests' C FMUs do not support, as C source: FMU state,
-directional and input/output derivatives, cancelling a step (fmi2Error) and the asynchronous
-status queries (fmi2Discard). Appended to each test FMU's own source (tests/harness/
+"""The FMI 2.0 Co-Simulation functions every test C FMU has alike, as C source: the types
+platform, the version and debug logging (accepted, ignored), and what they do not support: FMU
+state, directional and input/output derivatives, cancelling a step (fmi2Error) and the
+asynchronous status queries (fmi2Discard). Appended to each test FMU's own source (tests/harness/
 controller_fmus.py, tests/system/cfmu_models.py); needs fmi2Functions.h included before it."""
 
-NOT_SUPPORTED = r"""
+SHARED_FUNCTIONS = r"""
+const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char* fmi2GetVersion(void) { return fmi2Version; }
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
+{ (void)c; (void)on; (void)n; (void)cat; return fmi2OK; }
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)

@@ -27,7 +27,7 @@ import zipfile
 from pathlib import Path
 
 import fmpy
-from fmi2_c_stubs import NOT_SUPPORTED
+from fmi2_c_stubs import SHARED_FUNCTIONS
 
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 GAINS = ((0.070194, -6.522914, -0.006129, -0.361778),
@@ -55,10 +55,6 @@ static void law(Model *m) {
     }
 }
 
-const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char* fmi2GetVersion(void) { return fmi2Version; }
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
-{ (void)c; (void)on; (void)n; (void)cat; return fmi2OK; }
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                               fmi2String location, const fmi2CallbackFunctions *cb,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
@@ -94,7 +90,7 @@ NONE(fmi2String *, fmi2GetString) NONE(const fmi2Integer *, fmi2SetInteger)
 NONE(const fmi2Boolean *, fmi2SetBoolean) NONE(const fmi2String *, fmi2SetString)
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 { (void)t; (void)noSetPrior; if (!(h > 0)) return fmi2Error; law((Model *)c); return fmi2OK; }
-""" + NOT_SUPPORTED
+""" + SHARED_FUNCTIONS
 
 
 def model_description(ident: str, variant: str = "") -> str:

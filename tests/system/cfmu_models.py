@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
-from fmi2_c_stubs import NOT_SUPPORTED
+from fmi2_c_stubs import SHARED_FUNCTIONS
 
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 
@@ -78,10 +78,6 @@ static void do_step(Model *m, double t, double h) {
     (void)m; (void)t; (void)h;
 }
 
-const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char* fmi2GetVersion(void) { return fmi2Version; }
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
-{ (void)c; (void)on; (void)n; (void)cat; return fmi2OK; }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                               fmi2String location, const fmi2CallbackFunctions *cb,
@@ -171,7 +167,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     do_step(m, t, h); compute(m);
     return fmi2OK;
 }
-""" + NOT_SUPPORTED
+""" + SHARED_FUNCTIONS
 
 
 @dataclass(frozen=True)
