@@ -21,6 +21,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from foilcosim.fmumeta import model_identifier_in
 from foilcosim.nativebuild import LAYER_NAME
 
 DT_NEEDED, DT_RUNPATH, SHT_DYNAMIC = 1, 29, 6
@@ -109,8 +110,7 @@ def fmu_facts(fmu: Path) -> FmuFacts:
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
         root = ET.fromstring(z.read("modelDescription.xml"))
-        cosim = root.find("CoSimulation")
-        model = cosim.get("modelIdentifier") if cosim is not None else root.get("modelName")
+        model = model_identifier_in(z)
         platforms = sorted({n.split("/")[1] for n in names
                             if n.startswith("binaries/") and n.count("/") == 2})
         facts = FmuFacts(

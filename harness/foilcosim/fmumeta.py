@@ -26,6 +26,7 @@ import importlib.metadata
 import os
 import re
 import sys
+import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -246,6 +247,14 @@ def python_sources(archive: zipfile.ZipFile) -> dict[str, str]:
         name: archive.read(name).decode("utf-8") for name in archive.namelist()
         if name.startswith("resources/") and name.endswith(".py")
     }
+
+
+def model_identifier_in(archive: zipfile.ZipFile) -> str:
+    """The FMU's ``CoSimulation`` ``modelIdentifier`` (its binaries' file name), or its
+    ``modelName`` when it declares no CoSimulation."""
+    root = ET.fromstring(archive.read(MODEL_DESCRIPTION))
+    cosim = root.find("CoSimulation")
+    return cosim.get("modelIdentifier") if cosim is not None else root.get("modelName")
 
 
 def _set_attributes(xml: bytes, attributes: dict[str, str]) -> bytes:

@@ -21,7 +21,7 @@ import pytest
 from fmpy import read_model_description
 
 from foilcosim.fmubuild import COMPONENTS, ROOT, build_fmu, fmu_scripts, model_identifier
-from foilcosim.nativebuild import NativeLayer, has_layer, selected_layer, stock_layer
+from foilcosim.nativebuild import has_layer, stock_layer
 
 HERE = Path(__file__).resolve().parent
 MODELS = [model_identifier(s) for s in fmu_scripts()]
@@ -34,26 +34,6 @@ BARE_ENV = {
 CLEAN_ENV = {**BARE_ENV, "FOILCOSIM_PYTHON": sys.executable}
 
 pytestmark = pytest.mark.fmu
-
-
-@pytest.fixture(scope="module")
-def layer() -> NativeLayer:
-    chosen = selected_layer()
-    if chosen.name != "foilcosim":
-        pytest.skip(f"the FMUs carry pythonfmu's stock binary here: {chosen.reason}")
-    return chosen
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory, layer) -> Path:
-    import fmpy
-
-    exe = tmp_path_factory.mktemp("host") / "c_host"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    cc = os.environ.get("CC") or shutil.which("cc") or "cc"
-    subprocess.run([cc, "-O1", "-Wall", "-Werror", f"-I{headers}", str(HERE / "c_host.c"),
-                    "-o", str(exe), "-ldl"], check=True)
-    return exe
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,6 @@ from pathlib import Path
 import pytest
 
 from foilcosim.fmubuild import ROOT, fmu_scripts, model_identifier
-from foilcosim.nativebuild import selected_layer
 
 MINORS = ("3.10", "3.11", "3.12", "3.13")
 MODELS = [model_identifier(s) for s in fmu_scripts()]
@@ -73,14 +72,6 @@ def make_venv(minor: str, packages: tuple[str, ...], name: str) -> Path:
             pytest.skip(message)
     (folder / ".complete").write_text(" ".join(packages))
     return folder
-
-
-@pytest.fixture(scope="module")
-def layer():
-    chosen = selected_layer()
-    if chosen.name != "foilcosim":
-        pytest.skip(f"the FMUs carry pythonfmu's stock binary here: {chosen.reason}")
-    return chosen
 
 
 @pytest.fixture(scope="module")
@@ -132,17 +123,6 @@ def test_fmpy_simulate_every_fmu_in_each_python(minor, copied_fmus, own_outputs,
         assert names == own_names and len(rows) == len(own_rows) == round(STOP / 0.005) + 1
         for row, own in zip(rows, own_rows, strict=True):
             assert row == pytest.approx(own, rel=OUTPUT_RTOL, abs=0.0), (model, minor)
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory, layer) -> Path:
-    import fmpy
-
-    exe = tmp_path_factory.mktemp("host") / "c_host"
-    cc = os.environ.get("CC") or shutil.which("cc") or "cc"
-    subprocess.run([cc, "-O1", "-Wall", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(Path(__file__).parent / "c_host.c"), "-o", str(exe), "-ldl"], check=True)
-    return exe
 
 
 def run_c_host(c_host, fmu: Path, folder: Path, env: dict) -> subprocess.CompletedProcess:

@@ -142,7 +142,8 @@ def test_loader_imports_only_windows_dlls_exports_fmi2_and_names_no_build_path(b
     imports, names = pe_tables(built["loader"])
     assert imports == {"KERNEL32.dll", "msvcrt.dll"}, imports
     assert "fmi2Instantiate" in names and "fmi2DoStep" in names and "fmi2GetVersion" in names
-    assert not [n for n in names if not n.startswith(("fmi2", "foilcosim_native_layer"))], names
+    assert not [n for n in names if not n.startswith(("fmi2", "foilcosim_native_layer",
+                                                       "foilcosim_check_python"))], names
     data = built["loader"].read_bytes()
     assert str(ROOT).encode() not in data and b"python3" in data
 

@@ -101,6 +101,23 @@ static int ask_named(const char *path, Candidate *c, char *why, size_t why_size)
     return ask_python(library ? exe : path, c, why, why_size);
 }
 
+int findpython_check_named(const char *path, char *answer, size_t answer_size, char *why,
+                           size_t why_size)
+{
+    static Candidate c;
+    if (answer_size) answer[0] = '\0';
+    if (why_size) why[0] = '\0';
+    if (!path || !path[0]) {
+        snprintf(why, why_size, "no path given");
+        return -1;
+    }
+    fp_lock();
+    int rc = ask_named(path, &c, why, why_size);
+    if (rc == 0) snprintf(answer, answer_size, "%s\t%s\t%s", c.version, c.library, c.executable);
+    fp_unlock();
+    return rc;
+}
+
 /* ---- starting the interpreter ------------------------------------------------------------- */
 
 static int start(const Candidate *c, const char *source, Text *note, char *err, size_t err_size)

@@ -36,6 +36,16 @@
 int findpython_ready(const char *resources_dir, char *err, size_t err_size, char *note,
                      size_t note_size);
 
+/* The check the search applies to a Python named by (b) or (c): `path` is a python executable
+ * or a libpython whose python lies in ../bin. That python is run once to ask for its version,
+ * build, libpython and sys.executable; nothing is opened or started and no state of the search
+ * changes. 0 with "<version>\t<library>\t<sys.executable>" in answer (e.g. "3.12\t/usr/lib/
+ * libpython3.12.so.1.0\t/usr/bin/python3.12"), or -1 with the reason in why, the same text that
+ * fmi2Instantiate logs after "cannot be used: ". Thread-safe (under the search's lock). The
+ * loader exports it as foilcosim_check_python, for `foilcosim deploy`. */
+int findpython_check_named(const char *path, char *answer, size_t answer_size, char *why,
+                           size_t why_size);
+
 /* 0 if the Py_GetVersion() text `version` is a CPython this layer supports (3.10 or newer, the
  * standard GIL build); else -1 with the reason in why. */
 int findpython_supported(const char *version, char *why, size_t why_size);

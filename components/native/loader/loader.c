@@ -261,6 +261,14 @@ EXPORT const char *fmi2GetVersion(void) { return fmi2Version; }
 FORWARDED(DEFINE)
 #undef DEFINE
 
+/* `foilcosim deploy`'s check of a Python (findpython.h, findpython_check_named): exactly what
+ * fmi2Instantiate asks of a Python named by FOILCOSIM_PYTHON or the deploy hint. */
+EXPORT int foilcosim_check_python(const char *path, char *answer, size_t answer_size, char *why,
+                                  size_t why_size)
+{
+    return findpython_check_named(path, answer, answer_size, why, why_size);
+}
+
 /* Identification for tests and `strings`: which binary this is. */
 EXPORT const char *foilcosim_native_layer(void)
 {
