@@ -59,3 +59,11 @@ def test_fmi_breakdown_runs_tiny_and_times_every_slave(fmu_dir, capsys):
                                                     "actuator", "reference")]
     assert len(rows) == 5, out
     assert all(float(base) > 0.0 and float(adv) > 0.0 for _, base, adv in rows), out
+
+
+def test_tsmc_divergence_runs_tiny(tmp_path, capsys):
+    out_png = tmp_path / "tsmc_divergence.png"
+    assert load("tsmc_divergence").main(["--quick", "--out", str(out_png)]) == 0
+    out = capsys.readouterr().out
+    assert "physical, TSMC" in out and "pitch-rate quantization off" in out
+    assert out_png.stat().st_size > 10_000  # a PNG with the curves, not an empty canvas
