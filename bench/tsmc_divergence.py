@@ -13,12 +13,13 @@ configuration (the scenario, then one override at a time):
   differs between the two runs; t_sign: the first at which sign(s_z) or sign(s_theta) differs
   (the sign that TSMC integrates into v).
 
-The figure (``--out``): |delta z|(t) on a log scale, TSMC seeds 0-2 with t* marked, TSMC with
-the pitch-rate quantizer off, FOTSMC, and the craft's unstable open-loop pole
-(``foilsim.plant.linearize`` of the seed's perturbed coefficients) as a slope from 1e-12 m.
+Then t* of TSMC for z0 = 1e-9, 1e-12, 1e-15 m (seed 0, 40 s). The figure (``--out``):
+|delta z|(t) on a log scale, TSMC seeds 0-2 with t* marked, TSMC with the pitch-rate quantizer
+off, FOTSMC, and the craft's unstable open-loop pole (``foilsim.plant.linearize`` of the seed's
+perturbed coefficients) as a slope from 1e-12 m.
 
 Run: .venv/bin/python bench/tsmc_divergence.py [--out results/bench/tsmc_divergence.png]
-(about 60 s; ``--quick``: one seed, 3 s, two configurations, the plumbing only).
+(about 40 s; ``--quick``: one seed, 3 s, two configurations, the plumbing only).
 """
 
 from __future__ import annotations
@@ -141,6 +142,16 @@ def table(labels, seeds, stop) -> dict:
     return out
 
 
+def z0_scan(seed: int = 0, stop: float = 40.0) -> None:
+    """t* of TSMC in 'physical' for z0 = 1e-9, 1e-12, 1e-15 m: exponential growth from z0 at a
+    rate lambda reaches a quantum ln(1000) / lambda later for each factor 1000 less."""
+    base = run_closed_loop(options("physical", "tsmc", seed, 0.0, stop))
+    channels = quantized(options("physical", "tsmc", seed, 0.0, stop))
+    for z0 in (1e-9, 1e-12, 1e-15):
+        r = parting(base, run_closed_loop(options("physical", "tsmc", seed, z0, stop)), channels)
+        print(f"TSMC, physical, seed {seed}, {stop:g} s, z0 = {z0:g} m: t* = {_when(r, 'k_q')} s")
+
+
 def figure(res: dict, seeds, path: Path) -> None:
     """|delta z|(t), log scale, t* marked (module docstring)."""
     import matplotlib
@@ -182,7 +193,10 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="one seed, 3 s, two configurations")
     args = ap.parse_args(argv)
     seeds, stop, labels = ((0,), 3.0, QUICK) if args.quick else ((0, 1, 2), args.stop, CONFIGS)
-    figure(table(labels, seeds, stop), seeds, args.out)
+    res = table(labels, seeds, stop)
+    if not args.quick:
+        z0_scan()
+    figure(res, seeds, args.out)
     return 0
 
 
