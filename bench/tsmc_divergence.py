@@ -179,7 +179,7 @@ def figure(res: dict, seeds, path: Path) -> None:
            title="'physical': a 1e-12 m z0 difference (dotted: t*, first quantized sample "
            "that differs)")
     ax.grid(True, which="major", lw=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
