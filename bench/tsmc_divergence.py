@@ -59,7 +59,10 @@ CONFIGS = {
     "physical, FOTSMC": ("physical", "fotsmc", {}),
     "  observer g = 3 1/s": ("physical", "fotsmc", {"observer": {"g_z": 3.0, "g_theta": 3.0}}),
     "  observer g = 1 1/s": ("physical", "fotsmc", {"observer": {"g_z": 1.0, "g_theta": 1.0}}),
+    "  z_dot quantized too (1 mm/s)": ("physical", "fotsmc", {"sensor": {"quant_z_dot": 1e-3}}),
     "physical, AFONTSMC": ("physical", "afontsmc", {}),
+    "  z_dot quantized too (1 mm/s) ": ("physical", "afontsmc", {"sensor": {
+        "quant_z_dot": 1e-3}}),
 }
 QUICK = ("physical, TSMC", "  pitch-rate quantization off")
 
