@@ -187,5 +187,5 @@ def test_perturbation_study_end_to_end_and_its_report_section(fmu_dir, tmp_path)
     text = report.write_report(tmp_path).read_text()
     for phrase in ("### Perturbations", "'paper' is **not chaotic**", "Claims across the "
                    "perturbations", "## Which loop is chaotic", "h = 2.5 ms (h = 2.5 ms, plant "
-                   "RK4 step 0.8333 ms)"):
+                   "RK4 step 0.8333 ms)", "Why a run moves"):
         assert phrase in text, phrase

@@ -82,7 +82,10 @@ READING = """Where the paper's ordering does not appear, the sections below show
   1e-12 m change of z0 and how far the metrics move with the macro step (2.5 / 10 ms): only the
   verdicts listed there as holding across the perturbations are claims we make; per-run
   numbers of a chaotic loop are one sample of a distribution, and its tables' intervals say how
-  wide.
+  wide. Where TSMC's runs move in 'physical', the cause is the sensor's quantization: a
+  difference below one pitch-rate quantum is not measured, and TSMC, whose only disturbance
+  rejection is its integrated sign, lets it grow like the open-loop craft until a sample
+  differs ('Which loop is chaotic' above; docs/decisions.md).
 - The LQR baseline (not in the paper): linear state feedback on the same nominal model, Bryson
   weights from the paper's numbers, fixed before any run; its design is told the scenario's
   servo (docs/decisions.md, 'LQR baseline'). Each scenario's 'Against the LQR baseline' table
@@ -281,8 +284,24 @@ def _perturbation_part(out: Path, scenarios: list[str]) -> list[str]:
             "single runs are reproducible, and which paired verdicts (AFONTSMC - TSMC, "
             "AFONTSMC - FOTSMC, FOTSMC - TSMC in heave and pitch RMSE) are the same under all "
             "four variants. Only those are claims the perturbations do not move.", "", table,
-            ""]
+            "", MOVING_RUNS, ""]
 
+
+MOVING_RUNS = (
+    "Why a run moves (docs/decisions.md, 'Why TSMC's runs move in physical'; "
+    "`bench/tsmc_divergence.py`): a difference between two runs below one step of a quantized "
+    "sensor channel (in 'physical' the pitch rate's 0.01 deg/s) changes no sample, so the loop "
+    "sees it only through the channels without a quantizer. TSMC rejects disturbances only "
+    "through the integral of sign(s), which such a difference does not flip, so in its loop the "
+    "difference grows like the craft's unstable open-loop heave mode until one quantized sample "
+    "or one sign comes out different, and from that step on the runs part. FOTSMC and AFONTSMC "
+    "feed back the disturbance observer's estimate, built continuously from the estimated "
+    "velocities (the unquantized heave rate among them), and their runs stay at round-off. "
+    "Past that step a TSMC run's numbers are reproducible to the size of the change in the "
+    "table, not to their digits; the seed-paired verdicts are not touched."
+)
+"""Which element makes a run move with z0, stated as the mechanism (the numbers are in the
+table above and in docs/decisions.md)."""
 
 COMPARE_INFO = "compare_info.json"  # the last `foilcosim compare`'s wall time, for rewrites
 
