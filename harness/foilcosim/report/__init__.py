@@ -296,9 +296,9 @@ MOVING_RUNS = (
     "difference grows like the craft's unstable open-loop heave mode until one quantized sample "
     "or one sign comes out different, and from that step on the runs part. FOTSMC and AFONTSMC "
     "feed back the disturbance observer's estimate, built continuously from the estimated "
-    "velocities (the unquantized heave rate among them), and their runs stay at round-off. "
-    "Past that step a TSMC run's numbers are reproducible to the size of the change in the "
-    "table, not to their digits; the seed-paired verdicts are not touched."
+    "velocities (the unquantized heave rate among them), which holds such a difference. Past "
+    "that step a run's numbers are reproducible to the size of the change in the table, not "
+    "to their digits; the claims rest on the seed-paired verdicts listed as holding across."
 )
 """Which element makes a run move with z0, stated as the mechanism (the numbers are in the
 table above and in docs/decisions.md)."""
