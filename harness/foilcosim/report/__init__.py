@@ -83,7 +83,7 @@ READING = """Where the paper's ordering does not appear, the sections below show
   verdicts listed there as holding across the perturbations are claims we make; per-run
   numbers of a chaotic loop are one sample of a distribution, and its tables' intervals say how
   wide. Where TSMC's runs move in 'physical', the cause is the sensor's quantization: a
-  difference below one pitch-rate quantum is not measured, and TSMC, whose only disturbance
+  difference below one pitch-rate quantum changes no sample, and TSMC, whose only disturbance
   rejection is its integrated sign, lets it grow like the open-loop craft until a sample
   differs ('Which loop is chaotic' above; docs/decisions.md).
 - The LQR baseline (not in the paper): linear state feedback on the same nominal model, Bryson
