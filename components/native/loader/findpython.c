@@ -8,8 +8,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef int (*is_initialized_fn)(void);
-typedef const char *(*get_version_fn)(void);
 typedef void (*set_program_name_fn)(const wchar_t *);
 typedef void (*initialize_ex_fn)(int);
 typedef void *(*save_thread_fn)(void);
@@ -45,6 +43,35 @@ int findpython_supported(const char *version, char *why, size_t why_size)
         return -1;
     }
     return 0;
+}
+
+/* (a): 1 an initialized, supported interpreter is in the process (note says which); 0 none
+ * (a line added to tried); -1 one that cannot be used (err says why). */
+static int from_process(Text *tried, Text *note, char *err, size_t err_size)
+{
+    char lib[FP_PATH_BYTES] = "", how[FP_PATH_BYTES + 64] = "";
+    void *is_init = NULL, *get_version = NULL;
+    if (!fp_process_python(lib, sizeof lib, how, sizeof how, &is_init, &get_version)) {
+        fp_add(tried, "  (a) an interpreter in this process: none\n");
+        return 0;
+    }
+    const char *version = ((get_version_fn)get_version)();
+    char why[300];
+    if (findpython_supported(version, why, sizeof why) != 0) {
+        snprintf(err, err_size, "this process already runs a Python that the FMU cannot use: %s "
+                 "(Py_GetVersion: %.60s)", why, version);
+        return -1;
+    }
+    if (!((is_initialized_fn)is_init)()) {
+        snprintf(err, err_size, "a %s (%s) is loaded in this process but not initialized; the FMU "
+                 "starts no second one beside it", FP_LIBRARY_NOUN,
+                 lib[0] ? lib : "in the executable");
+        return -1;
+    }
+    if (fp_adopt_process_python(lib, err, err_size) != 0) return -1;
+    fp_add(note, "the interpreter of the host process (Python %.20s%s%s)", version,
+           how[0] ? ", " : "", how);
+    return 1;
 }
 
 /* ---- asking a python executable about itself ---------------------------------------------- */
@@ -198,7 +225,7 @@ static int search(const char *resources_dir, Text *err, Text *note)
 {
     char tried_buf[6000] = "", first[1500] = "";
     Text tried = {tried_buf, sizeof tried_buf};
-    int in_process = fp_from_process(&tried, note, first, sizeof first);
+    int in_process = from_process(&tried, note, first, sizeof first);
     if (in_process != 0) {
         if (in_process < 0) fp_add(err, "%s", first);
         return in_process > 0 ? 0 : -1;

@@ -14,6 +14,9 @@
 #define FP_PATH_BYTES 4096
 
 /* A bounded text buffer that formatted pieces are appended to (silently truncated). */
+typedef int (*is_initialized_fn)(void);
+typedef const char *(*get_version_fn)(void);
+
 typedef struct {
     char *buf;
     size_t size;
@@ -36,9 +39,18 @@ extern const char FP_NEEDS[];           /* what the FMU needs of a Python, one p
 void fp_lock(void);
 void fp_unlock(void);
 
-/* (a): 1 an initialized, supported interpreter is in the process (note says which); 0 none
- * (a line added to tried); -1 one that cannot be used (err says why). */
-int fp_from_process(Text *tried, Text *note, char *err, size_t err_size);
+/* (a), the platform's part: 1 when a libpython / Python DLL with Py_IsInitialized and
+ * Py_GetVersion is loaded in the process (the two symbols set; lib its path, "" for the
+ * executable itself; how: what was done to it, for the note, may be ""), 0 none. */
+int fp_process_python(char *lib, size_t lib_size, char *how, size_t how_size, void **is_init,
+                      void **get_version);
+
+/* After (a) accepted the process's Python: what the platform still needs for the layer to bind
+ * to it (win64: the python3.dll forwarder beside it): 0, or -1 with err set. */
+int fp_adopt_process_python(const char *lib, char *err, size_t err_size);
+
+/* "libpython" / "Python DLL", in the message about a loaded but uninitialized one. */
+extern const char FP_LIBRARY_NOUN[];
 
 /* The value of an environment variable (UTF-8) into out: 1 when set and not empty. */
 int fp_getenv(const char *name, char *out, size_t size);

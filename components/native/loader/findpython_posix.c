@@ -28,9 +28,8 @@ const char FP_PYTHON_ON_PATH[] = "python3";
 const char FP_EXAMPLE_PYTHON[] = "/path/to/bin/python3";
 const char FP_LIBRARY_KIND[] = "libpython3.X.so.1.0";
 const char FP_NEEDS[] = "CPython 3.10 or newer with a shared libpython";
+const char FP_LIBRARY_NOUN[] = "libpython";
 
-typedef int (*is_initialized_fn)(void);
-typedef const char *(*get_version_fn)(void);
 typedef wchar_t *(*decode_locale_fn)(const char *, size_t *);
 
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
@@ -68,39 +67,30 @@ static int find_libpython(struct dl_phdr_info *info, size_t size, void *data)
     return 0;
 }
 
-int fp_from_process(Text *tried, Text *note, char *err, size_t err_size)
+int fp_process_python(char *lib, size_t lib_size, char *how, size_t how_size, void **is_init,
+                      void **get_version)
 {
-    void *is_init = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    void *get_version = dlsym(RTLD_DEFAULT, "Py_GetVersion");
-    char lib[FP_PATH_BYTES] = "";
-    if (!is_init) { /* a libpython loaded RTLD_LOCAL: promoted to global */
-        dl_iterate_phdr(find_libpython, lib);
-        void *h = lib[0] ? dlopen(lib, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL | RTLD_NODELETE)
-                         : NULL;
+    *is_init = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    *get_version = dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    if (!*is_init) { /* a libpython loaded RTLD_LOCAL: promoted to global */
+        char found[FP_PATH_BYTES] = "";
+        dl_iterate_phdr(find_libpython, found);
+        void *h = found[0] ? dlopen(found, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL | RTLD_NODELETE)
+                           : NULL;
         if (h) {
-            is_init = dlsym(h, "Py_IsInitialized");
-            get_version = dlsym(h, "Py_GetVersion");
+            *is_init = dlsym(h, "Py_IsInitialized");
+            *get_version = dlsym(h, "Py_GetVersion");
+            snprintf(lib, lib_size, "%s", found);
+            snprintf(how, how_size, "libpython re-opened RTLD_GLOBAL: %s", found);
         }
     }
-    if (!is_init || !get_version) {
-        fp_add(tried, "  (a) an interpreter in this process: none\n");
-        return 0;
-    }
-    const char *version = ((get_version_fn)get_version)();
-    char why[300];
-    if (findpython_supported(version, why, sizeof why) != 0) {
-        snprintf(err, err_size, "this process already runs a Python that the FMU cannot use: %s "
-                 "(Py_GetVersion: %.60s)", why, version);
-        return -1;
-    }
-    if (!((is_initialized_fn)is_init)()) {
-        snprintf(err, err_size, "a libpython (%s) is loaded in this process but not initialized; "
-                 "the FMU starts no second one beside it", lib[0] ? lib : "in the executable");
-        return -1;
-    }
-    fp_add(note, "the interpreter of the host process (Python %.20s%s%s)", version,
-           lib[0] ? ", libpython re-opened RTLD_GLOBAL: " : "", lib);
-    return 1;
+    return *is_init && *get_version;
+}
+
+int fp_adopt_process_python(const char *lib, char *err, size_t err_size)
+{
+    (void)lib; (void)err; (void)err_size;
+    return 0;
 }
 
 /* ---- asking a python executable about itself ---------------------------------------------- */

@@ -28,9 +28,8 @@ const char FP_PYTHON_ON_PATH[] = "python.exe or python3.exe";
 const char FP_EXAMPLE_PYTHON[] = "C:\\path\\to\\python.exe";
 const char FP_LIBRARY_KIND[] = "python3XY.dll";
 const char FP_NEEDS[] = "CPython 3.10 or newer (64-bit)";
+const char FP_LIBRARY_NOUN[] = "Python DLL";
 
-typedef int (*is_initialized_fn)(void);
-typedef const char *(*get_version_fn)(void);
 
 static SRWLOCK lock = SRWLOCK_INIT;
 
@@ -121,33 +120,21 @@ static HMODULE loaded_python_dll(char *path, size_t path_size)
     return NULL;
 }
 
-int fp_from_process(Text *tried, Text *note, char *err, size_t err_size)
+int fp_process_python(char *lib, size_t lib_size, char *how, size_t how_size, void **is_init,
+                      void **get_version)
 {
-    char lib[PATH_BYTES];
-    HMODULE h = loaded_python_dll(lib, sizeof lib);
-    FARPROC is_init = h ? GetProcAddress(h, "Py_IsInitialized") : NULL;
-    FARPROC get_version = h ? GetProcAddress(h, "Py_GetVersion") : NULL;
-    if (!is_init || !get_version) {
-        fp_add(tried, "  (a) an interpreter in this process: none\n");
-        return 0;
-    }
-    const char *version = ((get_version_fn)(void (*)(void))get_version)();
-    char why[300];
-    if (findpython_supported(version, why, sizeof why) != 0) {
-        snprintf(err, err_size, "this process already runs a Python that the FMU cannot use: %s "
-                 "(Py_GetVersion: %.60s)", why, version);
-        return -1;
-    }
-    if (!((is_initialized_fn)(void (*)(void))is_init)()) {
-        snprintf(err, err_size, "a Python DLL (%s) is loaded in this process but not initialized; "
-                 "the FMU starts no second one beside it", lib);
-        return -1;
-    }
+    HMODULE h = loaded_python_dll(lib, lib_size);
+    *is_init = h ? (void *)(void (*)(void))GetProcAddress(h, "Py_IsInitialized") : NULL;
+    *get_version = h ? (void *)(void (*)(void))GetProcAddress(h, "Py_GetVersion") : NULL;
+    snprintf(how, how_size, "%s", lib);
+    return *is_init && *get_version;
+}
+
+int fp_adopt_process_python(const char *lib, char *err, size_t err_size)
+{
     char dir[PATH_BYTES];
     dir_of(lib, dir, sizeof dir);
-    if (load_forwarder(dir, "the host's Python", err, err_size) != 0) return -1;
-    fp_add(note, "the interpreter of the host process (Python %.20s, %s)", version, lib);
-    return 1;
+    return load_forwarder(dir, "the host's Python", err, err_size);
 }
 
 /* ---- asking a python.exe about itself ----------------------------------------------------- */
