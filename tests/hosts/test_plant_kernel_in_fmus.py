@@ -5,7 +5,6 @@ own resources/<package>/foilsim/ folder (foilcosim.fmubundle)."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -14,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from foilcosim.fmubundle import bundle_package
-from foilcosim.nativebuild import plant_kernel_path, selected_layer
+from foilcosim.nativebuild import plant_kernel_path
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.fmu
@@ -55,24 +54,16 @@ def test_fmpy_runs_the_fmus_own_kernel(plant_fmu):
     assert proc.stdout.startswith("True True True"), proc.stdout
 
 
-def test_c_host_loads_the_fmus_own_kernel(plant_fmu, tmp_path):
+def test_c_host_loads_the_fmus_own_kernel(plant_fmu, c_host, tmp_path):
     """c_host runs the FMU (no PYTHONPATH, no VIRTUAL_ENV); the dynamic loader's log shows the
     kernel loaded from the unzipped FMU's resources."""
-    if selected_layer().name != "foilcosim":
-        pytest.skip("the FMUs carry pythonfmu's stock binary here")
-    import fmpy
-
-    exe = tmp_path / "c_host"
-    cc = os.environ.get("CC") or shutil.which("cc") or "cc"
-    subprocess.run([cc, "-O1", "-Wall", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(HERE / "c_host.c"), "-o", str(exe), "-ldl"], check=True)
     folder = tmp_path / "fmu"
     with zipfile.ZipFile(plant_fmu) as archive:
         archive.extractall(folder)
     env = {k: v for k, v in os.environ.items()
            if k not in ("LD_PRELOAD", "PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")}
     env.update(LD_DEBUG="files", FOILCOSIM_PYTHON=sys.executable)
-    proc = subprocess.run([str(exe), str(folder), "HydrofoilPlant", "run", "0.005"],
+    proc = subprocess.run([str(c_host), str(folder), "HydrofoilPlant", "run", "0.005"],
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
     assert "HydrofoilPlant: run, 0 failed" in proc.stdout
