@@ -19,17 +19,13 @@ input, with ``z`` declared in rad, with the commands in deg (convertible).
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 import uuid
-import zipfile
 from pathlib import Path
 
-import fmpy
-from fmi2_c_stubs import SHARED_FUNCTIONS
+from fmi2_c_stubs import SHARED_FUNCTIONS, build_c_fmu
 
-HEADERS = Path(fmpy.__file__).parent / "c-code"
 GAINS = ((0.070194, -6.522914, -0.006129, -0.361778),
          (0.33461, -2.835357, 0.067657, -0.242741))
 INPUTS = (("z", "m"), ("theta", "rad"), ("z_dot", "m/s"), ("theta_dot", "rad/s"),
@@ -144,27 +140,11 @@ def model_description(ident: str, variant: str = "") -> str:
 
 def build_c_controller(out_dir: Path, ident: str = "CPdController", variant: str = "") -> Path:
     """Compile the C controller and zip it with its modelDescription: out_dir/<ident>.fmu."""
-    out_dir = Path(out_dir)
-    work = out_dir / f"{ident}_build"
-    work.mkdir(parents=True, exist_ok=True)
     gains = ", ".join(repr(g) for row in GAINS for g in row)
     scale = "57.29577951308232" if variant == "deg" else "1.0"  # rad -> deg for 'deg'
-    src = work / "controller.c"
-    src.write_text(C_SOURCE.replace(" GAINS ", gains).replace("SCALE", scale))
-    so = work / f"{ident}.so"
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise RuntimeError("no C compiler (cc/gcc) on PATH")
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-Wall", "-Werror", "-ffp-contract=off",
-           f"-I{HEADERS}", "-o", str(so), str(src)]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"building {ident} failed: {' '.join(cmd)}\n{proc.stderr}")
-    fmu = out_dir / f"{ident}.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("modelDescription.xml", model_description(ident, variant))
-        zf.write(so, f"binaries/linux64/{ident}.so")
-    return fmu
+    source = C_SOURCE.replace(" GAINS ", gains).replace("SCALE", scale)
+    return build_c_fmu(out_dir, ident, source, model_description(ident, variant),
+                       ("-ffp-contract=off",))
 
 
 PY_SOURCE = '''"""A third-party controller (stock pythonfmu): state feedback on heave and pitch."""

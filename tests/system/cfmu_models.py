@@ -15,17 +15,11 @@ Time inside is t_{k+1} = currentCommunicationPoint + h as the master passes it (
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 import uuid
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import fmpy
-from fmi2_c_stubs import SHARED_FUNCTIONS
-
-HEADERS = Path(fmpy.__file__).parent / "c-code"
+from fmi2_c_stubs import SHARED_FUNCTIONS, build_c_fmu
 
 C_SOURCE = r"""
 #include <stdlib.h>
@@ -253,25 +247,7 @@ def model_description(ident: str) -> str:
 def build(ident: str, out_dir: Path) -> Path:
     """Compile and zip the C model `ident` into out_dir/<ident>.fmu (linux64 binary)."""
     define, _ = MODELS[ident]
-    out_dir = Path(out_dir)
-    work = out_dir / f"{ident}_build"
-    work.mkdir(parents=True, exist_ok=True)
-    src = work / "model.c"
-    src.write_text(C_SOURCE)
-    so = work / f"{ident}.so"
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise RuntimeError("no C compiler (cc/gcc) on PATH")
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-D{define}", f"-I{HEADERS}",
-           "-o", str(so), str(src)]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"building {ident} failed: {' '.join(cmd)}\n{proc.stderr}")
-    fmu = out_dir / f"{ident}.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("modelDescription.xml", model_description(ident))
-        zf.write(so, f"binaries/linux64/{ident}.so")
-    return fmu
+    return build_c_fmu(out_dir, ident, C_SOURCE, model_description(ident), (f"-D{define}",))
 
 
 def build_all(out_dir: Path) -> dict[str, Path]:
