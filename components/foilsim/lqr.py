@@ -79,7 +79,7 @@ import numpy as np
 
 from foilsim.actuator import ActuatorParameters, FlapServo
 from foilsim.declarations import parameter
-from foilsim.estimator import expm, linear_model
+from foilsim.estimator import _real, expm, linear_model
 from foilsim.pairs import checked_pair, float_pairs
 from foilsim.plant import NOMINAL, Coefficients
 
@@ -172,11 +172,6 @@ class LqrGains:
             q += (1.0 / (ei * ei),)
         r = 1.0 / (float(self.max_flap) * float(self.max_flap))
         return q, (r, r)
-
-
-def _real(v) -> bool:
-    return (not isinstance(v, bool) and isinstance(v, (int, float, np.floating, np.integer))
-            and math.isfinite(v))
 
 
 # ---------------------------------------------------------------------------------------------
