@@ -245,12 +245,12 @@ def solve_dare(f: list, g: list, q: list, r: list, s: list | None = None) -> lis
     Wang, "Structure-preserving algorithms for periodic discrete-time algebraic Riccati
     equations", Int. J. Control 77 (2004)). Lists of rows in, list of rows out; ValueError if
     not converged within MAX_DOUBLING iterations."""
-    n = len(f)
+    n, r_inv = len(f), _inv(r)
     if s is not None:
-        rs = _mm(_inv(r), _t(s))  # R^-1 S'
+        rs = _mm(r_inv, _t(s))  # R^-1 S'
         f, q = _sub(f, _mm(g, rs)), _sub(q, _mm(s, rs))
     a_k, h_k = [list(row) for row in f], _sym(q)
-    g_k = _sym(_mm(_mm(g, _inv(r)), _t(g)))
+    g_k = _sym(_mm(_mm(g, r_inv), _t(g)))
     for _ in range(MAX_DOUBLING):
         w_inv = _inv(_add(_eye(n), _mm(g_k, h_k)))
         wa = _mm(w_inv, a_k)
