@@ -80,6 +80,7 @@ import numpy as np
 from foilsim.actuator import ActuatorParameters, FlapServo
 from foilsim.declarations import parameter
 from foilsim.estimator import _real, expm, linear_model
+from foilsim.fractional import MEMORY_MODES
 from foilsim.pairs import checked_pair, float_pairs
 from foilsim.plant import NOMINAL, Coefficients
 
@@ -381,9 +382,9 @@ class Lqr:
             raise ValueError(f"{COMPONENT}: lqr must be LqrGains, got {lqr!r}")
         if not (_real(step) and step > 0):
             raise ValueError(f"{COMPONENT}: step = {step!r} s: must be finite and > 0")
-        if memory not in ("bounded", "full"):
+        if memory not in MEMORY_MODES:
             raise ValueError(f"{COMPONENT}: memory = {memory!r}: allowed values are "
-                             "('bounded', 'full')")
+                             f"{MEMORY_MODES}")
         if not isinstance(coefficients, Coefficients):
             raise ValueError(f"{COMPONENT}: coefficients must be Coefficients, got "
                              f"{coefficients!r}")
