@@ -79,7 +79,8 @@ import numpy as np
 
 from foilsim.actuator import ActuatorParameters, FlapServo
 from foilsim.declarations import parameter
-from foilsim.estimator import expm, linear_model
+from foilsim.estimator import _real, expm, linear_model
+from foilsim.fractional import MEMORY_MODES
 from foilsim.pairs import checked_pair, float_pairs
 from foilsim.plant import NOMINAL, Coefficients
 
@@ -174,11 +175,6 @@ class LqrGains:
         return q, (r, r)
 
 
-def _real(v) -> bool:
-    return (not isinstance(v, bool) and isinstance(v, (int, float, np.floating, np.integer))
-            and math.isfinite(v))
-
-
 # ---------------------------------------------------------------------------------------------
 # fixed-order linear algebra on lists of rows (design time only)
 # ---------------------------------------------------------------------------------------------
@@ -250,12 +246,12 @@ def solve_dare(f: list, g: list, q: list, r: list, s: list | None = None) -> lis
     Wang, "Structure-preserving algorithms for periodic discrete-time algebraic Riccati
     equations", Int. J. Control 77 (2004)). Lists of rows in, list of rows out; ValueError if
     not converged within MAX_DOUBLING iterations."""
-    n = len(f)
+    n, r_inv = len(f), _inv(r)
     if s is not None:
-        rs = _mm(_inv(r), _t(s))  # R^-1 S'
+        rs = _mm(r_inv, _t(s))  # R^-1 S'
         f, q = _sub(f, _mm(g, rs)), _sub(q, _mm(s, rs))
     a_k, h_k = [list(row) for row in f], _sym(q)
-    g_k = _sym(_mm(_mm(g, _inv(r)), _t(g)))
+    g_k = _sym(_mm(_mm(g, r_inv), _t(g)))
     for _ in range(MAX_DOUBLING):
         w_inv = _inv(_add(_eye(n), _mm(g_k, h_k)))
         wa = _mm(w_inv, a_k)
@@ -386,9 +382,9 @@ class Lqr:
             raise ValueError(f"{COMPONENT}: lqr must be LqrGains, got {lqr!r}")
         if not (_real(step) and step > 0):
             raise ValueError(f"{COMPONENT}: step = {step!r} s: must be finite and > 0")
-        if memory not in ("bounded", "full"):
+        if memory not in MEMORY_MODES:
             raise ValueError(f"{COMPONENT}: memory = {memory!r}: allowed values are "
-                             "('bounded', 'full')")
+                             f"{MEMORY_MODES}")
         if not isinstance(coefficients, Coefficients):
             raise ValueError(f"{COMPONENT}: coefficients must be Coefficients, got "
                              f"{coefficients!r}")
