@@ -30,7 +30,16 @@ WORD = {True: "better", False: "worse", UNDECIDED: "undecided"}
 def baseline_rows(folder: Path) -> tuple[list[str], list[list[str]]] | None:
     """(header, rows) of the paired differences SMC - LQR of one scenario folder (``<out>/
     <scenario>``); None without a comparison that ran the baseline."""
-    rows = read_rows(Path(folder) / "comparison" / "metrics.csv")
+    return _table(_metrics_rows(folder))
+
+
+def _metrics_rows(folder: Path) -> list[dict] | None:
+    """The rows of the scenario's ``comparison/metrics.csv`` (None: no such file)."""
+    return read_rows(Path(folder) / "comparison" / "metrics.csv")
+
+
+def _table(rows: list[dict] | None) -> tuple[list[str], list[list[str]]] | None:
+    """:func:`baseline_rows` of the comparison's metrics rows."""
     if not rows or not any(r["variant"] == REFERENCE_CONTROLLER for r in rows):
         return None
     angles = sorted({num(r["angle_deg"]) for r in rows if r["variant"] == REFERENCE_CONTROLLER})
@@ -53,11 +62,11 @@ def baseline_rows(folder: Path) -> tuple[list[str], list[list[str]]] | None:
 
 def baseline_section(folder: Path) -> list[str]:
     """The report's lines for one scenario ([] when the comparison has no LQR row)."""
-    table = baseline_rows(folder)
+    rows = _metrics_rows(folder)
+    table = _table(rows)
     if table is None:
         return []
-    runs = [r for r in read_rows(Path(folder) / "comparison" / "metrics.csv") or []
-            if r["variant"] == REFERENCE_CONTROLLER]
+    runs = [r for r in rows if r["variant"] == REFERENCE_CONTROLLER]
     lost = sum(r["status"] == "lost_control" for r in runs)
     return ["### Against the LQR baseline", "",
             "Paired differences over seeds, sliding-mode controller minus LQR (mean [95 % "
