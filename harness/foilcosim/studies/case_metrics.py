@@ -24,7 +24,6 @@ from foilcosim.studies.parameters import (
     TRACKING_WIDTH,
 )
 from foilsim.metrics import (
-    METRICS,
     MetricSettings,
     Signals,
     batch_metrics,
@@ -63,20 +62,15 @@ def case_settings(case: Case, view: ControllerView | None = None) -> MetricSetti
         settle_bands={k: f * height for k, f in TRACKING_BANDS.items()},
         reach_band=TRACKING_BAND_FRACTION * height, reach_delay=REACH_DELAY,
         track_delay=TRACK_DELAY,
-        zone_thresholds=None if view is None or view.eps is None else (view.terminal_eps,
-                                                                        view.eps))
+        zone_thresholds=None if view is None else (view.terminal_eps, view.eps))
 
 
 def case_metrics(case: Case, data: Mapping[str, np.ndarray],
                  view: ControllerView | None = None) -> dict[str, float]:
     """The metrics of one recorded run (:data:`foilsim.metrics.METRICS`; the zone fractions
     with a ``view``, the tracking ones for a tracking case). Errors are those of the TRUE
-    states (plant outputs), whatever the controller sees; a controller without zones (the LQR
-    baseline) gets NaN zone fractions."""
-    out = batch_metrics(data, case_settings(case, view), case_signals(case, view))
-    if view is not None and view.eps is None:
-        out.update((k, math.nan) for k in METRICS if k.startswith("zone_"))
-    return out
+    states (plant outputs), whatever the controller sees."""
+    return batch_metrics(data, case_settings(case, view), case_signals(case, view))
 
 
 def nan_metrics(case: Case) -> dict[str, float]:

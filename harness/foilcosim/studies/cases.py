@@ -359,32 +359,28 @@ class ControllerView:
     ``eps`` (heave, pitch) [units of S]: the half-widths of the zones where sig^(p/q)(e1) and the
     reaching law's sig^m(S) are replaced by C^1 cubics (regularised, i.e. linear near 0), per
     channel as the controller's ``zone_rule`` sets them for the run (parameter set, then
-    overrides); both None for a controller without them (the LQR baseline: its zone metrics are
-    NaN).
+    overrides).
     """
 
     z: str
     theta: str
-    terminal_eps: tuple[float, float] | None
-    eps: tuple[float, float] | None
+    terminal_eps: tuple[float, float]
+    eps: tuple[float, float]
 
 
 def controller_view(system, options) -> ControllerView | None:
     """The :class:`ControllerView` of a case's system records and master options; None for a
-    controller without our gain parameters (a path controller: no zone metrics)."""
+    controller without our sliding-mode gain parameters (a path controller, the LQR baseline:
+    no zone metrics)."""
     from foilsim.controllers import ControllerGains
     from foilsim.declarations import external_names, from_external
 
     values = system.parameter_sets["controller"].values
-    if any(name not in values for name in external_names(ControllerGains)):
+    names = external_names(ControllerGains)
+    if any(name not in values for name in names):
         return None
     sources = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
                for c in system.connections}
-    values = system.parameter_sets["controller"].values
-    names = external_names(ControllerGains)
-    if not all(name in values for name in names):  # no sliding-mode zones (the LQR baseline)
-        return ControllerView(sources[("controller", "z")], sources[("controller", "theta")],
-                              None, None)
     given = {name: options.overrides.get(f"controller.{name}", values[name][1])
              for name in names}
     gains = ControllerGains(**from_external(ControllerGains, given))
