@@ -276,7 +276,7 @@ def _run_in_process(case) -> RunResult:
     if case.ordering != "gauss-seidel":
         raise ValueError(f"foilcosim.run: ordering = {case.ordering!r}: engine 'in-process' "
                          "is the Gauss-Seidel loop (others: engine 'fmi')")
-    params = case_parameters(case)
+    params = case_parameters(case, scenario=False)  # loop_options applies the scenario
     for name, value in case.overrides.items():
         comp, var = name.split(".")
         params.setdefault(comp, {})[var] = value
