@@ -109,7 +109,8 @@ def comparison_cases(settings: StudySettings) -> list[Case]:
     return cases
 
 
-def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
+def _paper_tables(groups, angles, settings: StudySettings,
+                  tags: tuple[str, ...]) -> dict[str, Table]:
     from foilcosim.report import PAPER
 
     tables = {}
@@ -120,7 +121,7 @@ def _paper_tables(groups, angles, settings: StudySettings) -> dict[str, Table]:
         t = Table(f"{title}, mean, 95 % interval (low, high), std and n over "
                   f"{len(settings.seeds)} seed(s), t >= {settings.run_window():g} s (runs that "
                   "lost control counted, not averaged); paper beside", cols)
-        for ctrl in map(row_tag, compared(settings)):
+        for ctrl in tags:
             row: list[Any] = [row_label(ctrl)]
             for a in angles:
                 rs = groups[(ctrl, a)]
@@ -164,10 +165,10 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     files: list[Path] = [long.write_csv(out_dir / "metrics.csv"),
                          summary.write_csv(out_dir / "summary.csv")]
     angles = list(settings.angles)
-    tables = _paper_tables(groups, angles, settings)
+    tags = tuple(map(row_tag, compared(settings)))
+    tables = _paper_tables(groups, angles, settings, tags)
     files += [t.write_csv(out_dir / f"{key}_{metric}.csv")
               for (key, metric, _), t in zip(COMPARISON_TABLES, tables.values(), strict=True)]
-    tags = tuple(map(row_tag, compared(settings)))
     main = {c: [r for r in results if r.case.tag == c] for c in tags}
     tables["flaps"] = _mean_table(
         "Flaps (chattering): RMS angle [deg], RMS rate [deg/s], max [deg], fraction saturated; "
@@ -210,7 +211,7 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
 
 
 def _comparison_figures(reps, groups, angles, out_dir: Path, files: list[Path],
-                        tags: tuple[str, ...] = CONTROLLER_ORDER) -> None:
+                        tags: tuple[str, ...]) -> None:
     plt = _plt()
     angle = OBSERVER_ANGLE_DEG if OBSERVER_ANGLE_DEG in angles else angles[0]
     have = [c for c in tags if (c, angle) in reps]
