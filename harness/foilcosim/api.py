@@ -124,7 +124,7 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
     """The :class:`Case` of :func:`run` (its checks name the field and the allowed range)."""
     from foilcosim.scenarios import SCENARIOS
     from foilcosim.studies import Case
-    from foilcosim.studies.parameters import STEP, STOP, WINDOW_START
+    from foilcosim.studies.parameters import HS, STEP, STOP, WINDOW_START
     from foilcosim.studies.ranges import QUANTITIES
 
     _check_choice("scenario", scenario, tuple(SCENARIOS))
@@ -138,6 +138,7 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
         if not isinstance(name, str) or name.count(".") != 1 or not all(name.split(".")):
             raise ValueError(f"foilcosim.run: set key {name!r}: 'component.variable' is "
                              "required (e.g. 'actuator.rate_limit')")
+    hs = HS if hs is None else hs
     stop = STOP if stop is None else stop
     window = WINDOW_START if window is None else window
     step = STEP if step is None else step
@@ -224,17 +225,11 @@ def run(controller: str = "afontsmc", scenario: str = "paper", angle: float = 60
     >>> r.signals["plant.z"][-1]         # [m], z down                       # doctest: +SKIP
     """
     _check_choice("engine", engine, ENGINES)
-    case = _case(controller, scenario, angle, hs if hs is not None else _default_hs(), seed,
-                 stop, window, step, step_time, set or {}, ordering)
+    case = _case(controller, scenario, angle, hs, seed, stop, window, step, step_time,
+                 set or {}, ordering)
     if engine == "in-process":
         return _run_in_process(case)
     return _run_fmi(case, fmu_dir)
-
-
-def _default_hs() -> float:
-    from foilcosim.studies.parameters import HS
-
-    return HS
 
 
 def _lost(case, engine: str, time: float, message: str) -> RunResult:
