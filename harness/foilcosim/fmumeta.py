@@ -31,6 +31,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from foilcosim.nativebuild import WIN64_LAYER_NAME
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -174,8 +176,8 @@ def _finding_python(layer_name: str) -> list[str]:
     ]
 
 
-WIN64_LAYER = "binaries/win64/foilcosim-fmi2.abi3.dll"
-"""Our win64 FMI layer in an FMU (foilcosim.nativebuild.WIN64_LAYER_NAME)."""
+WIN64_LAYER = f"binaries/win64/{WIN64_LAYER_NAME}"
+"""Our win64 FMI layer in an FMU."""
 
 
 def _windows(win64_ours: bool) -> list[str]:
