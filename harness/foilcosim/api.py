@@ -66,7 +66,7 @@ def _structured(data: Mapping[str, np.ndarray], names: Sequence[str] | None = No
     booleans and integers as they were recorded)."""
     names = ["time", *(n for n in (names if names is not None else data) if n != "time")]
     fields = [(n, np.asarray(data[n]).dtype) for n in names]
-    out = np.empty(len(data["time"]) if "time" in data else 0, dtype=fields)
+    out = np.empty(len(data["time"]), dtype=fields)
     for n in names:
         out[n] = data[n]
     return out
