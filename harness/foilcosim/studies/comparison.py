@@ -25,7 +25,6 @@ from foilcosim.studies.figures import (
 )
 from foilcosim.studies.parameters import (
     COMPARISON_VARIANTS,
-    CONTROLLER_ORDER,
     DEG,
     HS,
     OBSERVER_ANGLE_DEG,
@@ -68,12 +67,6 @@ VARIANT_METRICS = ("heave_rmse", "pitch_rmse", "flap_fore_rate_rms", "flap_aft_r
                    "flap_fore_max", "flap_aft_max", *ZONE_METRICS)
 
 
-def compared(settings: StudySettings) -> tuple[str, ...]:
-    """The controllers of the comparison's rows: ``settings.controllers`` (names and FMU
-    paths) or :data:`CONTROLLER_ORDER`."""
-    return tuple(settings.controllers or CONTROLLER_ORDER)
-
-
 def row_tag(controller: str) -> str:
     """A row's tag: the variant name, or a path controller's modelIdentifier."""
     return controller if controller in VARIANTS else controller_label(controller)
@@ -93,13 +86,14 @@ def _case(settings: StudySettings, variant: str, angle: float, seed: int, first:
 
 
 def comparison_cases(settings: StudySettings) -> list[Case]:
-    """The controllers (:func:`compared`) x angles x seeds, then, for the default three, the
-    extra variants at one angle (in the scenarios of :data:`VARIANT_SCENARIOS`)."""
-    tags = [row_tag(c) for c in compared(settings)]
+    """The controllers (:meth:`StudySettings.compared`) x angles x seeds, then, for the
+    default three, the extra variants at one angle (in the scenarios of
+    :data:`VARIANT_SCENARIOS`)."""
+    tags = [row_tag(c) for c in settings.compared()]
     if len(set(tags)) != len(tags):
         raise ValueError(f"compare-controllers: two controllers have the same name {tags}; "
                          "rename a modelIdentifier")
-    cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in compared(settings)
+    cases = [_case(settings, ctrl, a, seed, i == 0) for ctrl in settings.compared()
              for a in settings.angles for i, seed in enumerate(settings.seeds)]
     if settings.scenario not in VARIANT_SCENARIOS or settings.controllers:
         return cases
@@ -165,7 +159,7 @@ def comparison_study(settings: StudySettings) -> StudyOutput:
     files: list[Path] = [long.write_csv(out_dir / "metrics.csv"),
                          summary.write_csv(out_dir / "summary.csv")]
     angles = list(settings.angles)
-    tags = tuple(map(row_tag, compared(settings)))
+    tags = tuple(map(row_tag, settings.compared()))
     tables = _paper_tables(groups, angles, settings, tags)
     files += [t.write_csv(out_dir / f"{key}_{metric}.csv")
               for (key, metric, _), t in zip(COMPARISON_TABLES, tables.values(), strict=True)]

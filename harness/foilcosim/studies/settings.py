@@ -13,6 +13,7 @@ from foilcosim.fmubuild import ROOT
 from foilcosim.studies.cases import CaseResult
 from foilcosim.studies.parameters import (
     ANGLES_DEG,
+    CONTROLLER_ORDER,
     DEFAULT_FMU_DIR,
     QUICK,
     STEP,
@@ -52,8 +53,9 @@ class StudySettings:
     progress : file or None
         Where to print per-case progress lines.
     controllers : tuple of str or None
-        The controllers the comparison compares (names and controller FMU paths,
-        :mod:`foilcosim.controller_fmu`); None: our three and their variants.
+        The controllers the comparison and the tracking study run (names and controller FMU
+        paths, :mod:`foilcosim.controller_fmu`); None: :data:`CONTROLLER_ORDER` (and, in the
+        comparison, the variants). :meth:`compared` gives the list.
     """
 
     seeds: tuple = (0, 1, 2, 3, 4)
@@ -83,6 +85,11 @@ class StudySettings:
 
     def run_stop(self) -> float:
         return QUICK["stop"] if self.quick and self.stop is None else (self.stop or STOP)
+
+    def compared(self) -> tuple[str, ...]:
+        """The controllers of the comparison's and the tracking study's rows:
+        ``controllers`` or :data:`CONTROLLER_ORDER`."""
+        return tuple(self.controllers or CONTROLLER_ORDER)
 
     def run_window(self) -> float:
         stop = self.run_stop()

@@ -11,7 +11,6 @@ from foilcosim.studies.cases import Case, CaseResult
 from foilcosim.studies.figures import COLOURS, _plt, _save
 from foilcosim.studies.parameters import (
     CONTROLLER_LABELS,
-    CONTROLLER_ORDER,
     HS,
     QUICK,
     TRACKING_AFTER,
@@ -59,7 +58,7 @@ def tracking_cases(settings: StudySettings) -> list[Case]:
     cases = []
     for name, ts in steps.items():
         for cond, hs, ff in TRACKING_CONDITIONS[name]:
-            for ctrl in settings.controllers or CONTROLLER_ORDER:
+            for ctrl in settings.compared():
                 for i, seed in enumerate(settings.seeds):
                     cases.append(Case(
                         controller=ctrl, angle_deg=TRACKING_ANGLE_DEG, hs=hs, seed=seed,
