@@ -33,7 +33,7 @@ from foilcosim.studies.parameters import (
     WINDOW_START,
 )
 from foilcosim.studies.ranges import QUANTITIES
-from foilcosim.system import CONTROLLERS, closed_loop, component_fmu
+from foilcosim.system import CONTROLLERS, closed_loop
 
 
 # ---------------------------------------------------------------------------------------------
@@ -314,7 +314,7 @@ def _fmu_resolver(fmu_dir: Path, case: Case, system) -> Callable[[str], Path]:
     own = {}
     if is_controller_path(case.controller):
         comp = system.component("controller")
-        own[comp.source] = component_fmu("controller", "", case.controller, fmu_dir)
+        own[comp.source] = controller_path(case.controller)
 
     def resolve(source: str) -> Path:
         return own.get(source) or fmu_dir / PurePosixPath(source).name
