@@ -199,8 +199,9 @@ def _inspect(path_text: str, _mtime: int, _size: int, units: tuple) -> Controlle
     variables = {v.name: v for v in md.modelVariables}
     _check_commands(where, variables, md)
     ours = dict(units)
-    connected, unconnected, declared = [], [], []
-    for name, _source in standard_inputs():
+    standard = [name for name, _source in standard_inputs()]
+    connected, unconnected = [], []
+    for name in standard:
         v = variables.get(name)
         if v is None or v.causality in _IGNORED_CAUSALITIES:
             unconnected.append(name)
@@ -211,16 +212,14 @@ def _inspect(path_text: str, _mtime: int, _size: int, units: tuple) -> Controlle
                 f"{v.causality!r}; expected a Real with causality 'input', or another name")
         _check_unit(where, name, _unit(v), ours.get(name), md)
         connected.append(name)
-    for name in (*connected, *COMMANDS):
-        declared.append((name, _unit(variables[name])))
+    declared = tuple((name, _unit(variables[name])) for name in (*connected, *COMMANDS))
     _check_feedthrough(where, md, connected)
-    standard = {n for n, _ in standard_inputs()}
     own = tuple(v.name for v in md.modelVariables
                 if v.causality == "input" and v.name not in standard)
     params = tuple(v.name for v in md.modelVariables if v.causality == "parameter")
     ident = md.coSimulation.modelIdentifier
-    return ControllerFmu(path, ident, tuple(connected), tuple(unconnected), own,
-                         tuple(declared), params)
+    return ControllerFmu(path, ident, tuple(connected), tuple(unconnected), own, declared,
+                         params)
 
 
 def controller_label(controller: str) -> str:
