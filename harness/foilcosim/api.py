@@ -66,7 +66,7 @@ def _structured(data: Mapping[str, np.ndarray], names: Sequence[str] | None = No
     booleans and integers as they were recorded)."""
     names = ["time", *(n for n in (names if names is not None else data) if n != "time")]
     fields = [(n, np.asarray(data[n]).dtype) for n in names]
-    out = np.empty(len(data["time"]) if "time" in data else 0, dtype=fields)
+    out = np.empty(len(data["time"]), dtype=fields)
     for n in names:
         out[n] = data[n]
     return out
@@ -124,7 +124,7 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
     """The :class:`Case` of :func:`run` (its checks name the field and the allowed range)."""
     from foilcosim.scenarios import SCENARIOS
     from foilcosim.studies import Case
-    from foilcosim.studies.parameters import STEP, STOP, WINDOW_START
+    from foilcosim.studies.parameters import HS, STEP, STOP, WINDOW_START
     from foilcosim.studies.ranges import QUANTITIES
 
     _check_choice("scenario", scenario, tuple(SCENARIOS))
@@ -138,6 +138,7 @@ def _case(controller, scenario, angle, hs, seed, stop, window, step, step_time, 
         if not isinstance(name, str) or name.count(".") != 1 or not all(name.split(".")):
             raise ValueError(f"foilcosim.run: set key {name!r}: 'component.variable' is "
                              "required (e.g. 'actuator.rate_limit')")
+    hs = HS if hs is None else hs
     stop = STOP if stop is None else stop
     window = WINDOW_START if window is None else window
     step = STEP if step is None else step
@@ -224,17 +225,11 @@ def run(controller: str = "afontsmc", scenario: str = "paper", angle: float = 60
     >>> r.signals["plant.z"][-1]         # [m], z down                       # doctest: +SKIP
     """
     _check_choice("engine", engine, ENGINES)
-    case = _case(controller, scenario, angle, hs if hs is not None else _default_hs(), seed,
-                 stop, window, step, step_time, set or {}, ordering)
+    case = _case(controller, scenario, angle, hs, seed, stop, window, step, step_time,
+                 set or {}, ordering)
     if engine == "in-process":
         return _run_in_process(case)
     return _run_fmi(case, fmu_dir)
-
-
-def _default_hs() -> float:
-    from foilcosim.studies.parameters import HS
-
-    return HS
 
 
 def _lost(case, engine: str, time: float, message: str) -> RunResult:
@@ -276,7 +271,7 @@ def _run_in_process(case) -> RunResult:
     if case.ordering != "gauss-seidel":
         raise ValueError(f"foilcosim.run: ordering = {case.ordering!r}: engine 'in-process' "
                          "is the Gauss-Seidel loop (others: engine 'fmi')")
-    params = case_parameters(case)
+    params = case_parameters(case, scenario=False)  # loop_options applies the scenario
     for name, value in case.overrides.items():
         comp, var = name.split(".")
         params.setdefault(comp, {})[var] = value
